@@ -1,0 +1,116 @@
+//! Ray intersection over a scene's objects: Embree (through `ffi`) or a
+//! pure-Rust BVH (obvhs), selected at run time behind one trait. Both call
+//! the same exact primitive intersectors, so they agree hit for hit.
+//! Closest-hit (`intersect`) and any-hit (`occluded`) side by side: shadow
+//! rays never pay for the closest hit.
+
+mod bvh;
+mod embree;
+
+pub use bvh::BvhAccel;
+pub use embree::EmbreeAccel;
+
+use crate::geometry::Primitive;
+use crate::math::Ray;
+use crate::scene::Scene;
+use std::fmt;
+use std::str::FromStr;
+use std::sync::Arc;
+
+/// The closest hit: which object, where along the ray, which part of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub object: u32,
+    pub part: u32,
+}
+
+pub trait Accel: Send + Sync {
+    fn intersect(&self, ray: &Ray) -> Option<Hit>;
+    fn occluded(&self, ray: &Ray) -> bool;
+    /// Many rays at once; `coherent` hints that neighbours are alike.
+    fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>], _coherent: bool) {
+        for (r, h) in rays.iter().zip(hits) {
+            *h = self.intersect(r);
+        }
+    }
+    fn occluded_many(&self, rays: &[Ray], out: &mut [bool], _coherent: bool) {
+        for (r, o) in rays.iter().zip(out) {
+            *o = self.occluded(r);
+        }
+    }
+    fn backend(&self) -> Backend;
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Backend {
+    #[default]
+    Embree,
+    Bvh,
+}
+
+impl fmt::Display for Backend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Backend::Embree => "embree",
+            Backend::Bvh => "bvh",
+        })
+    }
+}
+
+impl FromStr for Backend {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "embree" => Ok(Backend::Embree),
+            "bvh" => Ok(Backend::Bvh),
+            _ => Err(format!("unknown backend `{s}` (embree, bvh)")),
+        }
+    }
+}
+
+/// The primitives an acceleration structure indexes, shared with it.
+pub struct Geometry {
+    pub prims: Vec<Primitive>,
+}
+
+impl Geometry {
+    pub fn from_scene(scene: &Scene) -> Arc<Geometry> {
+        Arc::new(Geometry { prims: scene.objects.iter().map(|o| o.prim.clone()).collect() })
+    }
+}
+
+#[derive(Debug)]
+pub struct AccelError(pub String);
+
+impl fmt::Display for AccelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for AccelError {}
+
+pub fn build(scene: &Scene, backend: Backend) -> Result<Box<dyn Accel>, AccelError> {
+    let geometry = Geometry::from_scene(scene);
+    Ok(match backend {
+        Backend::Embree => Box::new(EmbreeAccel::new(geometry).map_err(|e| AccelError(e.to_string()))?),
+        Backend::Bvh => Box::new(BvhAccel::new(geometry)),
+    })
+}
+
+/// Closest hit by testing every primitive: the reference the tests hold
+/// both backends to.
+pub fn brute_force(prims: &[Primitive], ray: &Ray) -> Option<Hit> {
+    let mut r = *ray;
+    let mut best = None;
+    for (i, p) in prims.iter().enumerate() {
+        if let Some((t, part)) = p.intersect(&r) {
+            r.tmax = t;
+            best = Some(Hit { t, object: i as u32, part });
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,179 @@
+//! The `retrace` command line: render scenes, compare images.
+#![forbid(unsafe_code)]
+
+use clap::{Parser, Subcommand};
+use retrace::accel::{self, Backend};
+use retrace::compare::error_stats;
+use retrace::io::{self, WriteOptions};
+use retrace::render::{self, RenderOptions};
+use retrace::scene::Scene;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "retrace", version, about = "Incremental Whitted ray tracing for scene editing")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (TOML or NFF; the built-in three-sphere scene if none).
+    Render {
+        scene: Option<PathBuf>,
+        /// Output image; the extension picks the format (.exr .hdr .tif: linear float; .png .jpg: sRGB 8-bit).
+        #[arg(short, long, default_value = "out/render.png")]
+        output: PathBuf,
+        #[arg(long, default_value_t = Backend::Embree)]
+        backend: Backend,
+        /// Image width (default: the scene's camera).
+        #[arg(long)]
+        width: Option<u32>,
+        #[arg(long)]
+        height: Option<u32>,
+        /// Worker threads (default: all cores). The image does not depend on it.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Write statistics as JSON.
+        #[arg(long)]
+        stats: Option<PathBuf>,
+        /// Exposure for 8-bit output (default: the scene's).
+        #[arg(long)]
+        exposure: Option<f32>,
+        /// EXR with 16-bit half floats.
+        #[arg(long)]
+        half: bool,
+    },
+    /// Compare two images: per-pixel error statistics; non-zero exit over a bound.
+    Compare {
+        a: PathBuf,
+        b: PathBuf,
+        /// Pixels whose largest channel difference exceeds this are counted.
+        #[arg(long, default_value_t = 1e-3)]
+        epsilon: f32,
+        /// Fail (exit 1) if the largest error exceeds this.
+        #[arg(long)]
+        max_error: Option<f32>,
+        /// Fail (exit 1) if more than this fraction of pixels is over epsilon.
+        #[arg(long)]
+        max_fraction: Option<f64>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render { scene, output, backend, width, height, threads, stats, exposure, half } => {
+            cmd_render(scene.as_deref(), &output, backend, width, height, threads, stats.as_deref(), exposure, half)
+        }
+        Command::Compare { a, b, epsilon, max_error, max_fraction } => cmd_compare(&a, &b, epsilon, max_error, max_fraction),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("retrace: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+type Res<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn load_scene(path: Option<&Path>) -> Res<Scene> {
+    Ok(match path {
+        Some(p) => Scene::load(p)?,
+        None => Scene::default_scene(),
+    })
+}
+
+fn ensure_parent(path: &Path) -> Res<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_render(
+    scene_path: Option<&Path>,
+    output: &Path,
+    backend: Backend,
+    width: Option<u32>,
+    height: Option<u32>,
+    threads: usize,
+    stats_path: Option<&Path>,
+    exposure: Option<f32>,
+    half: bool,
+) -> Res<ExitCode> {
+    let scene = load_scene(scene_path)?;
+    let (w, h) = (width.unwrap_or(scene.camera.width), height.unwrap_or(scene.camera.height));
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!("image size {w}×{h} out of range (1..=16384)").into());
+    }
+    if exposure.is_some_and(|e| !(e > 0.0 && e.is_finite())) {
+        return Err("--exposure must be a positive number".into());
+    }
+    // Check the output before spending time on the render.
+    ensure_parent(output)?;
+    let build_start = std::time::Instant::now();
+    let accel = accel::build(&scene, backend)?;
+    let build_seconds = build_start.elapsed().as_secs_f64();
+    let opts = RenderOptions { width: w, height: h, threads, progress: true };
+    let (frame, stats) = render::render(&scene, accel.as_ref(), &opts);
+    let wopts = WriteOptions { exposure: exposure.unwrap_or(scene.settings.exposure), half };
+    io::write_rgb(output, w, h, &frame.rgb, wopts)?;
+    println!(
+        "wrote {} ({w}×{h}, {} primitives, {backend}, {:.3} s render + {:.3} s build)",
+        output.display(),
+        scene.primitive_count(),
+        stats.seconds,
+        build_seconds
+    );
+    if let Some(p) = stats_path {
+        ensure_parent(p)?;
+        let json = serde_json::json!({
+            "scene": scene.source.display().to_string(),
+            "width": w,
+            "height": h,
+            "seconds": stats.seconds,
+            "build_seconds": build_seconds,
+            "primitives": scene.primitive_count(),
+            "objects": scene.objects.len(),
+            "rays": stats.rays,
+            "backend": backend.to_string(),
+            "threads": if threads == 0 { rayon::current_num_threads() } else { threads },
+            "image_library": io::library(),
+        });
+        std::fs::write(p, serde_json::to_string_pretty(&json)? + "\n").map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        println!("wrote {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fraction: Option<f64>) -> Res<ExitCode> {
+    if !(epsilon >= 0.0) {
+        return Err("--epsilon must be a non-negative number".into());
+    }
+    let (ia, ib) = (io::read_image(a)?, io::read_image(b)?);
+    if (ia.width, ia.height) != (ib.width, ib.height) {
+        return Err(format!("sizes differ: {} is {}×{}, {} is {}×{}", a.display(), ia.width, ia.height, b.display(), ib.width, ib.height).into());
+    }
+    let s = error_stats(&ia.rgb(), &ib.rgb(), epsilon);
+    println!("pixels      {}", s.pixels);
+    println!("max         {:.6}", s.max);
+    println!("mean        {:.6}", s.mean);
+    println!("p99.9       {:.6}", s.p999);
+    println!("psnr        {:.2} dB", s.psnr);
+    println!("over {:<7} {} ({:.4}%)", epsilon, s.over, 100.0 * s.fraction_over);
+    let mut ok = true;
+    if let Some(m) = max_error.filter(|&m| s.max > m) {
+        eprintln!("retrace: max error {:.6} exceeds {m}", s.max);
+        ok = false;
+    }
+    if let Some(f) = max_fraction.filter(|&f| s.fraction_over > f) {
+        eprintln!("retrace: {:.4}% of pixels over {epsilon} exceeds {:.4}%", 100.0 * s.fraction_over, 100.0 * f);
+        ok = false;
+    }
+    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}

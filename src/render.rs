@@ -1,0 +1,123 @@
+//! Frames: eye rays per pixel, traced in tiles across all cores. Each pixel
+//! depends only on its own ray, so the image is the same for any thread
+//! count or tile order.
+
+use crate::accel::{Accel, Hit};
+use crate::math::Ray;
+use crate::scene::Scene;
+use crate::trace::{RayCounts, Tracer};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Side of a square tile, in pixels. 16 keeps a 16-wide packet per row.
+pub const TILE: u32 = 16;
+
+/// A linear RGB image, rows top to bottom.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<Vec3>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameStats {
+    pub seconds: f64,
+    pub rays: RayCounts,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct RenderOptions {
+    pub width: u32,
+    pub height: u32,
+    /// Worker threads; 0 = all cores.
+    pub threads: usize,
+    pub progress: bool,
+}
+
+/// Renders the scene's camera view with the base tracer.
+pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame, FrameStats) {
+    let (w, h) = (opts.width, opts.height);
+    let mut camera = scene.camera.clone();
+    camera.width = w;
+    camera.height = h;
+    let tracer = Tracer::new(scene, accel);
+    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
+    let bar = progress_bar(opts.progress, tiles.len() as u64);
+    let start = Instant::now();
+    let work = || {
+        tiles
+            .par_iter()
+            .map(|&(tx, ty)| {
+                let (x0, y0) = (tx * TILE, ty * TILE);
+                let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+                let mut counts = RayCounts::default();
+                let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+                let mut rays = Vec::with_capacity(TILE as usize);
+                let mut hits = vec![None; TILE as usize];
+                for y in y0..y1 {
+                    rays.clear();
+                    rays.extend((x0..x1).map(|x| camera.ray(x as f32 + 0.5, y as f32 + 0.5)));
+                    let hits = &mut hits[..rays.len()];
+                    accel.intersect_many(&rays, hits, true);
+                    for (r, hit) in rays.iter().zip(hits.iter()) {
+                        out.push(tracer.radiance_hit(r, *hit, &mut counts));
+                    }
+                }
+                bar.inc(1);
+                ((x0, y0, x1, y1), out, counts)
+            })
+            .collect::<Vec<_>>()
+    };
+    let results = run_in_pool(opts.threads, work);
+    bar.finish_and_clear();
+    let mut frame = Frame { width: w, height: h, rgb: vec![Vec3::ZERO; (w * h) as usize] };
+    let mut stats = FrameStats::default();
+    for ((x0, y0, x1, _), px, counts) in results {
+        stats.rays += counts;
+        for (i, c) in px.into_iter().enumerate() {
+            let (dx, dy) = (i as u32 % (x1 - x0), i as u32 / (x1 - x0));
+            frame.rgb[((y0 + dy) * w + x0 + dx) as usize] = c;
+        }
+    }
+    stats.seconds = start.elapsed().as_secs_f64();
+    (frame, stats)
+}
+
+/// Runs `f` on a pool of `threads` workers (0 = rayon's default).
+pub fn run_in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    if threads == 0 {
+        return f();
+    }
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(f),
+        Err(_) => f(),
+    }
+}
+
+fn progress_bar(show: bool, len: u64) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {elapsed_precise} [{bar:40}] {pos}/{len} tiles ({eta} left)") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar
+}
+
+/// One eye ray per pixel of the camera, for callers that trace themselves.
+pub fn eye_ray(scene: &Scene, w: u32, h: u32, x: u32, y: u32) -> Ray {
+    let mut c = scene.camera.clone();
+    c.width = w;
+    c.height = h;
+    c.ray(x as f32 + 0.5, y as f32 + 0.5)
+}
+
+/// First hits of a batch, as the renderer computes them.
+pub fn first_hits(accel: &dyn Accel, rays: &[Ray]) -> Vec<Option<Hit>> {
+    let mut hits = vec![None; rays.len()];
+    accel.intersect_many(rays, &mut hits, true);
+    hits
+}

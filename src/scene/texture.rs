@@ -1,0 +1,45 @@
+//! Textures on diffuse colour: procedural checker and stripes, and images
+//! (read through `io`, bilinear, repeating).
+
+use glam::{Vec2, Vec3};
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Texture {
+    /// Squares of `a` and `b`, `scale` squares per unit of (u, v).
+    Checker { a: Vec3, b: Vec3, scale: Vec2 },
+    /// Stripes across u, `scale` pairs per unit.
+    Stripes { a: Vec3, b: Vec3, scale: f32 },
+    /// Linear RGB texels, rows top to bottom; `scale` repeats per unit.
+    Image { width: u32, height: u32, texels: Vec<Vec3>, scale: Vec2 },
+}
+
+impl Texture {
+    pub fn eval(&self, uv: Vec2) -> Vec3 {
+        match self {
+            Texture::Checker { a, b, scale } => {
+                let q = (uv * *scale).floor();
+                if (q.x + q.y).rem_euclid(2.0) < 1.0 { *a } else { *b }
+            }
+            Texture::Stripes { a, b, scale } => {
+                if (uv.x * scale).floor().rem_euclid(2.0) < 1.0 { *a } else { *b }
+            }
+            Texture::Image { width, height, texels, scale } => {
+                let (w, h) = (*width as usize, *height as usize);
+                let s = uv * *scale;
+                // v = 0 at the bottom of the picture.
+                let x = s.x.rem_euclid(1.0) * w as f32 - 0.5;
+                let y = (1.0 - s.y.rem_euclid(1.0)) * h as f32 - 0.5;
+                let (x0, y0) = (x.floor(), y.floor());
+                let (fx, fy) = (x - x0, y - y0);
+                let at = |i: f32, j: f32| {
+                    let i = (i as i64).rem_euclid(w as i64) as usize;
+                    let j = (j as i64).rem_euclid(h as i64) as usize;
+                    texels[j * w + i]
+                };
+                let top = at(x0, y0).lerp(at(x0 + 1.0, y0), fx);
+                let bottom = at(x0, y0 + 1.0).lerp(at(x0 + 1.0, y0 + 1.0), fx);
+                top.lerp(bottom, fy)
+            }
+        }
+    }
+}

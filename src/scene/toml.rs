@@ -1,0 +1,545 @@
+//! retrace's TOML scene format. Parsed with the `toml` crate's span-keeping
+//! tables so that every error — syntax, type, range, unknown key, dangling
+//! reference — names the file, line and column of the offending value.
+//! The format is documented in `scenes/README.md`.
+
+use super::{Camera, Light, Material, Object, Scene, SceneError, Settings, Texture, line_col};
+use crate::geometry::{Csg, CsgOp, Cuboid, Disk, Frustum, Mesh, Polygon, Primitive, Shape, Sphere, Triangle};
+use crate::math::Xform;
+use glam::{Affine3A, EulerRot, Quat, Vec2, Vec3};
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+type R<T> = Result<T, SceneError>;
+
+struct Ctx<'a> {
+    text: &'a str,
+    file: &'a Path,
+}
+
+impl Ctx<'_> {
+    fn err(&self, span: Range<usize>, message: impl Into<String>) -> SceneError {
+        let (line, column) = line_col(self.text, span.start);
+        SceneError { file: self.file.to_path_buf(), line, column, message: message.into() }
+    }
+}
+
+/// A table being read: remembers which keys were used so that leftovers
+/// (typos) are reported.
+struct Table<'a, 'i> {
+    ctx: &'a Ctx<'a>,
+    table: &'a DeTable<'i>,
+    span: Range<usize>,
+    what: String,
+    used: RefCell<Vec<&'a str>>,
+}
+
+fn kind(v: &DeValue) -> &'static str {
+    match v {
+        DeValue::String(_) => "a string",
+        DeValue::Integer(_) => "an integer",
+        DeValue::Float(_) => "a float",
+        DeValue::Boolean(_) => "a boolean",
+        DeValue::Datetime(_) => "a datetime",
+        DeValue::Array(_) => "an array",
+        DeValue::Table(_) => "a table",
+    }
+}
+
+impl<'a, 'i> Table<'a, 'i> {
+    fn new(ctx: &'a Ctx<'a>, table: &'a DeTable<'i>, span: Range<usize>, what: String) -> Self {
+        Table { ctx, table, span, what, used: RefCell::new(Vec::new()) }
+    }
+
+    fn get(&self, key: &'a str) -> Option<&'a Spanned<DeValue<'i>>> {
+        self.used.borrow_mut().push(key);
+        self.table.get(key)
+    }
+
+    fn err(&self, span: Range<usize>, msg: impl Into<String>) -> SceneError {
+        self.ctx.err(span, msg)
+    }
+
+    fn missing(&self, key: &str) -> SceneError {
+        self.err(self.span.clone(), format!("{}: missing `{key}`", self.what))
+    }
+
+    fn number(&self, key: &str, v: &Spanned<DeValue>) -> R<f32> {
+        let x = match v.get_ref() {
+            DeValue::Integer(i) => i64::from_str_radix(i.as_str().replace('_', "").as_str(), i.radix()).ok().map(|x| x as f64),
+            DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
+            other => {
+                return Err(self.err(v.span(), format!("{}: `{key}` must be a number, found {}", self.what, kind(other))));
+            }
+        };
+        match x {
+            Some(x) if x.is_finite() && x.abs() <= f32::MAX as f64 => Ok(x as f32),
+            _ => Err(self.err(v.span(), format!("{}: `{key}` must be a finite number", self.what))),
+        }
+    }
+
+    /// A number that must satisfy `ok`, described by `rule` in the error.
+    fn f32_checked(&self, key: &'a str, default: Option<f32>, rule: &str, ok: impl Fn(f32) -> bool) -> R<f32> {
+        match self.get(key) {
+            Some(v) => {
+                let x = self.number(key, v)?;
+                if ok(x) { Ok(x) } else { Err(self.err(v.span(), format!("{}: `{key}` must be {rule}, got {x}", self.what))) }
+            }
+            None => default.ok_or_else(|| self.missing(key)),
+        }
+    }
+
+    fn positive(&self, key: &'a str, default: Option<f32>) -> R<f32> {
+        self.f32_checked(key, default, "positive", |x| x > 0.0)
+    }
+
+    fn vec3_value(&self, key: &str, v: &Spanned<DeValue>) -> R<Vec3> {
+        match v.get_ref() {
+            DeValue::Array(a) if a.len() == 3 => {
+                let c: Vec<f32> = a.iter().map(|x| self.number(key, x)).collect::<R<_>>()?;
+                Ok(Vec3::new(c[0], c[1], c[2]))
+            }
+            other => Err(self.err(v.span(), format!("{}: `{key}` must be an array of 3 numbers, found {}", self.what, kind(other)))),
+        }
+    }
+
+    fn vec3(&self, key: &'a str) -> R<Option<Vec3>> {
+        self.get(key).map(|v| self.vec3_value(key, v)).transpose()
+    }
+
+    fn req_vec3(&self, key: &'a str) -> R<Vec3> {
+        self.vec3(key)?.ok_or_else(|| self.missing(key))
+    }
+
+    /// A direction: a vec3 that is not (nearly) zero.
+    fn direction(&self, key: &'a str, default: Option<Vec3>) -> R<Vec3> {
+        match self.get(key) {
+            Some(v) => {
+                let d = self.vec3_value(key, v)?;
+                if d.length() > 1e-12 { Ok(d) } else { Err(self.err(v.span(), format!("{}: `{key}` must not be a zero-length vector", self.what))) }
+            }
+            None => default.ok_or_else(|| self.missing(key)),
+        }
+    }
+
+    /// A colour: three non-negative numbers, or one for grey.
+    fn color(&self, key: &'a str, default: Vec3) -> R<Vec3> {
+        let Some(v) = self.get(key) else { return Ok(default) };
+        let c = match v.get_ref() {
+            DeValue::Array(_) => self.vec3_value(key, v)?,
+            _ => Vec3::splat(self.number(key, v)?),
+        };
+        if c.min_element() < 0.0 {
+            return Err(self.err(v.span(), format!("{}: `{key}` must not be negative", self.what)));
+        }
+        Ok(c)
+    }
+
+    fn string(&self, key: &'a str) -> R<Option<(&'a str, Range<usize>)>> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(v) => match v.get_ref() {
+                DeValue::String(s) => Ok(Some((s.as_ref(), v.span()))),
+                other => Err(self.err(v.span(), format!("{}: `{key}` must be a string, found {}", self.what, kind(other)))),
+            },
+        }
+    }
+
+    fn bool_or(&self, key: &'a str, default: bool) -> R<bool> {
+        match self.get(key) {
+            None => Ok(default),
+            Some(v) => match v.get_ref() {
+                DeValue::Boolean(b) => Ok(*b),
+                other => Err(self.err(v.span(), format!("{}: `{key}` must be true or false, found {}", self.what, kind(other)))),
+            },
+        }
+    }
+
+    fn u32_in(&self, key: &'a str, default: u32, lo: u32, hi: u32) -> R<u32> {
+        match self.get(key) {
+            None => Ok(default),
+            Some(v) => match v.get_ref() {
+                DeValue::Integer(i) => match i64::from_str_radix(i.as_str(), i.radix()) {
+                    Ok(x) if (lo as i64..=hi as i64).contains(&x) => Ok(x as u32),
+                    _ => Err(self.err(v.span(), format!("{}: `{key}` must be an integer in {lo}..={hi}", self.what))),
+                },
+                other => Err(self.err(v.span(), format!("{}: `{key}` must be an integer, found {}", self.what, kind(other)))),
+            },
+        }
+    }
+
+    fn subtable(&self, key: &'a str) -> R<Option<Table<'a, 'i>>> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(v) => match v.get_ref() {
+                DeValue::Table(t) => Ok(Some(Table::new(self.ctx, t, v.span(), format!("{}.{key}", self.what)))),
+                other => Err(self.err(v.span(), format!("{}: `{key}` must be a table, found {}", self.what, kind(other)))),
+            },
+        }
+    }
+
+    /// Entries of a table of tables (`[materials.NAME]`).
+    fn named_tables(&self, key: &'a str) -> R<Vec<(&'a str, Table<'a, 'i>)>> {
+        let Some(t) = self.subtable(key)? else { return Ok(Vec::new()) };
+        t.table
+            .iter()
+            .map(|(k, v)| match v.get_ref() {
+                DeValue::Table(inner) => Ok((k.get_ref().as_ref(), Table::new(self.ctx, inner, v.span(), format!("{key}.{}", k.get_ref())))),
+                other => Err(self.err(v.span(), format!("{key}.{}: must be a table, found {}", k.get_ref(), kind(other)))),
+            })
+            .collect()
+    }
+
+    /// An array of tables (`[[objects]]` or `children = [{...}]`).
+    fn tables(&self, key: &'a str) -> R<Vec<Table<'a, 'i>>> {
+        let Some(v) = self.get(key) else { return Ok(Vec::new()) };
+        let DeValue::Array(a) = v.get_ref() else {
+            return Err(self.err(v.span(), format!("{}: `{key}` must be an array of tables, found {}", self.what, kind(v.get_ref()))));
+        };
+        a.iter()
+            .enumerate()
+            .map(|(i, e)| match e.get_ref() {
+                DeValue::Table(t) => Ok(Table::new(self.ctx, t, e.span(), format!("{key}[{i}]"))),
+                other => Err(self.err(e.span(), format!("{key}[{i}] must be a table, found {}", kind(other)))),
+            })
+            .collect()
+    }
+
+    /// Reports the first key that nothing read.
+    fn finish(&self) -> R<()> {
+        let used = self.used.borrow();
+        for (k, v) in self.table.iter() {
+            if !used.contains(&k.get_ref().as_ref()) {
+                let mut known: Vec<&str> = used.clone();
+                known.sort();
+                known.dedup();
+                return Err(self.err(
+                    k.span().start..v.span().end,
+                    format!("{}: unknown key `{}` (expected one of: {})", self.what, k.get_ref(), known.join(", ")),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
+    let ctx = Ctx { text, file };
+    let root = DeTable::parse(text).map_err(|e| {
+        let msg = e.message().trim().to_string();
+        match e.span() {
+            Some(s) => ctx.err(s, format!("TOML syntax: {msg}")),
+            None => SceneError { file: file.to_path_buf(), line: 0, column: 0, message: format!("TOML syntax: {msg}") },
+        }
+    })?;
+    let top = Table::new(&ctx, root.get_ref(), root.span(), "scene".into());
+    let dir = file.parent().unwrap_or(Path::new("."));
+
+    let camera = match top.subtable("camera")? {
+        Some(t) => read_camera(&t)?,
+        None => return Err(top.missing("camera")),
+    };
+    let settings = match top.subtable("settings")? {
+        Some(t) => read_settings(&t)?,
+        None => Settings::default(),
+    };
+    let mut scene = Scene::new(file.to_path_buf(), camera, settings);
+
+    let mut texture_ids = HashMap::new();
+    for (name, t) in top.named_tables("textures")? {
+        texture_ids.insert(name, scene.textures.len());
+        scene.textures.push(read_texture(&t, dir)?);
+    }
+    let mut material_ids = HashMap::new();
+    for (name, t) in top.named_tables("materials")? {
+        material_ids.insert(name, scene.materials.len());
+        scene.materials.push(read_material(name, &t, &texture_ids)?);
+    }
+    for (i, t) in top.tables("lights")?.iter().enumerate() {
+        scene.lights.push(read_light(i, t)?);
+    }
+    let mut default_material = None;
+    for (i, t) in top.tables("objects")?.iter().enumerate() {
+        let material = match t.string("material")? {
+            Some((m, span)) => *material_ids
+                .get(m)
+                .ok_or_else(|| t.err(span, format!("objects[{i}]: unknown material `{m}` (define it under [materials.{m}])")))?,
+            None => *default_material.get_or_insert_with(|| {
+                scene.materials.push(Material::matte("<default>", Vec3::splat(0.7)));
+                scene.materials.len() - 1
+            }),
+        };
+        let prim = read_primitive(t, dir)?;
+        let name = match t.string("name")? {
+            Some((n, _)) => n.to_string(),
+            None => format!("{}{i}", prim.kind()),
+        };
+        t.finish()?;
+        let span = t.span.clone();
+        scene.add_object(Object { name, prim, material }).map_err(|e| t.err(span, format!("objects[{i}]: {e}")))?;
+    }
+    top.finish()?;
+    Ok(scene)
+}
+
+fn read_camera(t: &Table) -> R<Camera> {
+    let eye = t.req_vec3("eye")?;
+    let look_at = t.req_vec3("look_at")?;
+    let up = t.direction("up", Some(Vec3::Y))?;
+    if (look_at - eye).length() <= 1e-12 {
+        return Err(t.err(t.span.clone(), "camera: `eye` and `look_at` must differ"));
+    }
+    if (look_at - eye).normalize().cross(up.normalize()).length() < 1e-6 {
+        return Err(t.err(t.span.clone(), "camera: `up` must not be parallel to the view direction"));
+    }
+    let fov = t.f32_checked("fov", Some(45.0), "in (0, 180) degrees", |x| x > 0.0 && x < 180.0)?;
+    let width = t.u32_in("width", 640, 1, 16384)?;
+    let height = t.u32_in("height", 480, 1, 16384)?;
+    t.finish()?;
+    Ok(Camera { eye, look_at, up, fov, width, height })
+}
+
+fn read_settings(t: &Table) -> R<Settings> {
+    let d = Settings::default();
+    let s = Settings {
+        ambient: t.color("ambient", d.ambient)?,
+        background: t.color("background", d.background)?,
+        max_depth: t.u32_in("max_depth", d.max_depth, 0, 64)?,
+        min_weight: t.f32_checked("min_weight", Some(d.min_weight), "in [0, 1)", |x| (0.0..1.0).contains(&x))?,
+        exposure: t.positive("exposure", Some(d.exposure))?,
+    };
+    t.finish()?;
+    Ok(s)
+}
+
+fn read_light(i: usize, t: &Table) -> R<Light> {
+    let position = t.req_vec3("position")?;
+    let intensity = t.f32_checked("intensity", Some(1.0), "non-negative", |x| x >= 0.0)?;
+    let color = t.color("color", Vec3::ONE)? * intensity;
+    let attenuation = match t.get("attenuation") {
+        None => [1.0, 0.0, 0.0],
+        Some(v) => {
+            let a = t.vec3_value("attenuation", v)?;
+            if a.min_element() < 0.0 || a.max_element() <= 0.0 {
+                return Err(t.err(v.span(), "lights: `attenuation` = [constant, linear, quadratic] must be non-negative and not all zero"));
+            }
+            a.to_array()
+        }
+    };
+    let name = t.string("name")?.map_or(format!("light{i}"), |(n, _)| n.to_string());
+    t.finish()?;
+    Ok(Light { name, position, color, attenuation })
+}
+
+fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
+    let (kind, span) = t.string("kind")?.ok_or_else(|| t.missing("kind"))?;
+    let tex = match kind {
+        "checker" => {
+            let s = t.get("scale");
+            let scale = match s {
+                Some(v) if matches!(v.get_ref(), DeValue::Array(_)) => {
+                    let a = t.vec3_value("scale", v).ok();
+                    match a {
+                        Some(a) => Vec2::new(a.x, a.y),
+                        None => return Err(t.err(v.span(), format!("{}: `scale` must be a number or [u, v]", t.what))),
+                    }
+                }
+                _ => Vec2::splat(t.positive("scale", Some(8.0))?),
+            };
+            Texture::Checker { a: t.color("a", Vec3::splat(0.9))?, b: t.color("b", Vec3::splat(0.1))?, scale }
+        }
+        "stripes" => Texture::Stripes {
+            a: t.color("a", Vec3::splat(0.9))?,
+            b: t.color("b", Vec3::splat(0.1))?,
+            scale: t.positive("scale", Some(8.0))?,
+        },
+        "image" => {
+            let (p, pspan) = t.string("path")?.ok_or_else(|| t.missing("path"))?;
+            let path = dir.join(p);
+            let img = crate::io::read_image(&path).map_err(|e| t.err(pspan, format!("{}: {e}", t.what)))?;
+            let scale = t.positive("scale", Some(1.0))?;
+            Texture::Image { width: img.width, height: img.height, texels: img.linear_rgb(), scale: Vec2::splat(scale) }
+        }
+        other => return Err(t.err(span, format!("{}: unknown texture kind `{other}` (checker, stripes, image)", t.what))),
+    };
+    t.finish()?;
+    Ok(tex)
+}
+
+fn read_material(name: &str, t: &Table, textures: &HashMap<&str, usize>) -> R<Material> {
+    let texture = match t.string("texture")? {
+        Some((tn, span)) => Some(
+            *textures.get(tn).ok_or_else(|| t.err(span, format!("{}: unknown texture `{tn}` (define it under [textures.{tn}])", t.what)))?,
+        ),
+        None => None,
+    };
+    let diffuse = t.color("diffuse", if texture.is_some() { Vec3::ONE } else { Vec3::splat(0.7) })?;
+    let m = Material {
+        name: name.to_string(),
+        diffuse,
+        specular: t.color("specular", Vec3::ZERO)?,
+        roughness: t.f32_checked("roughness", Some(0.2), "in (0, 1]", |x| x > 0.0 && x <= 1.0)?,
+        reflect: t.color("reflect", Vec3::ZERO)?,
+        transmit: t.color("transmit", Vec3::ZERO)?,
+        ior: t.f32_checked("ior", Some(1.0), "at least 1", |x| x >= 1.0)?,
+        texture,
+    };
+    // Energy sanity: a surface may not return more light than it receives.
+    let total = m.diffuse + m.specular + m.reflect + m.transmit;
+    if texture.is_none() && total.max_element() > 1.0 + 1e-6 {
+        return Err(t.err(t.span.clone(), format!("{}: diffuse + specular + reflect + transmit exceeds 1 ({total})", t.what)));
+    }
+    t.finish()?;
+    Ok(m)
+}
+
+fn read_transform(t: &Table) -> R<Option<Xform>> {
+    let Some(x) = t.subtable("transform")? else { return Ok(None) };
+    let translate = x.vec3("translate")?.unwrap_or(Vec3::ZERO);
+    let rotate = x.vec3("rotate")?.unwrap_or(Vec3::ZERO);
+    let scale = match x.get("scale") {
+        None => Vec3::ONE,
+        Some(v) => {
+            let s = match v.get_ref() {
+                DeValue::Array(_) => x.vec3_value("scale", v)?,
+                _ => Vec3::splat(x.number("scale", v)?),
+            };
+            if s.abs().min_element() < 1e-12 {
+                return Err(x.err(v.span(), format!("{}: `scale` must not be zero", x.what)));
+            }
+            s
+        }
+    };
+    x.finish()?;
+    let r = Quat::from_euler(EulerRot::ZYX, rotate.z.to_radians(), rotate.y.to_radians(), rotate.x.to_radians());
+    let m = Affine3A::from_scale_rotation_translation(scale, r, translate);
+    Xform::new(m).map(Some).ok_or_else(|| x.err(x.span.clone(), "transform is singular"))
+}
+
+fn read_primitive(t: &Table, dir: &Path) -> R<Primitive> {
+    let (ty, span) = t.string("type")?.ok_or_else(|| t.missing("type"))?;
+    let what = &t.what;
+    let xform = read_transform(t)?;
+    let bad = |m: &str| t.err(t.span.clone(), format!("{what}: {m}"));
+    let shape = match ty {
+        "sphere" => Shape::Sphere(Sphere { center: t.vec3("center")?.unwrap_or(Vec3::ZERO), radius: t.positive("radius", None)? }),
+        "box" => {
+            let (min, max) = match (t.vec3("min")?, t.vec3("max")?) {
+                (Some(a), Some(b)) => (a, b),
+                (None, None) => {
+                    let c = t.vec3("center")?.unwrap_or(Vec3::ZERO);
+                    let s = t.req_vec3("size")?;
+                    (c - s * 0.5, c + s * 0.5)
+                }
+                _ => return Err(bad("a box needs both `min` and `max`, or `center` and `size`")),
+            };
+            if min.cmpge(max).any() {
+                return Err(bad("box `min` must be below `max` on every axis (size must be positive)"));
+            }
+            Shape::Cuboid(Cuboid { min, max })
+        }
+        "cylinder" | "cone" => {
+            let base = t.req_vec3("base")?;
+            let top = t.req_vec3("top")?;
+            let (r0, r1) = if ty == "cylinder" {
+                let r = t.positive("radius", None)?;
+                (r, r)
+            } else {
+                let nonneg = |x: f32| x >= 0.0;
+                (t.f32_checked("base_radius", None, "non-negative", nonneg)?, t.f32_checked("top_radius", Some(0.0), "non-negative", nonneg)?)
+            };
+            if r0 == 0.0 && r1 == 0.0 {
+                return Err(bad("a cone needs a positive radius at one end at least"));
+            }
+            let capped = t.bool_or("capped", true)?;
+            Shape::Frustum(Frustum::new(base, r0, top, r1, capped).ok_or_else(|| bad("`base` and `top` must differ"))?)
+        }
+        "disk" => {
+            let center = t.vec3("center")?.unwrap_or(Vec3::ZERO);
+            let normal = t.direction("normal", Some(Vec3::Y))?;
+            let radius = t.positive("radius", None)?;
+            Shape::Disk(Disk::new(center, normal, radius).ok_or_else(|| bad("bad disk normal"))?)
+        }
+        "polygon" => {
+            let Some(v) = t.get("vertices") else { return Err(t.missing("vertices")) };
+            let DeValue::Array(a) = v.get_ref() else { return Err(t.err(v.span(), format!("{what}: `vertices` must be an array of [x, y, z]"))) };
+            let vs: Vec<Vec3> = a.iter().map(|p| t.vec3_value("vertices", p)).collect::<R<_>>()?;
+            let poly = Polygon::new(vs).ok_or_else(|| t.err(v.span(), format!("{what}: a polygon needs at least 3 vertices enclosing some area")))?;
+            let extent = poly.bounds().extent().max_element();
+            if poly.vertices.iter().any(|p| (*p - poly.vertices[0]).dot(poly.normal).abs() > 1e-4 * extent) {
+                return Err(t.err(v.span(), format!("{what}: polygon vertices are not coplanar")));
+            }
+            Shape::Polygon(poly)
+        }
+        "union" | "intersection" => {
+            let kids = t.tables("children")?;
+            if kids.is_empty() {
+                return Err(bad("a CSG object needs at least one entry in `children`"));
+            }
+            let mut children = Vec::new();
+            for k in &kids {
+                let k = Table::new(k.ctx, k.table, k.span.clone(), format!("{what}.{}", k.what));
+                let c = read_primitive(&k, dir)?;
+                if !c.is_solid() {
+                    return Err(k.err(k.span.clone(), format!("{}: CSG operands must be closed solids (sphere, box, capped cylinder or cone, CSG), not a {}", k.what, c.kind())));
+                }
+                k.finish()?;
+                children.push(c);
+            }
+            let op = if ty == "union" { CsgOp::Union } else { CsgOp::Intersection };
+            Shape::Csg(Csg::new(op, children))
+        }
+        "mesh" => {
+            let (p, pspan) = t.string("file")?.ok_or_else(|| t.missing("file"))?;
+            let mesh = load_obj(&dir.join(p), xform.as_ref()).map_err(|e| t.err(pspan, format!("{what}: {e}")))?;
+            return Ok(Primitive::new(Shape::Mesh(mesh), None));
+        }
+        other => {
+            return Err(t.err(
+                span,
+                format!("{what}: unknown object type `{other}` (sphere, box, cylinder, cone, disk, polygon, union, intersection, mesh)"),
+            ));
+        }
+    };
+    Ok(Primitive::new(shape, xform))
+}
+
+/// Reads an OBJ mesh (tobj), baking the transform into the vertices.
+pub(crate) fn load_obj(path: &Path, xform: Option<&Xform>) -> Result<Mesh, String> {
+    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| format!("cannot load OBJ {}: {e}", path.display()))?;
+    let mut triangles = Vec::new();
+    for m in &models {
+        let mesh = &m.mesh;
+        let pos = |i: u32| {
+            let i = i as usize * 3;
+            let p = Vec3::new(mesh.positions[i], mesh.positions[i + 1], mesh.positions[i + 2]);
+            xform.map_or(p, |x| x.point(p))
+        };
+        let nrm = |i: u32| {
+            let i = i as usize * 3;
+            let n = Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2]);
+            xform.map_or(n, |x| x.normal(n))
+        };
+        for f in mesh.indices.chunks_exact(3) {
+            let p = [pos(f[0]), pos(f[1]), pos(f[2])];
+            if p.iter().any(|v| !v.is_finite()) {
+                return Err(format!("{}: non-finite vertex", path.display()));
+            }
+            let n = (!mesh.normals.is_empty()).then(|| [nrm(f[0]), nrm(f[1]), nrm(f[2])]);
+            let uv = (!mesh.texcoords.is_empty()).then(|| {
+                let t = |i: u32| Vec2::new(mesh.texcoords[i as usize * 2], mesh.texcoords[i as usize * 2 + 1]);
+                [t(f[0]), t(f[1]), t(f[2])]
+            });
+            triangles.push(Triangle { p, n, uv });
+        }
+    }
+    if triangles.is_empty() {
+        return Err(format!("{}: no triangles", path.display()));
+    }
+    Ok(Mesh { triangles })
+}

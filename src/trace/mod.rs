@@ -1,0 +1,246 @@
+//! The base Whitted ray tracer (Whitted 1980): point lights with hard
+//! shadows (coloured through transparent occluders), Ward shading, mirror
+//! reflection, refraction with total internal reflection, a depth limit and
+//! a weight cut-off. It is the reference every interpolant is measured
+//! against, and it records the ray trees the error predicate needs.
+//!
+//! Recording is a const generic: the plain render path compiles without it
+//! and pays nothing.
+
+pub mod ray_tree;
+pub mod shading;
+
+use crate::accel::{Accel, Hit};
+use crate::math::{Ray, max_abs};
+use crate::scene::{Material, Scene};
+use glam::Vec3;
+use ray_tree::{BACKGROUND, Interner, PiNode, RayTree};
+use shading::{reflect, refract, ward};
+use std::f32::consts::PI;
+
+/// Rays cast, by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RayCounts {
+    pub primary: u64,
+    pub shadow: u64,
+    pub reflected: u64,
+    pub refracted: u64,
+}
+
+impl std::ops::AddAssign for RayCounts {
+    fn add_assign(&mut self, o: RayCounts) {
+        self.primary += o.primary;
+        self.shadow += o.shadow;
+        self.reflected += o.reflected;
+        self.refracted += o.refracted;
+    }
+}
+
+/// Offset of a spawned ray's origin along the normal: proportional to the
+/// magnitude of the coordinates, whose rounding error it must clear, so a
+/// scene scaled by any factor renders the same up to scale.
+#[inline]
+pub fn spawn_offset(p: Vec3, from: Vec3) -> f32 {
+    1e-4 * max_abs(p).max(max_abs(from)).max(f32::MIN_POSITIVE)
+}
+
+/// How to trace: the scene and an acceleration structure over it.
+pub struct Tracer<'a> {
+    pub scene: &'a Scene,
+    pub accel: &'a dyn Accel,
+    /// Whether any material transmits: if none, shadow rays are any-hit.
+    transparent: bool,
+}
+
+/// Shadow-ray loop limit through transparent occluders.
+const MAX_SHADOW_CROSSINGS: usize = 32;
+
+impl<'a> Tracer<'a> {
+    pub fn new(scene: &'a Scene, accel: &'a dyn Accel) -> Self {
+        Tracer { scene, accel, transparent: scene.has_transparency() }
+    }
+
+    /// Radiance along a primary ray.
+    pub fn radiance(&self, ray: &Ray, counts: &mut RayCounts) -> Vec3 {
+        counts.primary += 1;
+        let hit = self.accel.intersect(ray);
+        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None).0
+    }
+
+    /// Radiance of a primary ray whose first hit is already known (packets).
+    pub fn radiance_hit(&self, ray: &Ray, hit: Option<Hit>, counts: &mut RayCounts) -> Vec3 {
+        counts.primary += 1;
+        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None).0
+    }
+
+    /// Radiance and ray tree of a ray.
+    pub fn radiance_tree(&self, ray: &Ray, interner: &Interner, counts: &mut RayCounts) -> (Vec3, RayTree) {
+        counts.primary += 1;
+        let hit = self.accel.intersect(ray);
+        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner));
+        (c, t.expect("recording returns a tree"))
+    }
+
+    /// Radiance of a ray against one object alone (what an interpolant of
+    /// that object samples): the first hit is on `object`, everything after
+    /// it sees the whole scene.
+    pub fn radiance_on(&self, ray: &Ray, object: u32, interner: &Interner, counts: &mut RayCounts) -> (Vec3, RayTree) {
+        counts.primary += 1;
+        let hit = self.scene.objects[object as usize].prim.intersect(ray).map(|(t, part)| Hit { t, object, part });
+        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner));
+        (c, t.expect("recording returns a tree"))
+    }
+
+    fn trace<const REC: bool>(&self, ray: &Ray, depth: u32, weight: Vec3, counts: &mut RayCounts, it: Option<&Interner>) -> (Vec3, Option<RayTree>) {
+        let hit = self.accel.intersect(ray);
+        self.shade::<REC>(ray, hit, depth, weight, counts, it)
+    }
+
+    fn shade<const REC: bool>(
+        &self,
+        ray: &Ray,
+        hit: Option<Hit>,
+        depth: u32,
+        weight: Vec3,
+        counts: &mut RayCounts,
+        it: Option<&Interner>,
+    ) -> (Vec3, Option<RayTree>) {
+        let scene = self.scene;
+        let Some(hit) = hit else {
+            let tree = REC.then(|| {
+                let pi = it.expect("interner").intern(PiNode { object: BACKGROUND, lights: vec![], occluders: vec![], reflected: None, refracted: None });
+                RayTree { pi, origin: ray.o, point: ray.o + ray.d, normal: Vec3::ZERO, uv: glam::Vec2::ZERO, reflected: None, refracted: None }
+            });
+            return (scene.settings.background, tree);
+        };
+        let obj = &scene.objects[hit.object as usize];
+        let m = &scene.materials[obj.material];
+        let s = obj.prim.surface(ray, hit.t, hit.part);
+        let d = ray.d.normalize();
+        // Face the normals toward the incoming ray: flat shapes are two-sided,
+        // and a ray inside a transparent solid sees its inner side.
+        let entering = d.dot(s.n) < 0.0;
+        let ng = if entering { s.n } else { -s.n };
+        let mut n = if entering { s.shading_n } else { -s.shading_n };
+        if n.dot(ng) <= 0.0 {
+            n = ng;
+        }
+        let v = -d;
+        let off = spawn_offset(s.p, ray.o);
+        let above = s.p + ng * off;
+        let rho_d = scene.diffuse(m, s.uv);
+
+        let mut color = scene.settings.ambient * rho_d;
+        let mut lights = Vec::new();
+        let mut occluders = Vec::new();
+        for (li, light) in scene.lights.iter().enumerate() {
+            let to_light = light.position - above;
+            let dist = to_light.length();
+            if dist <= 0.0 {
+                continue;
+            }
+            let l = to_light / dist;
+            if n.dot(l) <= 0.0 || ng.dot(l) <= 0.0 || n.dot(v) <= 0.0 {
+                continue;
+            }
+            let f = ward(n, l, v, rho_d, m.specular, m.roughness);
+            if f.max_element() <= 0.0 {
+                continue;
+            }
+            counts.shadow += 1;
+            let shadow = Ray::segment(above, l, dist);
+            let t = self.transmittance::<REC>(&shadow, li as u32, &mut occluders);
+            if t.max_element() <= 0.0 {
+                continue;
+            }
+            if REC {
+                lights.push(li as u32);
+            }
+            let e = light.color * (PI * light.falloff(dist)) * t;
+            color += f * e * n.dot(l);
+        }
+
+        let mut reflected = None;
+        let mut refracted = None;
+        if depth < scene.settings.max_depth {
+            let mut kr = m.reflect;
+            if m.is_transparent() {
+                let eta = if entering { 1.0 / m.ior } else { m.ior };
+                match refract(d, n, eta) {
+                    // Total internal reflection: the transmitted part reflects.
+                    None => kr += m.transmit,
+                    Some(t_dir) => {
+                        let w = weight * m.transmit;
+                        if w.max_element() > scene.settings.min_weight {
+                            counts.refracted += 1;
+                            let r = Ray::new(s.p - ng * off, t_dir);
+                            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it);
+                            color += m.transmit * c;
+                            refracted = tree;
+                        }
+                    }
+                }
+            }
+            // No reflection ray off a surface that does not reflect.
+            let w = weight * kr;
+            if kr.max_element() > 0.0 && w.max_element() > scene.settings.min_weight {
+                counts.reflected += 1;
+                let r = Ray::new(above, reflect(d, n));
+                let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it);
+                color += kr * c;
+                reflected = tree;
+            }
+        }
+        debug_assert!(color.is_finite(), "non-finite radiance at {:?} on {}", s.p, obj.name);
+        let tree = REC.then(|| {
+            occluders.sort_unstable();
+            occluders.dedup();
+            let pi = it.expect("interner").intern(PiNode {
+                object: hit.object,
+                lights,
+                occluders,
+                reflected: reflected.as_ref().map(|t: &RayTree| t.pi),
+                refracted: refracted.as_ref().map(|t: &RayTree| t.pi),
+            });
+            RayTree { pi, origin: ray.o, point: s.p, normal: n, uv: s.uv, reflected: reflected.map(Box::new), refracted: refracted.map(Box::new) }
+        });
+        (color, tree)
+    }
+
+    /// Light transmitted along a shadow segment: 1 if clear, 0 if an opaque
+    /// object blocks it, the product of transmittances of the transparent
+    /// surfaces it enters otherwise. Records occluders when asked.
+    fn transmittance<const REC: bool>(&self, shadow: &Ray, light: u32, occluders: &mut Vec<(u32, u32)>) -> Vec3 {
+        if !self.transparent && !REC {
+            // Any-hit is enough when nothing transmits.
+            return if self.accel.occluded(shadow) { Vec3::ZERO } else { Vec3::ONE };
+        }
+        let mut t = Vec3::ONE;
+        let mut ray = *shadow;
+        for _ in 0..MAX_SHADOW_CROSSINGS {
+            let Some(h) = self.accel.intersect(&ray) else { return t };
+            if REC {
+                occluders.push((light, h.object));
+            }
+            let m: &Material = &self.scene.materials[self.scene.objects[h.object as usize].material];
+            if !m.is_transparent() {
+                return Vec3::ZERO;
+            }
+            let p = ray.at(h.t);
+            let s = self.scene.objects[h.object as usize].prim.surface(&ray, h.t, h.part);
+            if ray.d.dot(s.n) < 0.0 || !self.scene.objects[h.object as usize].prim.is_solid() {
+                t *= m.transmit;
+            }
+            let step = spawn_offset(p, ray.o);
+            let remaining = ray.tmax - h.t - step;
+            if remaining <= 0.0 {
+                return t;
+            }
+            ray = Ray::segment(p + ray.d * step, ray.d, remaining);
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests;

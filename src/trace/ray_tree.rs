@@ -1,0 +1,94 @@
+//! Ray trees (Sequin & Smyrl 1989; Brière & Poulin 1996): what contributed to
+//! a ray's radiance. The position-independent part — object hit, lights
+//! seen, occluders, child trees — is interned, so equal parts share one id
+//! and comparing two trees is an integer compare. The position-dependent
+//! part (hit point, normal, texture coordinates) is kept per ray.
+
+use glam::{Vec2, Vec3};
+use std::collections::HashMap;
+use std::sync::{Mutex, RwLock};
+
+/// Interned position-independent ray tree.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct PiId(pub u32);
+
+/// Object id of a ray that left the scene.
+pub const BACKGROUND: u32 = u32::MAX;
+
+/// Position-independent node: equal for rays that see "the same things".
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct PiNode {
+    /// Object hit, or BACKGROUND.
+    pub object: u32,
+    /// Lights that reach the hit point (fully or through transparent
+    /// occluders), sorted.
+    pub lights: Vec<u32>,
+    /// (light, occluder) for every occluder met by a shadow ray, sorted.
+    pub occluders: Vec<(u32, u32)>,
+    pub reflected: Option<PiId>,
+    pub refracted: Option<PiId>,
+}
+
+/// Position-dependent ray tree; `pi` names its position-independent part.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RayTree {
+    pub pi: PiId,
+    /// Ray origin and hit point (the arc's segment); hit = origin + far
+    /// direction for a ray to the background.
+    pub origin: Vec3,
+    pub point: Vec3,
+    pub normal: Vec3,
+    pub uv: Vec2,
+    pub reflected: Option<Box<RayTree>>,
+    pub refracted: Option<Box<RayTree>>,
+}
+
+/// Shared store of position-independent nodes. Lookups of existing nodes
+/// take a read lock only.
+#[derive(Default)]
+pub struct Interner {
+    ids: Mutex<HashMap<PiNode, PiId>>,
+    nodes: RwLock<Vec<PiNode>>,
+}
+
+impl Interner {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn intern(&self, node: PiNode) -> PiId {
+        let mut ids = self.ids.lock().expect("interner lock");
+        if let Some(&id) = ids.get(&node) {
+            return id;
+        }
+        let mut nodes = self.nodes.write().expect("interner lock");
+        let id = PiId(nodes.len() as u32);
+        nodes.push(node.clone());
+        ids.insert(node, id);
+        id
+    }
+
+    pub fn get(&self, id: PiId) -> PiNode {
+        self.nodes.read().expect("interner lock")[id.0 as usize].clone()
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.read().expect("interner lock").len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Every object a tree depends on: hits, occluders, children.
+    pub fn objects(&self, id: PiId, out: &mut Vec<u32>) {
+        let n = self.get(id);
+        if n.object != BACKGROUND {
+            out.push(n.object);
+        }
+        out.extend(n.occluders.iter().map(|o| o.1));
+        for c in [n.reflected, n.refracted].into_iter().flatten() {
+            self.objects(c, out);
+        }
+    }
+}
