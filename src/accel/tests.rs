@@ -1,1 +1,142 @@
 use super::*;
+use crate::geometry::{Cuboid, Disk, Frustum, Mesh, Polygon, Primitive, Shape, Sphere, Triangle};
+use crate::math::Ray;
+use glam::Vec3;
+use proptest::prelude::*;
+
+struct Rng(u64);
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((self.0 >> 40) as f32) / (1u64 << 24) as f32
+    }
+    fn v(&mut self, s: f32) -> Vec3 {
+        Vec3::new(self.f() - 0.5, self.f() - 0.5, self.f() - 0.5) * 2.0 * s
+    }
+}
+
+/// A few hundred mixed primitives, overlapping, with a mesh among them.
+fn random_scene(seed: u64, n: usize) -> Vec<Primitive> {
+    let mut r = Rng(seed);
+    let mut prims = Vec::new();
+    for i in 0..n {
+        let c = r.v(10.0);
+        let s = 0.2 + r.f();
+        let shape = match i % 6 {
+            0 => Shape::Sphere(Sphere { center: c, radius: s }),
+            1 => Shape::Cuboid(Cuboid { min: c - s, max: c + r.v(1.0).abs() + s }),
+            2 => Shape::Frustum(Frustum::new(c, s, c + r.v(2.0), s * r.f(), i % 4 == 0).unwrap()),
+            3 => Shape::Disk(Disk::new(c, r.v(1.0) + Vec3::X * 0.1, s).unwrap()),
+            4 => Shape::Polygon(Polygon::new(vec![c, c + Vec3::X * s, c + Vec3::new(s, s, 0.3), c + Vec3::Y * s]).unwrap()),
+            _ => Shape::Mesh(Mesh {
+                triangles: (0..8)
+                    .map(|_| {
+                        let a = c + r.v(s);
+                        Triangle { p: [a, a + r.v(s), a + r.v(s)], n: None, uv: None }
+                    })
+                    .collect(),
+            }),
+        };
+        prims.push(Primitive::new(shape, None));
+    }
+    prims
+}
+
+fn check_backend(backend: Backend, seed: u64) {
+    let prims = random_scene(seed, 300);
+    let geometry = Arc::new(Geometry { prims: prims.clone() });
+    let accel: Box<dyn Accel> = match backend {
+        Backend::Embree => Box::new(EmbreeAccel::new(geometry).unwrap()),
+        Backend::Bvh => Box::new(BvhAccel::new(geometry)),
+    };
+    let mut r = Rng(seed ^ 0xABCD);
+    let mut rays = Vec::new();
+    for _ in 0..3000 {
+        let o = r.v(15.0);
+        let d = (r.v(10.0) - o).normalize();
+        rays.push(Ray::new(o, d));
+    }
+    let mut hits = 0;
+    for ray in &rays {
+        let want = brute_force(&prims, ray);
+        let got = accel.intersect(ray);
+        match (want, got) {
+            (None, None) => {}
+            (Some(w), Some(g)) => {
+                hits += 1;
+                assert!((w.t - g.t).abs() <= 1e-4 * w.t.max(1e-3), "{backend}: t {} vs {}", g.t, w.t);
+                // Ties at equal t may pick either object; otherwise the same.
+                if (w.t - g.t).abs() > 0.0 || w.object == g.object {
+                    assert_eq!(w.object, g.object, "{backend}: object at t {}", w.t);
+                }
+            }
+            _ => panic!("{backend}: brute force {want:?}, accel {got:?} for {ray:?}"),
+        }
+        let mut seg = *ray;
+        seg.tmax = want.map_or(20.0, |h| h.t * 1.5);
+        assert_eq!(accel.occluded(&seg), want.is_some(), "{backend}: occluded");
+    }
+    assert!(hits > 300, "the test must exercise hits ({hits})");
+    // Batched queries agree with single ones.
+    let mut batch = vec![None; rays.len()];
+    accel.intersect_many(&rays, &mut batch, false);
+    for (ray, b) in rays.iter().zip(&batch) {
+        assert_eq!(*b, accel.intersect(ray));
+    }
+    let segs: Vec<Ray> = rays.iter().map(|r| Ray::segment(r.o, r.d, 8.0)).collect();
+    let mut occ = vec![false; segs.len()];
+    accel.occluded_many(&segs, &mut occ, true);
+    for (s, o) in segs.iter().zip(&occ) {
+        assert_eq!(*o, accel.occluded(s));
+    }
+}
+
+#[test]
+fn embree_matches_brute_force() {
+    check_backend(Backend::Embree, 1);
+    check_backend(Backend::Embree, 2);
+}
+
+#[test]
+fn bvh_matches_brute_force() {
+    check_backend(Backend::Bvh, 1);
+    check_backend(Backend::Bvh, 2);
+}
+
+#[test]
+fn empty_scene_misses_on_both_backends() {
+    let g = Arc::new(Geometry { prims: vec![] });
+    let r = Ray::new(Vec3::ZERO, Vec3::Z);
+    let e = EmbreeAccel::new(g.clone()).unwrap();
+    let b = BvhAccel::new(g);
+    assert!(e.intersect(&r).is_none() && b.intersect(&r).is_none());
+    assert!(!e.occluded(&r) && !b.occluded(&r));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    #[test]
+    fn backends_agree_on_any_ray(ox in -20f32..20.0, oy in -20f32..20.0, oz in -20f32..20.0,
+                                 dx in -1f32..1.0, dy in -1f32..1.0, dz in -1f32..1.0) {
+        let d = Vec3::new(dx, dy, dz);
+        prop_assume!(d.length() > 1e-3);
+        thread_local! {
+            static ACCELS: (Vec<Primitive>, EmbreeAccel, BvhAccel) = {
+                let prims = random_scene(7, 200);
+                let g = Arc::new(Geometry { prims: prims.clone() });
+                (prims, EmbreeAccel::new(g.clone()).unwrap(), BvhAccel::new(g))
+            };
+        }
+        let ray = Ray::new(Vec3::new(ox, oy, oz), d.normalize());
+        ACCELS.with(|(prims, e, b)| {
+            let want = brute_force(prims, &ray).map(|h| (h.t, h.object));
+            let ge = e.intersect(&ray).map(|h| (h.t, h.object));
+            let gb = b.intersect(&ray).map(|h| (h.t, h.object));
+            assert_eq!(want.is_some(), ge.is_some());
+            assert_eq!(want.is_some(), gb.is_some());
+            if let (Some(w), Some(x), Some(y)) = (want, ge, gb) {
+                assert!((w.0 - x.0).abs() <= 1e-4 * w.0 && (w.0 - y.0).abs() <= 1e-4 * w.0);
+            }
+        });
+    }
+}

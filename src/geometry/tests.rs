@@ -1,1 +1,287 @@
 use super::*;
+use crate::math::{Ray, Xform};
+use glam::{Affine3A, Quat, Vec3};
+
+fn ray(o: [f32; 3], d: [f32; 3]) -> Ray {
+    Ray::new(Vec3::from(o), Vec3::from(d))
+}
+
+fn prim(shape: Shape) -> Primitive {
+    Primitive::new(shape, None)
+}
+
+fn sphere(c: [f32; 3], r: f32) -> Primitive {
+    prim(Shape::Sphere(Sphere { center: Vec3::from(c), radius: r }))
+}
+
+fn cube(min: [f32; 3], max: [f32; 3]) -> Primitive {
+    prim(Shape::Cuboid(Cuboid { min: Vec3::from(min), max: Vec3::from(max) }))
+}
+
+fn close(a: f32, b: f32, rel: f32) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-30)
+}
+
+#[test]
+fn sphere_hits_misses_grazes_and_inside_out() {
+    let s = sphere([0.0, 0.0, 5.0], 1.0);
+    let (t, _) = s.intersect(&ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0])).unwrap();
+    assert!(close(t, 4.0, 1e-6));
+    assert!(s.intersect(&ray([0.0, 1.01, 0.0], [0.0, 0.0, 1.0])).is_none());
+    // Grazing: tangent at x = 1 counts as a (double) hit at t = 5.
+    let (t, _) = s.intersect(&ray([1.0, 0.0, 0.0], [0.0, 0.0, 1.0])).unwrap();
+    assert!(close(t, 5.0, 1e-4));
+    // From inside: the far side, with the normal pointing out.
+    let r = ray([0.0, 0.0, 5.0], [1.0, 0.0, 0.0]);
+    let (t, part) = s.intersect(&r).unwrap();
+    assert!(close(t, 1.0, 1e-6));
+    let surf = s.surface(&r, t, part);
+    assert!((surf.n - Vec3::X).length() < 1e-6);
+    // Behind the ray: nothing.
+    assert!(s.intersect(&ray([0.0, 0.0, 10.0], [0.0, 0.0, 1.0])).is_none());
+}
+
+#[test]
+fn sphere_keeps_relative_precision_at_huge_and_tiny_scales() {
+    for scale in [1e-4f32, 1e-2, 1.0, 1e2, 1e4] {
+        let s = sphere([0.0, 0.0, 1000.0 * scale], 0.5 * scale);
+        let (t, _) = s.intersect(&ray([0.2 * scale, 0.0, 0.0], [0.0, 0.0, 1.0])).unwrap();
+        let expect = 1000.0 * scale - (0.25f32 - 0.04).sqrt() * scale;
+        assert!(close(t, expect, 1e-5), "scale {scale}: {t} vs {expect}");
+    }
+}
+
+#[test]
+fn box_faces_normals_and_parallel_rays() {
+    let b = cube([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]);
+    let r = ray([0.0, 0.0, -5.0], [0.0, 0.0, 1.0]);
+    let (t, part) = b.intersect(&r).unwrap();
+    assert!(close(t, 4.0, 1e-6));
+    assert!((b.surface(&r, t, part).n - Vec3::NEG_Z).length() < 1e-6);
+    // Parallel to a slab, outside it: miss; inside it: hit.
+    assert!(b.intersect(&ray([0.0, 1.5, -5.0], [0.0, 0.0, 1.0])).is_none());
+    assert!(b.intersect(&ray([0.0, 0.999, -5.0], [0.0, 0.0, 1.0])).is_some());
+    // Inside out: the exit face.
+    let r = ray([0.0, 0.0, 0.0], [0.0, -1.0, 0.0]);
+    let (t, part) = b.intersect(&r).unwrap();
+    assert!(close(t, 1.0, 1e-6));
+    assert!((b.surface(&r, t, part).n - Vec3::NEG_Y).length() < 1e-6);
+    // Through an edge diagonally.
+    let (t, _) = b.intersect(&ray([-3.0, -3.0, 0.0], [1.0, 1.0, 0.0])).unwrap();
+    assert!(close(t, 2.0, 1e-6));
+}
+
+#[test]
+fn cylinder_side_caps_and_open_tube() {
+    let f = Frustum::new(Vec3::ZERO, 1.0, Vec3::new(0.0, 2.0, 0.0), 1.0, true).unwrap();
+    let c = prim(Shape::Frustum(f));
+    // Side hit.
+    let r = ray([-5.0, 1.0, 0.0], [1.0, 0.0, 0.0]);
+    let (t, part) = c.intersect(&r).unwrap();
+    assert!(close(t, 4.0, 1e-6));
+    assert!((c.surface(&r, t, part).n - Vec3::NEG_X).length() < 1e-5);
+    // Cap hit from above.
+    let r = ray([0.3, 5.0, 0.2], [0.0, -1.0, 0.0]);
+    let (t, part) = c.intersect(&r).unwrap();
+    assert!(close(t, 3.0, 1e-6));
+    assert!((c.surface(&r, t, part).n - Vec3::Y).length() < 1e-6);
+    // Open tube: the same ray passes through to the inside wall? No: it
+    // goes down the axis and leaves through the open bottom.
+    let tube = prim(Shape::Frustum(Frustum::new(Vec3::ZERO, 1.0, Vec3::new(0.0, 2.0, 0.0), 1.0, false).unwrap()));
+    assert!(tube.intersect(&ray([0.3, 5.0, 0.2], [0.0, -1.0, 0.0])).is_none());
+    assert!(!tube.is_convex() && !tube.is_solid());
+    // Inside the tube, a sideways ray hits the wall from inside.
+    let (t, _) = tube.intersect(&ray([0.0, 1.0, 0.0], [1.0, 0.0, 0.0])).unwrap();
+    assert!(close(t, 1.0, 1e-6));
+    // Just past the end: miss.
+    assert!(c.intersect(&ray([-5.0, 2.001, 0.0], [1.0, 0.0, 0.0])).is_none());
+}
+
+#[test]
+fn cone_hits_the_right_nappe_and_has_a_slanted_normal() {
+    // Radius 1 at y = 0 down to a point at y = 1.
+    let f = Frustum::new(Vec3::ZERO, 1.0, Vec3::Y, 0.0, true).unwrap();
+    let c = prim(Shape::Frustum(f));
+    let r = ray([-5.0, 0.5, 0.0], [1.0, 0.0, 0.0]);
+    let (t, part) = c.intersect(&r).unwrap();
+    assert!(close(t, 4.5, 1e-5));
+    let n = c.surface(&r, t, part).n;
+    assert!((n - Vec3::new(-1.0, 1.0, 0.0).normalize()).length() < 1e-5, "{n}");
+    // Above the apex the mirrored nappe must not count.
+    assert!(c.intersect(&ray([-5.0, 1.5, 0.0], [1.0, 0.0, 0.0])).is_none());
+}
+
+#[test]
+fn disk_and_polygons_convex_and_concave() {
+    let d = prim(Shape::Disk(Disk::new(Vec3::ZERO, Vec3::Y, 1.0).unwrap()));
+    assert!(d.intersect(&ray([0.5, 1.0, 0.5], [0.0, -1.0, 0.0])).is_some());
+    assert!(d.intersect(&ray([0.8, 1.0, 0.8], [0.0, -1.0, 0.0])).is_none());
+    // Both sides hit.
+    assert!(d.intersect(&ray([0.5, -1.0, 0.0], [0.0, 1.0, 0.0])).is_some());
+    // Parallel to the plane: no hit, no NaN.
+    assert!(d.intersect(&ray([-2.0, 0.0, 0.0], [1.0, 0.0, 0.0])).is_none());
+
+    // An L-shaped (concave) polygon in the xy plane.
+    let l = vec![
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(2.0, 1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(1.0, 2.0, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+    ];
+    let p = Polygon::new(l).unwrap();
+    assert!(!p.convex);
+    assert!((p.normal - Vec3::Z).length() < 1e-6, "counter-clockwise seen from +z");
+    let p = prim(Shape::Polygon(p));
+    assert!(!p.is_convex());
+    assert!(p.intersect(&ray([0.5, 1.5, 1.0], [0.0, 0.0, -1.0])).is_some());
+    assert!(p.intersect(&ray([1.5, 1.5, 1.0], [0.0, 0.0, -1.0])).is_none(), "the notch");
+    assert!(p.intersect(&ray([1.5, 0.5, 1.0], [0.0, 0.0, -1.0])).is_some());
+    let sq = Polygon::new(vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y]).unwrap();
+    assert!(sq.convex);
+    assert!(Polygon::new(vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0]).is_none(), "zero area");
+}
+
+#[test]
+fn triangle_with_vertex_normals_shades_smoothly() {
+    let t = Triangle {
+        p: [Vec3::ZERO, Vec3::X, Vec3::Y],
+        n: Some([Vec3::Z, Vec3::new(1.0, 0.0, 1.0).normalize(), Vec3::new(0.0, 1.0, 1.0).normalize()]),
+        uv: None,
+    };
+    let m = prim(Shape::Mesh(Mesh { triangles: vec![t] }));
+    let r = ray([0.25, 0.25, 1.0], [0.0, 0.0, -1.0]);
+    let (tt, part) = m.intersect(&r).unwrap();
+    let s = m.surface(&r, tt, part);
+    assert!((s.n - Vec3::Z).length() < 1e-6);
+    assert!(s.shading_n.x > 0.0 && s.shading_n.y > 0.0, "interpolated normal tilts: {}", s.shading_n);
+    assert!(!m.is_convex());
+}
+
+#[test]
+fn transforms_move_rotate_and_scale_exactly() {
+    // A unit sphere scaled by 2 (radius 2) and moved to z = 10.
+    let x = Xform::new(Affine3A::from_scale_rotation_translation(Vec3::splat(2.0), Quat::IDENTITY, Vec3::new(0.0, 0.0, 10.0)))
+        .unwrap();
+    let s = Primitive::new(Shape::Sphere(Sphere { center: Vec3::ZERO, radius: 1.0 }), Some(x));
+    let r = ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+    let (t, part) = s.intersect(&r).unwrap();
+    assert!(close(t, 8.0, 1e-6));
+    assert!((s.surface(&r, t, part).n - Vec3::NEG_Z).length() < 1e-6);
+    assert!(s.bounds().contains(Vec3::new(1.9, 1.9, 10.0)));
+    // A box rotated 45° about y: its corner points at -z.
+    let x = Xform::new(Affine3A::from_rotation_y(std::f32::consts::FRAC_PI_4)).unwrap();
+    let b = Primitive::new(Shape::Cuboid(Cuboid { min: -Vec3::ONE, max: Vec3::ONE }), Some(x));
+    let (t, _) = b.intersect(&ray([0.0, 0.0, -5.0], [0.0, 0.0, 1.0])).unwrap();
+    assert!(close(t, 5.0 - 2f32.sqrt(), 1e-5));
+    // Non-uniform scale: an ellipsoid's normal is not the radial direction.
+    let x = Xform::new(Affine3A::from_scale(Vec3::new(2.0, 1.0, 1.0))).unwrap();
+    let e = Primitive::new(Shape::Sphere(Sphere { center: Vec3::ZERO, radius: 1.0 }), Some(x));
+    let r = ray([1.0, 5.0, 0.0], [0.0, -1.0, 0.0]);
+    let (t, part) = e.intersect(&r).unwrap();
+    let n = e.surface(&r, t, part).n;
+    // Gradient of x²/4 + y² at (1, √0.75): (1/2, 2√0.75).
+    let expect = Vec3::new(0.5, 2.0 * 0.75f32.sqrt(), 0.0).normalize();
+    assert!((n - expect).length() < 1e-5, "{n} vs {expect}");
+    assert!(Xform::new(Affine3A::from_scale(Vec3::new(1.0, 0.0, 1.0))).is_none());
+}
+
+/// Inside-ness of a point for the CSG truth tables.
+fn inside(p: &Primitive, x: Vec3) -> bool {
+    let mut ivs = Vec::new();
+    p.intervals(&Ray::new(x - Vec3::X * 100.0, Vec3::X), &mut ivs);
+    ivs.iter().any(|iv| iv.t0 <= 100.0 && 100.0 <= iv.t1)
+}
+
+#[test]
+fn csg_truth_tables() {
+    let a = sphere([-0.5, 0.0, 0.0], 1.0);
+    let b = sphere([0.5, 0.0, 0.0], 1.0);
+    let u = prim(Shape::Csg(Csg::new(CsgOp::Union, vec![a.clone(), b.clone()])));
+    let i = prim(Shape::Csg(Csg::new(CsgOp::Intersection, vec![a.clone(), b.clone()])));
+    // Points in: A only, B only, both, neither.
+    let cases = [
+        (Vec3::new(-1.2, 0.0, 0.0), true, false),
+        (Vec3::new(1.2, 0.0, 0.0), false, true),
+        (Vec3::new(0.0, 0.0, 0.0), true, true),
+        (Vec3::new(0.0, 1.5, 0.0), false, false),
+    ];
+    for (x, in_a, in_b) in cases {
+        assert_eq!(inside(&a, x), in_a);
+        assert_eq!(inside(&b, x), in_b);
+        assert_eq!(inside(&u, x), in_a || in_b, "union at {x}");
+        assert_eq!(inside(&i, x), in_a && in_b, "intersection at {x}");
+    }
+    assert!(i.is_convex() && !u.is_convex());
+    // The lens: a ray along x enters B's surface at -0.5 and leaves A's at 0.5.
+    let r = ray([-5.0, 0.0, 0.0], [1.0, 0.0, 0.0]);
+    let (t, part) = i.intersect(&r).unwrap();
+    assert!(close(t, 4.5, 1e-6));
+    let n = i.surface(&r, t, part).n;
+    assert!((n - Vec3::NEG_X).length() < 1e-5, "entered through B's left pole: {n}");
+    let (t, _) = u.intersect(&r).unwrap();
+    assert!(close(t, 3.5, 1e-6));
+    // Disjoint intersection: nothing.
+    let far = sphere([5.0, 0.0, 0.0], 1.0);
+    let none = prim(Shape::Csg(Csg::new(CsgOp::Intersection, vec![a.clone(), far])));
+    assert!(none.intersect(&r).is_none());
+}
+
+#[test]
+fn nested_csg_reports_the_right_leaf() {
+    // (box ∩ sphere) ∪ cylinder: a rounded cube with a peg.
+    let rounded = prim(Shape::Csg(Csg::new(
+        CsgOp::Intersection,
+        vec![cube([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]), sphere([0.0, 0.0, 0.0], 1.3)],
+    )));
+    let peg = prim(Shape::Frustum(Frustum::new(Vec3::new(0.0, 0.5, 0.0), 0.2, Vec3::new(0.0, 2.0, 0.0), 0.2, true).unwrap()));
+    let u = prim(Shape::Csg(Csg::new(CsgOp::Union, vec![rounded, peg])));
+    assert_eq!(u.leaves(), 3);
+    // Down onto the peg's cap.
+    let r = ray([0.0, 5.0, 0.0], [0.0, -1.0, 0.0]);
+    let (t, part) = u.intersect(&r).unwrap();
+    assert!(close(t, 3.0, 1e-6));
+    assert!((u.surface(&r, t, part).n - Vec3::Y).length() < 1e-6);
+    // Onto a rounded corner: the sphere's normal.
+    let dir = Vec3::new(-1.0, -1.0, -1.0).normalize();
+    let r = Ray::new(-dir * 5.0, dir);
+    let (t, part) = u.intersect(&r).unwrap();
+    assert!(close(t, 5.0 - 1.3, 1e-5));
+    let n = u.surface(&r, t, part).n;
+    assert!((n + dir).length() < 1e-4, "{n}");
+    // Onto a flat face: the box's normal.
+    let r = ray([0.0, 0.0, -5.0], [0.0, 0.0, 1.0]);
+    let (t, part) = u.intersect(&r).unwrap();
+    assert!(close(t, 4.0, 1e-6));
+    assert!((u.surface(&r, t, part).n - Vec3::NEG_Z).length() < 1e-6);
+}
+
+#[test]
+fn bounds_contain_every_hit() {
+    let shapes = vec![
+        sphere([1.0, 2.0, 3.0], 0.5),
+        cube([0.0, 0.0, 0.0], [1.0, 2.0, 3.0]),
+        prim(Shape::Frustum(Frustum::new(Vec3::ZERO, 0.5, Vec3::new(1.0, 1.0, 0.0), 0.2, true).unwrap())),
+        prim(Shape::Disk(Disk::new(Vec3::ONE, Vec3::new(1.0, 2.0, 3.0), 0.7).unwrap())),
+    ];
+    let mut seed = 12111u32;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+        (seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+    };
+    for s in &shapes {
+        let b = s.bounds().padded(1e-5, 1e-5);
+        for _ in 0..2000 {
+            let o = Vec3::new(rnd(), rnd(), rnd()) * 4.0;
+            let target = s.bounds().center() + Vec3::new(rnd(), rnd(), rnd());
+            let r = Ray::new(o, (target - o).normalize());
+            if let Some((t, part)) = s.intersect(&r) {
+                let p = r.at(t);
+                assert!(b.contains(p), "{} hit {p} outside {:?}", s.kind(), b);
+                let n = s.surface(&r, t, part).n;
+                assert!(n.is_finite() && (n.length() - 1.0).abs() < 1e-4);
+            }
+        }
+    }
+}

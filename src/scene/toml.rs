@@ -339,16 +339,19 @@ fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
     let (kind, span) = t.string("kind")?.ok_or_else(|| t.missing("kind"))?;
     let tex = match kind {
         "checker" => {
-            let s = t.get("scale");
-            let scale = match s {
-                Some(v) if matches!(v.get_ref(), DeValue::Array(_)) => {
-                    let a = t.vec3_value("scale", v).ok();
-                    match a {
-                        Some(a) => Vec2::new(a.x, a.y),
-                        None => return Err(t.err(v.span(), format!("{}: `scale` must be a number or [u, v]", t.what))),
+            let scale = match t.get("scale") {
+                Some(v) => match v.get_ref() {
+                    DeValue::Array(a) if a.len() == 2 => {
+                        let (u, w) = (t.number("scale", &a[0])?, t.number("scale", &a[1])?);
+                        if u <= 0.0 || w <= 0.0 {
+                            return Err(t.err(v.span(), format!("{}: `scale` must be positive", t.what)));
+                        }
+                        Vec2::new(u, w)
                     }
-                }
-                _ => Vec2::splat(t.positive("scale", Some(8.0))?),
+                    DeValue::Array(_) => return Err(t.err(v.span(), format!("{}: `scale` must be a number or [u, v]", t.what))),
+                    _ => Vec2::splat(t.positive("scale", None)?),
+                },
+                None => Vec2::splat(8.0),
             };
             Texture::Checker { a: t.color("a", Vec3::splat(0.9))?, b: t.color("b", Vec3::splat(0.1))?, scale }
         }

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# The main job: renders the built-in default scene with both backends,
+# compares them, and writes images and a report to out/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/deps.sh
+cargo build --release --quiet
+bin=target/release/retrace
+mkdir -p out
+$bin render -o out/default.png --stats out/default.embree.json
+$bin render -o out/default.exr --backend embree --stats out/default.embree.json
+$bin render -o out/default.bvh.exr --backend bvh --stats out/default.bvh.json
+$bin render scenes/museum.toml -o out/museum.png --stats out/museum.json
+{
+  echo "# retrace report ($(date -u +%Y-%m-%dT%H:%M:%SZ), $(nproc) cores)"
+  echo
+  echo "## Default scene, Embree against the pure-Rust BVH"
+  echo '```'
+  $bin compare out/default.exr out/default.bvh.exr --epsilon 1e-3
+  echo '```'
+  for f in out/default.embree.json out/default.bvh.json out/museum.json; do
+    echo "### $f"; echo '```json'; cat "$f"; echo '```'
+  done
+} > out/report.md
+echo "wrote out/report.md"
