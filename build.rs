@@ -37,14 +37,9 @@ fn find_embree() -> (PathBuf, Option<PathBuf>) {
     let lib = env::var_os("EMBREE_LIB_DIR").map(PathBuf::from);
     let found = match &lib {
         Some(dir) => dir.join("libembree3.so").exists(),
-        None => [
-            "/usr/lib/x86_64-linux-gnu",
-            "/usr/lib/aarch64-linux-gnu",
-            "/usr/lib",
-            "/usr/local/lib",
-        ]
-        .iter()
-        .any(|d| Path::new(d).join("libembree3.so").exists()),
+        None => ["/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib", "/usr/local/lib"]
+            .iter()
+            .any(|d| Path::new(d).join("libembree3.so").exists()),
     };
     if !found {
         fail("libembree3.so not found: apt-get install libembree-dev, or set EMBREE_LIB_DIR");
@@ -102,18 +97,14 @@ fn build_embree_shim(out: &Path) {
         .derive_default(true)
         .generate()
         .unwrap_or_else(|e| fail(&format!("bindgen failed on ffi/embree_shim.h: {e}")));
-    bindings
-        .write_to_file(out.join("embree_shim.rs"))
-        .unwrap_or_else(|e| fail(&format!("cannot write bindings: {e}")));
+    bindings.write_to_file(out.join("embree_shim.rs")).unwrap_or_else(|e| fail(&format!("cannot write bindings: {e}")));
 }
 
 fn build_oiio() {
     println!("cargo:rerun-if-changed=ffi/oiio_bridge.h");
     println!("cargo:rerun-if-changed=ffi/oiio_bridge.cc");
     println!("cargo:rerun-if-changed=src/io/oiio.rs");
-    let probe = Command::new("pkg-config")
-        .args(["--cflags", "--libs", "OpenImageIO"])
-        .output();
+    let probe = Command::new("pkg-config").args(["--cflags", "--libs", "OpenImageIO"]).output();
     let flags = match probe {
         Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout).into_owned(),
         Ok(_) => fail(

@@ -262,7 +262,11 @@ reflect = 0.25
         for j in 0..6 {
             let (x, z) = ((i as f32 + 0.5) * W / 9.0, (j as f32 + 0.5) * D / 6.0);
             let n = format!("rosette{i}_{j}");
-            o.obj(&format!("{n}_disk"), "gold", &format!("type = \"disk\"\ncenter = {}\nnormal = [0, -1, 0]\nradius = 0.8", v([x, H - 0.01, z])));
+            o.obj(
+                &format!("{n}_disk"),
+                "gold",
+                &format!("type = \"disk\"\ncenter = {}\nnormal = [0, -1, 0]\nradius = 0.8", v([x, H - 0.01, z])),
+            );
             o.sphere(&format!("{n}_boss"), "gold", [x, H - 0.1, z], 0.25);
             o.cyl(&format!("{n}_drop"), "gold", [x, H - 0.35, z], [x, H - 0.1, z], 0.08);
         }
@@ -281,7 +285,12 @@ reflect = 0.25
         let m = format!("painting{i}");
         if *north {
             let z = c[2];
-            o.cuboid(&format!("canvas{i}"), &m, [c[0] - w / 2.0, c[1] - h / 2.0, z - 0.12], [c[0] + w / 2.0, c[1] + h / 2.0, z]);
+            o.cuboid(
+                &format!("canvas{i}"),
+                &m,
+                [c[0] - w / 2.0, c[1] - h / 2.0, z - 0.12],
+                [c[0] + w / 2.0, c[1] + h / 2.0, z],
+            );
             let (x0, x1, y0, y1) = (c[0] - w / 2.0, c[0] + w / 2.0, c[1] - h / 2.0, c[1] + h / 2.0);
             o.cuboid(&format!("frame{i}_top"), "gold", [x0 - f, y1, z - 0.25], [x1 + f, y1 + f, z]);
             o.cuboid(&format!("frame{i}_bottom"), "gold", [x0 - f, y0 - f, z - 0.25], [x1 + f, y0, z]);
@@ -308,7 +317,8 @@ reflect = 0.25
 
     // Columns: plinth, base torus (two short cylinders), fluted shaft (a core
     // and 24 flutes), capital (a cone and an abacus).
-    let cols: Vec<[f32; 2]> = (0..6).flat_map(|i| [[6.0 + i as f32 * 6.6, 5.0], [6.0 + i as f32 * 6.6, D - 5.0]]).collect();
+    let cols: Vec<[f32; 2]> =
+        (0..6).flat_map(|i| [[6.0 + i as f32 * 6.6, 5.0], [6.0 + i as f32 * 6.6, D - 5.0]]).collect();
     for (ci, c) in cols.iter().enumerate() {
         let (x, z) = (c[0], c[1]);
         o.cuboid(&format!("col{ci}_plinth"), "marble", [x - 0.9, 0.0, z - 0.9], [x + 0.9, 0.5, z + 0.9]);
@@ -331,7 +341,12 @@ reflect = 0.25
         o.cuboid(&format!("bench{b}_seat"), "wood", [x - 2.5, 1.3, z - 0.7], [x + 2.5, 1.5, z + 0.7]);
         o.cuboid(&format!("bench{b}_cushion"), "velvet", [x - 2.3, 1.5, z - 0.55], [x + 2.3, 1.65, z + 0.55]);
         for (s, dx) in [(0, -2.0), (1, 2.0)] {
-            o.cuboid(&format!("bench{b}_support{s}"), "dark_marble", [x + dx - 0.25, 0.0, z - 0.6], [x + dx + 0.25, 1.3, z + 0.6]);
+            o.cuboid(
+                &format!("bench{b}_support{s}"),
+                "dark_marble",
+                [x + dx - 0.25, 0.0, z - 0.6],
+                [x + dx + 0.25, 1.3, z + 0.6],
+            );
         }
     }
 
@@ -347,7 +362,13 @@ reflect = 0.25
         let (cx, cz) = (sx + 0.35 * a.cos() * (1.0 - t), sz + 0.35 * a.sin() * (1.0 - t));
         match i % 3 {
             0 => {
-                o.rotated_box(&format!("sculpt{i}"), "bronze", [cx, y + 0.12, cz], [r * 1.4, 0.24, r * 1.4], [0.0, i as f32 * 11.0, 0.0]);
+                o.rotated_box(
+                    &format!("sculpt{i}"),
+                    "bronze",
+                    [cx, y + 0.12, cz],
+                    [r * 1.4, 0.24, r * 1.4],
+                    [0.0, i as f32 * 11.0, 0.0],
+                );
                 y += 0.24;
             }
             1 => {
@@ -374,7 +395,13 @@ reflect = 0.25
             let a = i as f32 * 2.4;
             let (px, pz) = (cx + 0.12 * a.cos(), cz + 0.12 * a.sin());
             if i % 2 == 0 {
-                o.rotated_box(&format!("cairn{si}_{i}"), "marble", [px, y + 0.07, pz], [r * 1.5, 0.14, r], [0.0, i as f32 * 23.0, 0.0]);
+                o.rotated_box(
+                    &format!("cairn{si}_{i}"),
+                    "marble",
+                    [px, y + 0.07, pz],
+                    [r * 1.5, 0.14, r],
+                    [0.0, i as f32 * 23.0, 0.0],
+                );
                 y += 0.14;
             } else {
                 o.sphere(&format!("cairn{si}_{i}"), "dark_marble", [px, y + r * 0.25, pz], r * 0.25);

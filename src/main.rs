@@ -67,7 +67,9 @@ fn main() -> ExitCode {
         Command::Render { scene, output, backend, width, height, threads, stats, exposure, half } => {
             cmd_render(scene.as_deref(), &output, backend, width, height, threads, stats.as_deref(), exposure, half)
         }
-        Command::Compare { a, b, epsilon, max_error, max_fraction } => cmd_compare(&a, &b, epsilon, max_error, max_fraction),
+        Command::Compare { a, b, epsilon, max_error, max_fraction } => {
+            cmd_compare(&a, &b, epsilon, max_error, max_fraction)
+        }
     };
     match result {
         Ok(code) => code,
@@ -145,19 +147,29 @@ fn cmd_render(
             "threads": if threads == 0 { rayon::current_num_threads() } else { threads },
             "image_library": io::library(),
         });
-        std::fs::write(p, serde_json::to_string_pretty(&json)? + "\n").map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        std::fs::write(p, serde_json::to_string_pretty(&json)? + "\n")
+            .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
         println!("wrote {}", p.display());
     }
     Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fraction: Option<f64>) -> Res<ExitCode> {
-    if !(epsilon >= 0.0) {
+    if epsilon.is_nan() || epsilon < 0.0 {
         return Err("--epsilon must be a non-negative number".into());
     }
     let (ia, ib) = (io::read_image(a)?, io::read_image(b)?);
     if (ia.width, ia.height) != (ib.width, ib.height) {
-        return Err(format!("sizes differ: {} is {}×{}, {} is {}×{}", a.display(), ia.width, ia.height, b.display(), ib.width, ib.height).into());
+        return Err(format!(
+            "sizes differ: {} is {}×{}, {} is {}×{}",
+            a.display(),
+            ia.width,
+            ia.height,
+            b.display(),
+            ib.width,
+            ib.height
+        )
+        .into());
     }
     let s = error_stats(&ia.rgb(), &ib.rgb(), epsilon);
     println!("pixels      {}", s.pixels);
@@ -165,7 +177,7 @@ fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fra
     println!("mean        {:.6}", s.mean);
     println!("p99.9       {:.6}", s.p999);
     println!("psnr        {:.2} dB", s.psnr);
-    println!("over {:<7} {} ({:.4}%)", epsilon, s.over, 100.0 * s.fraction_over);
+    println!("over        {} ({:.4}% of pixels > {epsilon})", s.over, 100.0 * s.fraction_over);
     let mut ok = true;
     if let Some(m) = max_error.filter(|&m| s.max > m) {
         eprintln!("retrace: max error {:.6} exceeds {m}", s.max);

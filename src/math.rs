@@ -148,8 +148,5 @@ pub fn basis(w: Vec3) -> (Vec3, Vec3) {
     let sign = 1.0f32.copysign(w.z);
     let a = -1.0 / (sign + w.z);
     let b = w.x * w.y * a;
-    (
-        Vec3::new(1.0 + sign * w.x * w.x * a, sign * b, -sign * w.x),
-        Vec3::new(b, sign + w.y * w.y * a, -w.y),
-    )
+    (Vec3::new(1.0 + sign * w.x * w.x * a, sign * b, -sign * w.x), Vec3::new(b, sign + w.y * w.y * a, -w.y))
 }

@@ -43,7 +43,8 @@ pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame,
     camera.width = w;
     camera.height = h;
     let tracer = Tracer::new(scene, accel);
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
+    let tiles: Vec<(u32, u32)> =
+        (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
     let bar = progress_bar(opts.progress, tiles.len() as u64);
     let start = Instant::now();
     let work = || {
@@ -101,7 +102,9 @@ fn progress_bar(show: bool, len: u64) -> indicatif::ProgressBar {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {elapsed_precise} [{bar:40}] {pos}/{len} tiles ({eta} left)") {
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{spinner} {elapsed_precise} [{bar:40}] {pos}/{len} tiles ({eta} left)")
+    {
         bar.set_style(style.progress_chars("=> "));
     }
     bar

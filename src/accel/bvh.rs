@@ -11,7 +11,7 @@ use obvhs::aabb::Aabb as OAabb;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh;
 use obvhs::ray::{Ray as ORay, RayHit};
-use obvhs::{BvhBuildParams, Boundable};
+use obvhs::{Boundable, BvhBuildParams};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -44,7 +44,8 @@ impl BvhAccel {
                 leaves.push(Leaf { object: i as u32, leaf: l as u32, bounds: OAabb::new(b.min.into(), b.max.into()) });
             }
         }
-        let bvh = (!leaves.is_empty()).then(|| build_cwbvh(&leaves, BvhBuildParams::medium_build(), &mut Duration::default()));
+        let bvh = (!leaves.is_empty())
+            .then(|| build_cwbvh(&leaves, BvhBuildParams::medium_build(), &mut Duration::default()));
         // Store leaves in BVH order so traversal indexes them directly.
         if let Some(b) = &bvh {
             leaves = b.primitive_indices.iter().map(|&i| leaves[i as usize]).collect();

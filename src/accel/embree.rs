@@ -48,7 +48,8 @@ impl EmbreeAccel {
         for (i, p) in geometry.prims.iter().enumerate() {
             if let Shape::Mesh(m) = &p.shape {
                 let vertices: Vec<[f32; 3]> = m.triangles.iter().flat_map(|t| t.p.map(|v| v.to_array())).collect();
-                let indices: Vec<[u32; 3]> = (0..m.triangles.len() as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
+                let indices: Vec<[u32; 3]> =
+                    (0..m.triangles.len() as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
                 let id = builder.add_triangles(&vertices, &indices)? as usize;
                 geom_object.resize(geom_object.len().max(id + 1), None);
                 geom_object[id] = Some(i as u32);

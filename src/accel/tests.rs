@@ -27,7 +27,9 @@ fn random_scene(seed: u64, n: usize) -> Vec<Primitive> {
             1 => Shape::Cuboid(Cuboid { min: c - s, max: c + r.v(1.0).abs() + s }),
             2 => Shape::Frustum(Frustum::new(c, s, c + r.v(2.0), s * r.f(), i % 4 == 0).unwrap()),
             3 => Shape::Disk(Disk::new(c, r.v(1.0) + Vec3::X * 0.1, s).unwrap()),
-            4 => Shape::Polygon(Polygon::new(vec![c, c + Vec3::X * s, c + Vec3::new(s, s, 0.3), c + Vec3::Y * s]).unwrap()),
+            4 => Shape::Polygon(
+                Polygon::new(vec![c, c + Vec3::X * s, c + Vec3::new(s, s, 0.3), c + Vec3::Y * s]).unwrap(),
+            ),
             _ => Shape::Mesh(Mesh {
                 triangles: (0..8)
                     .map(|_| {

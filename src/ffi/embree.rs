@@ -158,7 +158,8 @@ impl SceneBuilder {
     pub fn new(device: &Device) -> Result<SceneBuilder, EmbreeError> {
         // Safety: a live device.
         let ptr = unsafe { sys::rt_scene_new(device.0.0.as_ptr()) };
-        let ptr = NonNull::new(ptr).ok_or_else(|| device.take_error().unwrap_or(EmbreeError("rtcNewScene failed".into())))?;
+        let ptr =
+            NonNull::new(ptr).ok_or_else(|| device.take_error().unwrap_or(EmbreeError("rtcNewScene failed".into())))?;
         Ok(SceneBuilder { handle: SceneHandle { ptr, _device: device.clone(), _user: Vec::new() } })
     }
 
@@ -256,9 +257,12 @@ impl CommittedScene {
         let rs: Vec<sys::rt_ray> = rays.iter().map(to_sys).collect();
         let mut hs = vec![sys::rt_hit::default(); rays.len()];
         // Safety: both buffers hold rays.len() elements.
-        unsafe { sys::rt_intersect_stream(self.handle.ptr.as_ptr(), rs.as_ptr(), hs.as_mut_ptr(), rs.len(), coherent as i32) };
+        unsafe {
+            sys::rt_intersect_stream(self.handle.ptr.as_ptr(), rs.as_ptr(), hs.as_mut_ptr(), rs.len(), coherent as i32)
+        };
         for (out, h) in hits.iter_mut().zip(&hs) {
-            *out = (h.geom != sys::RT_INVALID_ID).then_some(RawHit { t: h.t, geom: h.geom, prim: h.prim, part: h.part });
+            *out =
+                (h.geom != sys::RT_INVALID_ID).then_some(RawHit { t: h.t, geom: h.geom, prim: h.prim, part: h.part });
         }
     }
 
@@ -267,7 +271,9 @@ impl CommittedScene {
         let rs: Vec<sys::rt_ray> = rays.iter().map(to_sys).collect();
         let mut o = vec![0u8; rays.len()];
         // Safety: both buffers hold rays.len() elements.
-        unsafe { sys::rt_occluded_stream(self.handle.ptr.as_ptr(), rs.as_ptr(), o.as_mut_ptr(), rs.len(), coherent as i32) };
+        unsafe {
+            sys::rt_occluded_stream(self.handle.ptr.as_ptr(), rs.as_ptr(), o.as_mut_ptr(), rs.len(), coherent as i32)
+        };
         for (d, s) in out.iter_mut().zip(o) {
             *d = s != 0;
         }

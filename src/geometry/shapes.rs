@@ -126,7 +126,7 @@ impl Cuboid {
     pub fn surface(&self, p: Vec3, part: u32) -> Surface {
         let axis = (part / 2) as usize % 3;
         let mut n = Vec3::ZERO;
-        n[axis] = if part % 2 == 0 { -1.0 } else { 1.0 };
+        n[axis] = if part.is_multiple_of(2) { -1.0 } else { 1.0 };
         let e = (self.max - self.min).max(Vec3::splat(f32::MIN_POSITIVE));
         let q = (p - self.min) / e;
         let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
@@ -234,11 +234,7 @@ impl Frustum {
     pub fn intersect(&self, ray: &Ray) -> Option<(f32, u32)> {
         let mut xs = [(0.0, 0); 4];
         let n = self.crossings(ray, &mut xs);
-        xs[..n]
-            .iter()
-            .filter(|x| x.0 > ray.tmin && x.0 < ray.tmax)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .copied()
+        xs[..n].iter().filter(|x| x.0 > ray.tmin && x.0 < ray.tmax).min_by(|a, b| a.0.total_cmp(&b.0)).copied()
     }
     pub fn surface(&self, p: Vec3, part: u32) -> Surface {
         let f = p - self.base;

@@ -162,8 +162,12 @@ fn triangle_with_vertex_normals_shades_smoothly() {
 #[test]
 fn transforms_move_rotate_and_scale_exactly() {
     // A unit sphere scaled by 2 (radius 2) and moved to z = 10.
-    let x = Xform::new(Affine3A::from_scale_rotation_translation(Vec3::splat(2.0), Quat::IDENTITY, Vec3::new(0.0, 0.0, 10.0)))
-        .unwrap();
+    let x = Xform::new(Affine3A::from_scale_rotation_translation(
+        Vec3::splat(2.0),
+        Quat::IDENTITY,
+        Vec3::new(0.0, 0.0, 10.0),
+    ))
+    .unwrap();
     let s = Primitive::new(Shape::Sphere(Sphere { center: Vec3::ZERO, radius: 1.0 }), Some(x));
     let r = ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
     let (t, part) = s.intersect(&r).unwrap();
@@ -235,7 +239,8 @@ fn nested_csg_reports_the_right_leaf() {
         CsgOp::Intersection,
         vec![cube([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]), sphere([0.0, 0.0, 0.0], 1.3)],
     )));
-    let peg = prim(Shape::Frustum(Frustum::new(Vec3::new(0.0, 0.5, 0.0), 0.2, Vec3::new(0.0, 2.0, 0.0), 0.2, true).unwrap()));
+    let peg =
+        prim(Shape::Frustum(Frustum::new(Vec3::new(0.0, 0.5, 0.0), 0.2, Vec3::new(0.0, 2.0, 0.0), 0.2, true).unwrap()));
     let u = prim(Shape::Csg(Csg::new(CsgOp::Union, vec![rounded, peg])));
     assert_eq!(u.leaves(), 3);
     // Down onto the peg's cap.

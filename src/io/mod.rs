@@ -121,7 +121,8 @@ pub fn write_rgb(path: &Path, width: u32, height: u32, rgb: &[Vec3], opts: Write
         rgb.iter().flat_map(|p| p.to_array()).collect()
     };
     let name = path.file_name().ok_or_else(|| err(path, "not a file name"))?.to_string_lossy();
-    let tmp = path.with_file_name(format!(".{name}.partial.{}", path.extension().unwrap_or_default().to_string_lossy()));
+    let tmp =
+        path.with_file_name(format!(".{name}.partial.{}", path.extension().unwrap_or_default().to_string_lossy()));
     let result = write_raw(&tmp, format, width, height, &data, opts.half && format == Format::Exr);
     match result {
         Ok(()) => std::fs::rename(&tmp, path).map_err(|e| err(path, format!("cannot move the image into place: {e}"))),

@@ -17,7 +17,15 @@ mod bridge {
 
     unsafe extern "C++" {
         include!("retrace/ffi/oiio_bridge.h");
-        fn oiio_write(path: &str, width: u32, height: u32, channels: u32, pixels: &[f32], bits: u32, half_float: bool) -> Result<()>;
+        fn oiio_write(
+            path: &str,
+            width: u32,
+            height: u32,
+            channels: u32,
+            pixels: &[f32],
+            bits: u32,
+            half_float: bool,
+        ) -> Result<()>;
         fn oiio_read(path: &str) -> Result<ImageData>;
     }
 }
@@ -26,7 +34,15 @@ fn path_str(path: &Path) -> Result<&str, String> {
     path.to_str().ok_or_else(|| "path is not valid UTF-8".to_string())
 }
 
-pub(super) fn write(path: &Path, w: u32, h: u32, channels: u32, data: &[f32], bits: u32, half: bool) -> Result<(), String> {
+pub(super) fn write(
+    path: &Path,
+    w: u32,
+    h: u32,
+    channels: u32,
+    data: &[f32],
+    bits: u32,
+    half: bool,
+) -> Result<(), String> {
     bridge::oiio_write(path_str(path)?, w, h, channels, data, bits, half).map_err(|e| e.what().to_string())
 }
 

@@ -108,7 +108,11 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
             flush(&mut patch, &mut objects, materials.len().saturating_sub(1), patch_start);
         }
         let need_material = |t: &Tokens, materials: &Vec<Material>| {
-            if materials.is_empty() { Err(t.err_at(at, format!("`{word}` before any `f` material"))) } else { Ok(materials.len() - 1) }
+            if materials.is_empty() {
+                Err(t.err_at(at, format!("`{word}` before any `f` material")))
+            } else {
+                Ok(materials.len() - 1)
+            }
         };
         match word {
             "v" => {
@@ -133,7 +137,9 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
                     return Err(t.err_at(ri, format!("resolution must be within 1..=16384, got {w} {h}")));
                 }
                 if (look_at - eye).length() <= 0.0 || up.length() <= 0.0 || (look_at - eye).cross(up).length() <= 0.0 {
-                    return Err(t.err_at(at, "view: `from` and `at` must differ and `up` must not be parallel to the view"));
+                    return Err(
+                        t.err_at(at, "view: `from` and `at` must differ and `up` must not be parallel to the view")
+                    );
                 }
                 camera = Some(Camera { eye, look_at, up, fov, width: w as u32, height: h as u32 });
             }
@@ -179,9 +185,12 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
                 let apex = t.vec3("cone apex")?;
                 let r1 = t.num("cone apex radius")?;
                 if r0 < 0.0 || r1 < 0.0 || (r0 == 0.0 && r1 == 0.0) {
-                    return Err(t.err_at(r0i, format!("cone radii must be non-negative and not both zero, got {r0} and {r1}")));
+                    return Err(
+                        t.err_at(r0i, format!("cone radii must be non-negative and not both zero, got {r0} and {r1}"))
+                    );
                 }
-                let f = Frustum::new(base, r0, apex, r1, false).ok_or_else(|| t.err_at(at, "cone base and apex coincide"))?;
+                let f = Frustum::new(base, r0, apex, r1, false)
+                    .ok_or_else(|| t.err_at(at, "cone base and apex coincide"))?;
                 objects.push((Primitive::new(Shape::Frustum(f), None), m, at));
             }
             "p" => {
@@ -210,11 +219,19 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
                     return Err(t.err_at(at, format!("a patch needs at least 3 vertices, got {n}")));
                 }
                 for i in 1..n - 1 {
-                    let tri = Triangle { p: [vs[0].0, vs[i].0, vs[i + 1].0], n: Some([vs[0].1, vs[i].1, vs[i + 1].1]), uv: None };
+                    let tri = Triangle {
+                        p: [vs[0].0, vs[i].0, vs[i + 1].0],
+                        n: Some([vs[0].1, vs[i].1, vs[i + 1].1]),
+                        uv: None,
+                    };
                     patch.push(tri);
                 }
             }
-            other => return Err(t.err_at(at, format!("unknown NFF entity `{other}` (expected v, b, l, f, c, s, p, pp or #)"))),
+            other => {
+                return Err(
+                    t.err_at(at, format!("unknown NFF entity `{other}` (expected v, b, l, f, c, s, p, pp or #)"))
+                );
+            }
         }
     }
     flush(&mut patch, &mut objects, materials.len().saturating_sub(1), patch_start);
@@ -229,7 +246,12 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
     let n = lights.len().max(1) as f32;
     let intensity = n.sqrt() / (2.0 * n);
     for (i, (p, c)) in lights.into_iter().enumerate() {
-        scene.lights.push(Light { name: format!("l{i}"), position: p, color: c.unwrap_or(Vec3::ONE) * intensity, attenuation: [1.0, 0.0, 0.0] });
+        scene.lights.push(Light {
+            name: format!("l{i}"),
+            position: p,
+            color: c.unwrap_or(Vec3::ONE) * intensity,
+            attenuation: [1.0, 0.0, 0.0],
+        });
     }
     scene.materials = materials;
     for (i, (prim, material, _)) in objects.into_iter().enumerate() {

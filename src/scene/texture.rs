@@ -21,7 +21,11 @@ impl Texture {
                 if (q.x + q.y).rem_euclid(2.0) < 1.0 { *a } else { *b }
             }
             Texture::Stripes { a, b, scale } => {
-                if (uv.x * scale).floor().rem_euclid(2.0) < 1.0 { *a } else { *b }
+                if (uv.x * scale).floor().rem_euclid(2.0) < 1.0 {
+                    *a
+                } else {
+                    *b
+                }
             }
             Texture::Image { width, height, texels, scale } => {
                 let (w, h) = (*width as usize, *height as usize);

@@ -70,10 +70,14 @@ impl<'a, 'i> Table<'a, 'i> {
 
     fn number(&self, key: &str, v: &Spanned<DeValue>) -> R<f32> {
         let x = match v.get_ref() {
-            DeValue::Integer(i) => i64::from_str_radix(i.as_str().replace('_', "").as_str(), i.radix()).ok().map(|x| x as f64),
+            DeValue::Integer(i) => {
+                i64::from_str_radix(i.as_str().replace('_', "").as_str(), i.radix()).ok().map(|x| x as f64)
+            }
             DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
             other => {
-                return Err(self.err(v.span(), format!("{}: `{key}` must be a number, found {}", self.what, kind(other))));
+                return Err(
+                    self.err(v.span(), format!("{}: `{key}` must be a number, found {}", self.what, kind(other)))
+                );
             }
         };
         match x {
@@ -87,7 +91,11 @@ impl<'a, 'i> Table<'a, 'i> {
         match self.get(key) {
             Some(v) => {
                 let x = self.number(key, v)?;
-                if ok(x) { Ok(x) } else { Err(self.err(v.span(), format!("{}: `{key}` must be {rule}, got {x}", self.what))) }
+                if ok(x) {
+                    Ok(x)
+                } else {
+                    Err(self.err(v.span(), format!("{}: `{key}` must be {rule}, got {x}", self.what)))
+                }
             }
             None => default.ok_or_else(|| self.missing(key)),
         }
@@ -103,7 +111,8 @@ impl<'a, 'i> Table<'a, 'i> {
                 let c: Vec<f32> = a.iter().map(|x| self.number(key, x)).collect::<R<_>>()?;
                 Ok(Vec3::new(c[0], c[1], c[2]))
             }
-            other => Err(self.err(v.span(), format!("{}: `{key}` must be an array of 3 numbers, found {}", self.what, kind(other)))),
+            other => Err(self
+                .err(v.span(), format!("{}: `{key}` must be an array of 3 numbers, found {}", self.what, kind(other)))),
         }
     }
 
@@ -120,7 +129,11 @@ impl<'a, 'i> Table<'a, 'i> {
         match self.get(key) {
             Some(v) => {
                 let d = self.vec3_value(key, v)?;
-                if d.length() > 1e-12 { Ok(d) } else { Err(self.err(v.span(), format!("{}: `{key}` must not be a zero-length vector", self.what))) }
+                if d.length() > 1e-12 {
+                    Ok(d)
+                } else {
+                    Err(self.err(v.span(), format!("{}: `{key}` must not be a zero-length vector", self.what)))
+                }
             }
             None => default.ok_or_else(|| self.missing(key)),
         }
@@ -144,7 +157,9 @@ impl<'a, 'i> Table<'a, 'i> {
             None => Ok(None),
             Some(v) => match v.get_ref() {
                 DeValue::String(s) => Ok(Some((s.as_ref(), v.span()))),
-                other => Err(self.err(v.span(), format!("{}: `{key}` must be a string, found {}", self.what, kind(other)))),
+                other => {
+                    Err(self.err(v.span(), format!("{}: `{key}` must be a string, found {}", self.what, kind(other))))
+                }
             },
         }
     }
@@ -152,10 +167,13 @@ impl<'a, 'i> Table<'a, 'i> {
     fn bool_or(&self, key: &'a str, default: bool) -> R<bool> {
         match self.get(key) {
             None => Ok(default),
-            Some(v) => match v.get_ref() {
-                DeValue::Boolean(b) => Ok(*b),
-                other => Err(self.err(v.span(), format!("{}: `{key}` must be true or false, found {}", self.what, kind(other)))),
-            },
+            Some(v) => {
+                match v.get_ref() {
+                    DeValue::Boolean(b) => Ok(*b),
+                    other => Err(self
+                        .err(v.span(), format!("{}: `{key}` must be true or false, found {}", self.what, kind(other)))),
+                }
+            }
         }
     }
 
@@ -167,7 +185,9 @@ impl<'a, 'i> Table<'a, 'i> {
                     Ok(x) if (lo as i64..=hi as i64).contains(&x) => Ok(x as u32),
                     _ => Err(self.err(v.span(), format!("{}: `{key}` must be an integer in {lo}..={hi}", self.what))),
                 },
-                other => Err(self.err(v.span(), format!("{}: `{key}` must be an integer, found {}", self.what, kind(other)))),
+                other => {
+                    Err(self.err(v.span(), format!("{}: `{key}` must be an integer, found {}", self.what, kind(other))))
+                }
             },
         }
     }
@@ -177,7 +197,9 @@ impl<'a, 'i> Table<'a, 'i> {
             None => Ok(None),
             Some(v) => match v.get_ref() {
                 DeValue::Table(t) => Ok(Some(Table::new(self.ctx, t, v.span(), format!("{}.{key}", self.what)))),
-                other => Err(self.err(v.span(), format!("{}: `{key}` must be a table, found {}", self.what, kind(other)))),
+                other => {
+                    Err(self.err(v.span(), format!("{}: `{key}` must be a table, found {}", self.what, kind(other))))
+                }
             },
         }
     }
@@ -188,8 +210,12 @@ impl<'a, 'i> Table<'a, 'i> {
         t.table
             .iter()
             .map(|(k, v)| match v.get_ref() {
-                DeValue::Table(inner) => Ok((k.get_ref().as_ref(), Table::new(self.ctx, inner, v.span(), format!("{key}.{}", k.get_ref())))),
-                other => Err(self.err(v.span(), format!("{key}.{}: must be a table, found {}", k.get_ref(), kind(other)))),
+                DeValue::Table(inner) => {
+                    Ok((k.get_ref().as_ref(), Table::new(self.ctx, inner, v.span(), format!("{key}.{}", k.get_ref()))))
+                }
+                other => {
+                    Err(self.err(v.span(), format!("{key}.{}: must be a table, found {}", k.get_ref(), kind(other))))
+                }
             })
             .collect()
     }
@@ -198,7 +224,10 @@ impl<'a, 'i> Table<'a, 'i> {
     fn tables(&self, key: &'a str) -> R<Vec<Table<'a, 'i>>> {
         let Some(v) = self.get(key) else { return Ok(Vec::new()) };
         let DeValue::Array(a) = v.get_ref() else {
-            return Err(self.err(v.span(), format!("{}: `{key}` must be an array of tables, found {}", self.what, kind(v.get_ref()))));
+            return Err(self.err(
+                v.span(),
+                format!("{}: `{key}` must be an array of tables, found {}", self.what, kind(v.get_ref())),
+            ));
         };
         a.iter()
             .enumerate()
@@ -265,9 +294,9 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
     let mut default_material = None;
     for (i, t) in top.tables("objects")?.iter().enumerate() {
         let material = match t.string("material")? {
-            Some((m, span)) => *material_ids
-                .get(m)
-                .ok_or_else(|| t.err(span, format!("objects[{i}]: unknown material `{m}` (define it under [materials.{m}])")))?,
+            Some((m, span)) => *material_ids.get(m).ok_or_else(|| {
+                t.err(span, format!("objects[{i}]: unknown material `{m}` (define it under [materials.{m}])"))
+            })?,
             None => *default_material.get_or_insert_with(|| {
                 scene.materials.push(Material::matte("<default>", Vec3::splat(0.7)));
                 scene.materials.len() - 1
@@ -325,7 +354,10 @@ fn read_light(i: usize, t: &Table) -> R<Light> {
         Some(v) => {
             let a = t.vec3_value("attenuation", v)?;
             if a.min_element() < 0.0 || a.max_element() <= 0.0 {
-                return Err(t.err(v.span(), "lights: `attenuation` = [constant, linear, quadratic] must be non-negative and not all zero"));
+                return Err(t.err(
+                    v.span(),
+                    "lights: `attenuation` = [constant, linear, quadratic] must be non-negative and not all zero",
+                ));
             }
             a.to_array()
         }
@@ -348,7 +380,9 @@ fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
                         }
                         Vec2::new(u, w)
                     }
-                    DeValue::Array(_) => return Err(t.err(v.span(), format!("{}: `scale` must be a number or [u, v]", t.what))),
+                    DeValue::Array(_) => {
+                        return Err(t.err(v.span(), format!("{}: `scale` must be a number or [u, v]", t.what)));
+                    }
                     _ => Vec2::splat(t.positive("scale", None)?),
                 },
                 None => Vec2::splat(8.0),
@@ -367,7 +401,9 @@ fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
             let scale = t.positive("scale", Some(1.0))?;
             Texture::Image { width: img.width, height: img.height, texels: img.linear_rgb(), scale: Vec2::splat(scale) }
         }
-        other => return Err(t.err(span, format!("{}: unknown texture kind `{other}` (checker, stripes, image)", t.what))),
+        other => {
+            return Err(t.err(span, format!("{}: unknown texture kind `{other}` (checker, stripes, image)", t.what)));
+        }
     };
     t.finish()?;
     Ok(tex)
@@ -375,9 +411,9 @@ fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
 
 fn read_material(name: &str, t: &Table, textures: &HashMap<&str, usize>) -> R<Material> {
     let texture = match t.string("texture")? {
-        Some((tn, span)) => Some(
-            *textures.get(tn).ok_or_else(|| t.err(span, format!("{}: unknown texture `{tn}` (define it under [textures.{tn}])", t.what)))?,
-        ),
+        Some((tn, span)) => Some(*textures.get(tn).ok_or_else(|| {
+            t.err(span, format!("{}: unknown texture `{tn}` (define it under [textures.{tn}])", t.what))
+        })?),
         None => None,
     };
     let diffuse = t.color("diffuse", if texture.is_some() { Vec3::ONE } else { Vec3::splat(0.7) })?;
@@ -394,7 +430,9 @@ fn read_material(name: &str, t: &Table, textures: &HashMap<&str, usize>) -> R<Ma
     // Energy sanity: a surface may not return more light than it receives.
     let total = m.diffuse + m.specular + m.reflect + m.transmit;
     if texture.is_none() && total.max_element() > 1.0 + 1e-6 {
-        return Err(t.err(t.span.clone(), format!("{}: diffuse + specular + reflect + transmit exceeds 1 ({total})", t.what)));
+        return Err(
+            t.err(t.span.clone(), format!("{}: diffuse + specular + reflect + transmit exceeds 1 ({total})", t.what))
+        );
     }
     t.finish()?;
     Ok(m)
@@ -429,7 +467,10 @@ fn read_primitive(t: &Table, dir: &Path) -> R<Primitive> {
     let xform = read_transform(t)?;
     let bad = |m: &str| t.err(t.span.clone(), format!("{what}: {m}"));
     let shape = match ty {
-        "sphere" => Shape::Sphere(Sphere { center: t.vec3("center")?.unwrap_or(Vec3::ZERO), radius: t.positive("radius", None)? }),
+        "sphere" => Shape::Sphere(Sphere {
+            center: t.vec3("center")?.unwrap_or(Vec3::ZERO),
+            radius: t.positive("radius", None)?,
+        }),
         "box" => {
             let (min, max) = match (t.vec3("min")?, t.vec3("max")?) {
                 (Some(a), Some(b)) => (a, b),
@@ -453,7 +494,10 @@ fn read_primitive(t: &Table, dir: &Path) -> R<Primitive> {
                 (r, r)
             } else {
                 let nonneg = |x: f32| x >= 0.0;
-                (t.f32_checked("base_radius", None, "non-negative", nonneg)?, t.f32_checked("top_radius", Some(0.0), "non-negative", nonneg)?)
+                (
+                    t.f32_checked("base_radius", None, "non-negative", nonneg)?,
+                    t.f32_checked("top_radius", Some(0.0), "non-negative", nonneg)?,
+                )
             };
             if r0 == 0.0 && r1 == 0.0 {
                 return Err(bad("a cone needs a positive radius at one end at least"));
@@ -469,9 +513,13 @@ fn read_primitive(t: &Table, dir: &Path) -> R<Primitive> {
         }
         "polygon" => {
             let Some(v) = t.get("vertices") else { return Err(t.missing("vertices")) };
-            let DeValue::Array(a) = v.get_ref() else { return Err(t.err(v.span(), format!("{what}: `vertices` must be an array of [x, y, z]"))) };
+            let DeValue::Array(a) = v.get_ref() else {
+                return Err(t.err(v.span(), format!("{what}: `vertices` must be an array of [x, y, z]")));
+            };
             let vs: Vec<Vec3> = a.iter().map(|p| t.vec3_value("vertices", p)).collect::<R<_>>()?;
-            let poly = Polygon::new(vs).ok_or_else(|| t.err(v.span(), format!("{what}: a polygon needs at least 3 vertices enclosing some area")))?;
+            let poly = Polygon::new(vs).ok_or_else(|| {
+                t.err(v.span(), format!("{what}: a polygon needs at least 3 vertices enclosing some area"))
+            })?;
             let extent = poly.bounds().extent().max_element();
             if poly.vertices.iter().any(|p| (*p - poly.vertices[0]).dot(poly.normal).abs() > 1e-4 * extent) {
                 return Err(t.err(v.span(), format!("{what}: polygon vertices are not coplanar")));

@@ -91,7 +91,14 @@ impl<'a> Tracer<'a> {
         (c, t.expect("recording returns a tree"))
     }
 
-    fn trace<const REC: bool>(&self, ray: &Ray, depth: u32, weight: Vec3, counts: &mut RayCounts, it: Option<&Interner>) -> (Vec3, Option<RayTree>) {
+    fn trace<const REC: bool>(
+        &self,
+        ray: &Ray,
+        depth: u32,
+        weight: Vec3,
+        counts: &mut RayCounts,
+        it: Option<&Interner>,
+    ) -> (Vec3, Option<RayTree>) {
         let hit = self.accel.intersect(ray);
         self.shade::<REC>(ray, hit, depth, weight, counts, it)
     }
@@ -108,8 +115,22 @@ impl<'a> Tracer<'a> {
         let scene = self.scene;
         let Some(hit) = hit else {
             let tree = REC.then(|| {
-                let pi = it.expect("interner").intern(PiNode { object: BACKGROUND, lights: vec![], occluders: vec![], reflected: None, refracted: None });
-                RayTree { pi, origin: ray.o, point: ray.o + ray.d, normal: Vec3::ZERO, uv: glam::Vec2::ZERO, reflected: None, refracted: None }
+                let pi = it.expect("interner").intern(PiNode {
+                    object: BACKGROUND,
+                    lights: vec![],
+                    occluders: vec![],
+                    reflected: None,
+                    refracted: None,
+                });
+                RayTree {
+                    pi,
+                    origin: ray.o,
+                    point: ray.o + ray.d,
+                    normal: Vec3::ZERO,
+                    uv: glam::Vec2::ZERO,
+                    reflected: None,
+                    refracted: None,
+                }
             });
             return (scene.settings.background, tree);
         };
@@ -202,7 +223,15 @@ impl<'a> Tracer<'a> {
                 reflected: reflected.as_ref().map(|t: &RayTree| t.pi),
                 refracted: refracted.as_ref().map(|t: &RayTree| t.pi),
             });
-            RayTree { pi, origin: ray.o, point: s.p, normal: n, uv: s.uv, reflected: reflected.map(Box::new), refracted: refracted.map(Box::new) }
+            RayTree {
+                pi,
+                origin: ray.o,
+                point: s.p,
+                normal: n,
+                uv: s.uv,
+                reflected: reflected.map(Box::new),
+                refracted: refracted.map(Box::new),
+            }
         });
         (color, tree)
     }

@@ -55,7 +55,14 @@ mod tests {
     #[test]
     fn ward_diffuse_only_is_lambertian() {
         let n = Vec3::Z;
-        let f = ward(n, Vec3::new(0.3, 0.0, 1.0).normalize(), Vec3::new(-0.5, 0.2, 1.0).normalize(), Vec3::splat(0.5), Vec3::ZERO, 0.2);
+        let f = ward(
+            n,
+            Vec3::new(0.3, 0.0, 1.0).normalize(),
+            Vec3::new(-0.5, 0.2, 1.0).normalize(),
+            Vec3::splat(0.5),
+            Vec3::ZERO,
+            0.2,
+        );
         assert!((f - Vec3::splat(0.5 / PI)).abs().max_element() < 1e-7);
     }
 

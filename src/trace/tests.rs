@@ -1,1 +1,245 @@
 use super::*;
+use crate::accel::{self, Backend};
+use crate::geometry::Shape;
+use crate::render::{RenderOptions, render};
+use crate::scene::Scene;
+use glam::Vec3;
+use std::path::Path;
+
+fn scene(body: &str) -> Scene {
+    let text =
+        format!("[camera]\neye = [0, 5, -10]\nlook_at = [0, 0, 0]\n[settings]\nambient = 0\nmax_depth = 8\n{body}");
+    Scene::from_toml(&text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+const LIGHT: &str = "[[lights]]\nposition = [0, 20, 0]\n";
+
+#[test]
+fn a_mirror_sees_the_scene_mirrored() {
+    let s = scene(
+        "[[lights]]\nposition = [0, 0.5, -8]\n[materials.mirror]\ndiffuse = 0\nreflect = 1\n[materials.red]\ndiffuse = [0.8, 0.1, 0.1]\n\
+         [[objects]]\nname = \"mirror\"\ntype = \"box\"\nmin = [-50, -1, -50]\nmax = [50, 0, 50]\nmaterial = \"mirror\"\n\
+         [[objects]]\nname = \"ball\"\ntype = \"sphere\"\ncenter = [0, 2, 0]\nradius = 1\nmaterial = \"red\"\n",
+    );
+    let a = accel::build(&s, Backend::Bvh).unwrap();
+    let tr = Tracer::new(&s, a.as_ref());
+    let it = Interner::new();
+    let mut c = RayCounts::default();
+    // Aim at the mirror image of the ball's centre, (0, -2, 0).
+    let o = Vec3::new(0.0, 5.0, -10.0);
+    let d = (Vec3::new(0.0, -2.0, 0.0) - o).normalize();
+    let (via_mirror, tree) = tr.radiance_tree(&Ray::new(o, d), &it, &mut c);
+    let ball = s.object_id("ball").unwrap() as u32;
+    assert_eq!(it.get(tree.pi).object, s.object_id("mirror").unwrap() as u32);
+    let child = tree.reflected.as_ref().expect("a reflection");
+    assert_eq!(it.get(child.pi).object, ball, "the reflected ray sees the ball");
+    // The reflected ray is the incoming one with y flipped, from the mirror.
+    let p = tree.point;
+    let direct = tr.radiance(&Ray::new(p + Vec3::Y * 1e-3, Vec3::new(d.x, -d.y, d.z)), &mut c);
+    assert!((via_mirror - direct).abs().max_element() < 1e-3, "{via_mirror} vs {direct}");
+    assert!(via_mirror.x > 0.1, "lit red ball in the mirror: {via_mirror}");
+}
+
+#[test]
+fn refraction_through_a_slab_shifts_as_snell_says() {
+    let s = scene(
+        "[materials.glass]\ndiffuse = 0\ntransmit = 1\nior = 1.5\n\
+         [[objects]]\nname = \"slab\"\ntype = \"box\"\nmin = [-50, -2, -50]\nmax = [50, 0, 50]\nmaterial = \"glass\"\n",
+    );
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let tr = Tracer::new(&s, a.as_ref());
+    let it = Interner::new();
+    let mut c = RayCounts::default();
+    let theta = 40f32.to_radians();
+    let d = Vec3::new(theta.sin(), -theta.cos(), 0.0);
+    let (_, tree) = tr.radiance_tree(&Ray::new(Vec3::new(0.0, 1.0, 0.0) - d * 3.0, d), &it, &mut c);
+    let entry = tree.point;
+    let inside = tree.refracted.as_ref().expect("refracted into the slab");
+    let exit = inside.point;
+    let sin_t = theta.sin() / 1.5;
+    let tan_t = sin_t / (1.0 - sin_t * sin_t).sqrt();
+    assert!((exit.y + 2.0).abs() < 1e-3, "leaves through the bottom: {exit}");
+    assert!(((exit.x - entry.x) - 2.0 * tan_t).abs() < 1e-3, "shift {} vs {}", exit.x - entry.x, 2.0 * tan_t);
+    // Out of the slab the ray is parallel to the incoming one again.
+    let out = inside.refracted.as_ref().expect("refracted out");
+    let dir = (out.point - out.origin).normalize();
+    assert!((dir - d).length() < 1e-4, "{dir} vs {d}");
+    assert!(c.refracted >= 2);
+}
+
+#[test]
+fn total_internal_reflection_sends_no_refracted_ray() {
+    let s = scene(
+        "[materials.glass]\ndiffuse = 0\ntransmit = 1\nior = 1.5\n\
+         [[objects]]\nname = \"block\"\ntype = \"box\"\nmin = [-5, -5, -5]\nmax = [5, 0, 5]\nmaterial = \"glass\"\n",
+    );
+    let a = accel::build(&s, Backend::Bvh).unwrap();
+    let tr = Tracer::new(&s, a.as_ref());
+    let it = Interner::new();
+    let mut c = RayCounts::default();
+    // From inside the glass, 60° from the top face's normal: past the
+    // critical angle asin(1/1.5) = 41.8°.
+    let th = 60f32.to_radians();
+    let (_, tree) =
+        tr.radiance_tree(&Ray::new(Vec3::new(0.0, -1.0, 0.0), Vec3::new(th.sin(), th.cos(), 0.0)), &it, &mut c);
+    assert!((tree.point.y).abs() < 1e-4, "hits the top face from inside");
+    assert!(tree.refracted.is_none(), "no refraction past the critical angle");
+    assert!(tree.reflected.is_some(), "the transmitted part reflects");
+    // At 30° it refracts out.
+    let th = 30f32.to_radians();
+    let (_, tree) =
+        tr.radiance_tree(&Ray::new(Vec3::new(0.0, -1.0, 0.0), Vec3::new(th.sin(), th.cos(), 0.0)), &it, &mut c);
+    assert!(tree.refracted.is_some());
+}
+
+#[test]
+fn shadows_through_transparent_occluders_are_coloured() {
+    let body = |slab: bool| {
+        let mut b = format!(
+            "{LIGHT}[materials.white]\ndiffuse = 0.5\n[materials.filter]\ndiffuse = 0\ntransmit = [0.5, 0.25, 0.1]\nior = 1.3\n\
+             [[objects]]\nname = \"floor\"\ntype = \"box\"\nmin = [-50, -1, -50]\nmax = [50, 0, 50]\nmaterial = \"white\"\n"
+        );
+        if slab {
+            b += "[[objects]]\nname = \"filter\"\ntype = \"box\"\nmin = [-3, 4, -3]\nmax = [3, 5, 3]\nmaterial = \"filter\"\n";
+        }
+        b
+    };
+    let (lit, filtered) = (scene(&body(false)), scene(&body(true)));
+    let ray = Ray::new(Vec3::new(0.5, 1.0, 0.5), Vec3::NEG_Y);
+    let mut c = RayCounts::default();
+    let r = |s: &Scene, c: &mut RayCounts| {
+        let a = accel::build(s, Backend::Embree).unwrap();
+        Tracer::new(s, a.as_ref()).radiance(&ray, c)
+    };
+    let (l, f) = (r(&lit, &mut c), r(&filtered, &mut c));
+    assert!(l.x > 0.0);
+    let ratio = f / l;
+    assert!((ratio - Vec3::new(0.5, 0.25, 0.1)).abs().max_element() < 1e-4, "{ratio}");
+}
+
+#[test]
+fn ray_trees_share_ids_when_they_see_the_same_things() {
+    let s = Scene::default_scene();
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let tr = Tracer::new(&s, a.as_ref());
+    let it = Interner::new();
+    let mut c = RayCounts::default();
+    let eye = s.camera.eye;
+    let mut at = |p: Vec3| tr.radiance_tree(&Ray::new(eye, (p - eye).normalize()), &it, &mut c).1;
+    // Two lit floor points in front of the spheres.
+    let (f1, f2) = (at(Vec3::new(0.3, 0.0, -3.0)), at(Vec3::new(0.6, 0.0, -3.2)));
+    assert_eq!(f1.pi, f2.pi, "same object, same light");
+    assert_ne!(f1.point, f2.point);
+    // A visible floor point in the shadow of the red ball (light at
+    // (-4, 7, -5)): search behind the ball as seen from the light.
+    let red = Vec3::new(-2.1, 0.75, -0.4);
+    let light = s.lights[0].position;
+    let floor = s.object_id("floor").unwrap() as u32;
+    let shadowed = (0..40)
+        .map(|i| {
+            let aim = red + Vec3::new(0.0, 0.7, 0.0) - Vec3::Y * (i as f32 * 0.035);
+            let t = -light.y / (aim - light).y;
+            at(light + (aim - light) * t)
+        })
+        .find(|tree| it.get(tree.pi).object == floor && !it.get(tree.pi).occluders.is_empty())
+        .expect("some floor point in the red ball's shadow is visible");
+    assert_ne!(shadowed.pi, f1.pi, "an occluder changes the tree");
+    assert_eq!(it.get(shadowed.pi).occluders, vec![(0, s.object_id("red_ball").unwrap() as u32)]);
+    // Two points of the mirror ball reflecting different things.
+    let m = Vec3::new(0.0, 1.0, 0.6);
+    let up = at(m + Vec3::new(0.0, 0.9, -0.4));
+    let down = at(m + Vec3::new(0.0, -0.6, -0.75));
+    assert_eq!(it.get(up.pi).object, it.get(down.pi).object);
+    assert_ne!(up.pi, down.pi, "the reflected child differs");
+    let n = it.len();
+    #[allow(clippy::let_underscore_untyped)]
+    let _ = at(Vec3::new(0.35, 0.0, -3.05));
+    assert_eq!(it.len(), n, "a ray like an earlier one adds no node");
+}
+
+/// Scales every length of a scene by k, keeping its image.
+fn scaled(s: &Scene, k: f32) -> Scene {
+    let mut s = s.clone();
+    s.camera.eye *= k;
+    s.camera.look_at *= k;
+    for l in &mut s.lights {
+        l.position *= k;
+        l.attenuation = [l.attenuation[0], l.attenuation[1] / k, l.attenuation[2] / (k * k)];
+    }
+    for o in &mut s.objects {
+        let shape = match &o.prim.shape {
+            Shape::Sphere(sp) => {
+                Shape::Sphere(crate::geometry::Sphere { center: sp.center * k, radius: sp.radius * k })
+            }
+            Shape::Cuboid(c) => Shape::Cuboid(crate::geometry::Cuboid { min: c.min * k, max: c.max * k }),
+            _ => panic!("scale test scenes hold spheres and boxes"),
+        };
+        o.prim = crate::geometry::Primitive::new(shape, None);
+    }
+    s
+}
+
+#[test]
+fn images_do_not_depend_on_the_scene_scale() {
+    let base = Scene::default_scene();
+    let opts = RenderOptions { width: 80, height: 60, threads: 2, progress: false };
+    let a = accel::build(&base, Backend::Embree).unwrap();
+    let (reference, _) = render(&base, a.as_ref(), &opts);
+    for k in [1e-3f32, 1e4] {
+        let s = scaled(&base, k);
+        let a = accel::build(&s, Backend::Embree).unwrap();
+        let (img, _) = render(&s, a.as_ref(), &opts);
+        let st = crate::compare::error_stats(&reference.rgb, &img.rgb, 1e-3);
+        // Silhouette and shadow-edge pixels may flip; nothing else moves.
+        assert!(st.over <= 8, "scale {k}: {} pixels over 1e-3 (max {})", st.over, st.max);
+        assert!(st.mean < 1e-3, "scale {k}: mean {}", st.mean);
+    }
+}
+
+#[test]
+fn no_nan_reaches_a_pixel() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    for name in ["glass.toml", "cornell.toml", "three_spheres.toml"] {
+        let s = Scene::load(&dir.join(name)).unwrap();
+        let a = accel::build(&s, Backend::Bvh).unwrap();
+        let (img, _) = render(&s, a.as_ref(), &RenderOptions { width: 64, height: 48, threads: 1, progress: false });
+        assert!(img.rgb.iter().all(|p| p.is_finite() && p.min_element() >= 0.0), "{name}");
+    }
+    // Degenerate rays: axis-aligned, grazing, from inside objects.
+    let s = Scene::load(&dir.join("glass.toml")).unwrap();
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let tr = Tracer::new(&s, a.as_ref());
+    let mut c = RayCounts::default();
+    for (o, d) in [
+        (Vec3::new(-1.6, 1.1, 0.0), Vec3::X),
+        (Vec3::new(0.0, 0.0, -5.0), Vec3::Z),
+        (Vec3::new(0.0, 1.0, 0.0), Vec3::NEG_Y),
+        (Vec3::new(1.0, 2.2, -0.8), Vec3::new(1.0, 0.0, 1e-7).normalize()),
+    ] {
+        assert!(tr.radiance(&Ray::new(o, d), &mut c).is_finite());
+    }
+}
+
+#[test]
+fn matte_surfaces_cast_no_reflection_rays() {
+    let s = scene(&format!(
+        "{LIGHT}[materials.matte]\ndiffuse = 0.5\n[[objects]]\ntype = \"sphere\"\nradius = 2\nmaterial = \"matte\"\n"
+    ));
+    let a = accel::build(&s, Backend::Bvh).unwrap();
+    let (_, st) = render(&s, a.as_ref(), &RenderOptions { width: 40, height: 30, threads: 1, progress: false });
+    assert_eq!((st.rays.reflected, st.rays.refracted), (0, 0));
+    assert!(st.rays.shadow > 0);
+}
+
+#[test]
+fn the_image_does_not_depend_on_the_thread_count() {
+    let s = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glass.toml")).unwrap();
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let o = |threads| RenderOptions { width: 70, height: 50, threads, progress: false };
+    let (one, s1) = render(&s, a.as_ref(), &o(1));
+    let (two, s2) = render(&s, a.as_ref(), &o(2));
+    let (three, _) = render(&s, a.as_ref(), &o(3));
+    assert_eq!(one, two);
+    assert_eq!(one, three);
+    assert_eq!(s1.rays, s2.rays);
+}

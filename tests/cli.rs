@@ -1,0 +1,135 @@
+//! The `retrace` command line, end to end.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn retrace(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_retrace")).args(args).output().expect("runs")
+}
+
+fn scene(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name).display().to_string()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn stat(out: &str, key: &str) -> f64 {
+    out.lines()
+        .find(|l| l.starts_with(key))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no {key} in {out}"))
+}
+
+fn path(dir: &tempfile::TempDir, name: &str) -> String {
+    dir.path().join(name).display().to_string()
+}
+
+#[test]
+fn default_scene_renders_with_stats() {
+    let dir = tempfile::tempdir().unwrap();
+    let (img, stats) = (path(&dir, "d.png"), path(&dir, "d.json"));
+    let o = retrace(&["render", "-o", &img, "--width", "64", "--height", "48", "--stats", &stats]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("wrote"));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(json["width"], 64);
+    assert_eq!(json["height"], 48);
+    assert_eq!(json["rays"]["primary"], 64 * 48);
+    assert!(json["rays"]["shadow"].as_u64().unwrap() > 0);
+    assert!(json["rays"]["reflected"].as_u64().unwrap() > 0, "the mirror ball reflects");
+    assert_eq!(json["backend"], "embree");
+    assert!(json["seconds"].as_f64().unwrap() > 0.0);
+    assert_eq!(json["primitives"], 4);
+}
+
+/// Renders a scene with both backends and compares them.
+fn backends_agree(name: &str, w: &str, h: &str) -> (f64, f64) {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (path(&dir, "e.exr"), path(&dir, "b.exr"));
+    for (out, backend) in [(&a, "embree"), (&b, "bvh")] {
+        let o = retrace(&["render", &scene(name), "-o", out, "--backend", backend, "--width", w, "--height", h]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let o = retrace(&["compare", &a, &b, "--epsilon", "1e-3"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    (stat(&out, "max"), stat(&out, "over"))
+}
+
+#[test]
+fn embree_and_bvh_render_three_spheres_alike() {
+    let (max, over) = backends_agree("three_spheres.toml", "160", "120");
+    assert_eq!(over, 0.0, "pixels over 1e-3 (max {max})");
+}
+
+#[test]
+fn embree_and_bvh_render_the_museum_alike() {
+    let (max, over) = backends_agree("museum.toml", "120", "90");
+    // Ties between coincident faces may resolve differently: count them.
+    assert!(over <= 10.0, "{over} pixels over 1e-3 (max {max})");
+}
+
+#[test]
+fn compare_fails_over_a_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (path(&dir, "a.exr"), path(&dir, "b.exr"));
+    assert!(retrace(&["render", "-o", &a, "--width", "32", "--height", "24"]).status.success());
+    assert!(retrace(&["render", &scene("glass.toml"), "-o", &b, "--width", "32", "--height", "24"]).status.success());
+    let o = retrace(&["compare", &a, &a, "--max-error", "0"]);
+    assert!(o.status.success(), "an image equals itself: {}", text(&o));
+    let o = retrace(&["compare", &a, &b, "--max-error", "0.01"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("exceeds"));
+    let o = retrace(&["compare", &a, &b, "--max-fraction", "0.0"]);
+    assert_eq!(o.status.code(), Some(1));
+}
+
+#[test]
+fn bad_input_gives_a_located_error_and_keeps_old_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[camera]\neye = [0, 0, -5]\nlook_at = [0, 0, 0]\n\n[[objects]]\ntype = \"sphere\"\nradius = -2\n",
+    )
+    .unwrap();
+    let out = path(&dir, "keep.png");
+    std::fs::write(&out, b"earlier image").unwrap();
+    let o = retrace(&["render", &bad.display().to_string(), "-o", &out]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = text(&o);
+    assert!(msg.contains(&format!("{}:7:", bad.display())), "{msg}");
+    assert!(msg.contains("positive"), "{msg}");
+    assert!(!msg.contains("panicked"), "{msg}");
+    assert_eq!(std::fs::read(&out).unwrap(), b"earlier image");
+    // Unknown backend, bad size, unknown format, missing files.
+    assert!(!retrace(&["render", "--backend", "optix", "-o", &out]).status.success());
+    let o = retrace(&["render", "--width", "0", "-o", &out]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let o = retrace(&["render", "-o", &path(&dir, "x.gif"), "--width", "8", "--height", "8"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("unknown image format"));
+    let o = retrace(&["compare", &path(&dir, "none.exr"), &out]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("none.exr"));
+}
+
+#[test]
+fn nff_scenes_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = retrace(&["render", &scene("balls.nff"), "-o", &path(&dir, "b.png"), "--width", "48", "--height", "48"]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn the_binary_links_embree() {
+    let o = Command::new("ldd").arg(env!("CARGO_BIN_EXE_retrace")).output();
+    if let Ok(o) = o {
+        let libs = String::from_utf8_lossy(&o.stdout);
+        assert!(libs.contains("libembree3"), "{libs}");
+    }
+    let _ = PathBuf::new();
+}
