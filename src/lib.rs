@@ -27,6 +27,7 @@
 #![deny(unsafe_code)]
 
 pub mod accel;
+pub mod capi;
 pub mod compare;
 pub mod ffi;
 pub mod geometry;
@@ -34,4 +35,5 @@ pub mod io;
 pub mod math;
 pub mod render;
 pub mod scene;
+pub mod session;
 pub mod trace;

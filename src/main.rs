@@ -59,6 +59,8 @@ enum Command {
         #[arg(long)]
         max_fraction: Option<f64>,
     },
+    /// Print the compiler flags that link a C program against libretrace.a.
+    LinkFlags,
 }
 
 fn main() -> ExitCode {
@@ -70,6 +72,7 @@ fn main() -> ExitCode {
         Command::Compare { a, b, epsilon, max_error, max_fraction } => {
             cmd_compare(&a, &b, epsilon, max_error, max_fraction)
         }
+        Command::LinkFlags => cmd_link_flags(),
     };
     match result {
         Ok(code) => code,
@@ -188,4 +191,13 @@ fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fra
         ok = false;
     }
     Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// The static library sits beside this binary (target/debug or target/release).
+fn cmd_link_flags() -> Res<ExitCode> {
+    let exe = std::env::current_exe()?;
+    let dir = exe.parent().ok_or("cannot locate the retrace binary")?;
+    let include = Path::new(env!("CARGO_MANIFEST_DIR")).join("ffi");
+    println!("-I{} {} {}", include.display(), dir.join("libretrace.a").display(), retrace::capi::LINK_LIBS);
+    Ok(ExitCode::SUCCESS)
 }

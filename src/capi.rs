@@ -1,0 +1,466 @@
+//! The C API (`ffi/retrace.h`, generated from this file by cbindgen).
+//!
+//! - Handles are opaque tokens, not pointers: each names a registry entry
+//!   and is never reused, so a null, forged or freed handle is an error
+//!   (`RETRACE_INVALID_HANDLE`), never a dangling dereference.
+//! - Every function returns a `retrace_status`; `retrace_last_error` copies
+//!   the calling thread's last error message.
+//! - No panic crosses the boundary: each body runs under `catch_unwind`.
+//! - Thread safety: calls on one session are serialised by a lock; distinct
+//!   sessions render in parallel.
+#![allow(unsafe_code)]
+#![allow(non_camel_case_types)]
+
+use crate::accel::Backend;
+use crate::scene::Scene;
+use crate::session::{Session, SessionError};
+use glam::Vec3;
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::ffi::{CStr, c_char};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, LazyLock, Mutex};
+
+/// Result of every call.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum retrace_status {
+    RETRACE_OK = 0,
+    /// A required pointer argument was NULL.
+    RETRACE_NULL_POINTER = 1,
+    /// The session handle is NULL, unknown or already freed.
+    RETRACE_INVALID_HANDLE = 2,
+    /// A value is out of range or not valid UTF-8.
+    RETRACE_INVALID_ARGUMENT = 3,
+    /// The scene did not load (the message names file, line and column).
+    RETRACE_SCENE_ERROR = 4,
+    /// An image could not be written.
+    RETRACE_IO_ERROR = 5,
+    /// The ray-tracing backend failed (Embree's message).
+    RETRACE_BACKEND_ERROR = 6,
+    /// The caller's buffer is smaller than width × height × channels.
+    RETRACE_BUFFER_TOO_SMALL = 7,
+    /// No object has the given name.
+    RETRACE_UNKNOWN_OBJECT = 8,
+    /// Statistics were asked for before any frame was rendered.
+    RETRACE_NO_FRAME = 9,
+    /// An internal error (a bug): the session is still usable.
+    RETRACE_INTERNAL_ERROR = 10,
+}
+
+use retrace_status::*;
+
+/// Opaque session handle.
+pub struct retrace_session {
+    _private: [u8; 0],
+}
+
+/// Ray-tracing backends for `retrace_session_set_backend`.
+pub const RETRACE_BACKEND_EMBREE: u32 = 0;
+pub const RETRACE_BACKEND_BVH: u32 = 1;
+
+/// Statistics of the last frame.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct retrace_stats {
+    pub width: u32,
+    pub height: u32,
+    /// Wall-clock seconds of the render.
+    pub seconds: f64,
+    pub primary_rays: u64,
+    pub shadow_rays: u64,
+    pub reflected_rays: u64,
+    pub refracted_rays: u64,
+    /// Primitives as the acceleration structure counts them.
+    pub primitives: u64,
+}
+
+type Shared = Arc<Mutex<Session>>;
+
+static SESSIONS: LazyLock<Mutex<HashMap<u64, Shared>>> = LazyLock::new(|| Mutex::new(HashMap::new()));
+static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+
+thread_local! {
+    static LAST_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
+}
+
+type Failure = (retrace_status, String);
+
+fn set_error(msg: &str) {
+    LAST_ERROR.with(|e| *e.borrow_mut() = msg.to_string());
+}
+
+/// Runs a call body inside the panic boundary and records its error.
+fn guard(f: impl FnOnce() -> Result<(), Failure>) -> retrace_status {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(())) => {
+            set_error("");
+            RETRACE_OK
+        }
+        Ok(Err((code, msg))) => {
+            set_error(&msg);
+            code
+        }
+        Err(p) => {
+            let what = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned());
+            set_error(&format!("internal error: {}", what.unwrap_or_else(|| "panic".into())));
+            RETRACE_INTERNAL_ERROR
+        }
+    }
+}
+
+fn lookup(handle: *const retrace_session) -> Result<Shared, Failure> {
+    let id = handle as usize as u64;
+    let map = SESSIONS.lock().unwrap_or_else(|p| p.into_inner());
+    map.get(&id).cloned().ok_or_else(|| {
+        let why =
+            if handle.is_null() { "session handle is NULL" } else { "session handle is unknown or already freed" };
+        (RETRACE_INVALID_HANDLE, why.to_string())
+    })
+}
+
+fn with_session<T>(
+    handle: *const retrace_session,
+    f: impl FnOnce(&mut Session) -> Result<T, Failure>,
+) -> Result<T, Failure> {
+    let s = lookup(handle)?;
+    // A panic inside an earlier call poisons the lock; the session's state
+    // is still consistent (every mutation completes before a render).
+    let mut guard = s.lock().unwrap_or_else(|p| p.into_inner());
+    f(&mut guard)
+}
+
+fn session_failure(e: SessionError) -> Failure {
+    let code = match &e {
+        SessionError::Invalid(_) => RETRACE_INVALID_ARGUMENT,
+        SessionError::Accel(_) => RETRACE_BACKEND_ERROR,
+        SessionError::Io(_) => RETRACE_IO_ERROR,
+    };
+    (code, e.to_string())
+}
+
+/// Reads a NUL-terminated UTF-8 string argument.
+///
+/// # Safety
+/// `p` is NULL or points to a NUL-terminated string.
+unsafe fn c_str<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
+    if p.is_null() {
+        return Err((RETRACE_NULL_POINTER, format!("{what} is NULL")));
+    }
+    // Safety: non-null and NUL-terminated per the contract above.
+    unsafe { CStr::from_ptr(p) }.to_str().map_err(|_| (RETRACE_INVALID_ARGUMENT, format!("{what} is not valid UTF-8")))
+}
+
+/// Reads three floats.
+///
+/// # Safety
+/// `p` is NULL or points to three floats.
+unsafe fn vec3(p: *const f32, what: &str) -> Result<Vec3, Failure> {
+    if p.is_null() {
+        return Err((RETRACE_NULL_POINTER, format!("{what} is NULL")));
+    }
+    // Safety: non-null and three floats long per the contract above.
+    Ok(Vec3::from_slice(unsafe { std::slice::from_raw_parts(p, 3) }))
+}
+
+fn register(session: Session, out: *mut *mut retrace_session) -> Result<(), Failure> {
+    let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
+    SESSIONS.lock().unwrap_or_else(|p| p.into_inner()).insert(id, Arc::new(Mutex::new(session)));
+    // Safety: `out` was checked non-null by the caller.
+    unsafe { *out = id as usize as *mut retrace_session };
+    Ok(())
+}
+
+/// The library version, e.g. "0.1.0" (a static string; do not free).
+#[unsafe(no_mangle)]
+pub extern "C" fn retrace_version() -> *const c_char {
+    concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr() as *const c_char
+}
+
+/// Copies the calling thread's last error message (empty after a success)
+/// into `buf` (NUL-terminated, truncated to `len` bytes). Returns the
+/// message length in bytes without the NUL, so a call with `len` = 0 (and
+/// `buf` NULL) asks how much room it needs.
+///
+/// # Safety
+/// `buf` is NULL or writable for `len` bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_last_error(buf: *mut c_char, len: usize) -> usize {
+    LAST_ERROR.with(|e| {
+        let msg = e.borrow();
+        if !buf.is_null() && len > 0 {
+            let n = msg.len().min(len - 1);
+            // Safety: buf is writable for len > n bytes.
+            unsafe {
+                std::ptr::copy_nonoverlapping(msg.as_ptr() as *const c_char, buf, n);
+                *buf.add(n) = 0;
+            }
+        }
+        msg.len()
+    })
+}
+
+/// Creates a session from a scene file (`.toml` or `.nff`). On success
+/// `*out` receives a handle to free with `retrace_session_free`.
+///
+/// # Safety
+/// `path` is a NUL-terminated string; `out` is writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_new_from_file(
+    path: *const c_char,
+    out: *mut *mut retrace_session,
+) -> retrace_status {
+    guard(|| {
+        if out.is_null() {
+            return Err((RETRACE_NULL_POINTER, "out is NULL".into()));
+        }
+        // Safety: per this function's contract.
+        let p = unsafe { c_str(path, "path") }?;
+        let scene = Scene::load(Path::new(p)).map_err(|e| (RETRACE_SCENE_ERROR, e.to_string()))?;
+        register(Session::new(scene), out)
+    })
+}
+
+/// Creates a session from TOML scene text in memory. Relative texture and
+/// mesh paths resolve against `base_dir` (NULL: the current directory).
+///
+/// # Safety
+/// `text` and `base_dir` (if not NULL) are NUL-terminated; `out` is writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_new_from_toml(
+    text: *const c_char,
+    base_dir: *const c_char,
+    out: *mut *mut retrace_session,
+) -> retrace_status {
+    guard(|| {
+        if out.is_null() {
+            return Err((RETRACE_NULL_POINTER, "out is NULL".into()));
+        }
+        // Safety: per this function's contract.
+        let t = unsafe { c_str(text, "text") }?;
+        let dir = if base_dir.is_null() {
+            PathBuf::from(".")
+        } else {
+            PathBuf::from(unsafe { c_str(base_dir, "base_dir") }?)
+        };
+        let scene =
+            Scene::from_toml(t, &dir.join("<memory>.toml")).map_err(|e| (RETRACE_SCENE_ERROR, e.to_string()))?;
+        register(Session::new(scene), out)
+    })
+}
+
+/// Frees a session. Freeing NULL is an error, as is freeing twice.
+#[unsafe(no_mangle)]
+pub extern "C" fn retrace_session_free(session: *mut retrace_session) -> retrace_status {
+    guard(|| {
+        let id = session as usize as u64;
+        let removed = SESSIONS.lock().unwrap_or_else(|p| p.into_inner()).remove(&id);
+        removed.map(|_| ()).ok_or_else(|| (RETRACE_INVALID_HANDLE, "session handle is unknown or already freed".into()))
+    })
+}
+
+/// Sets the image size (1..=16384 each way).
+#[unsafe(no_mangle)]
+pub extern "C" fn retrace_session_set_resolution(
+    session: *mut retrace_session,
+    width: u32,
+    height: u32,
+) -> retrace_status {
+    guard(|| with_session(session, |s| s.set_resolution(width, height).map_err(session_failure)))
+}
+
+/// Sets the interpolation error bound ε, in (0, 1). Stored for the
+/// interpolating renderer; the base tracer ignores it.
+#[unsafe(no_mangle)]
+pub extern "C" fn retrace_session_set_epsilon(session: *mut retrace_session, epsilon: f32) -> retrace_status {
+    guard(|| with_session(session, |s| s.set_epsilon(epsilon).map_err(session_failure)))
+}
+
+/// Selects the backend: RETRACE_BACKEND_EMBREE or RETRACE_BACKEND_BVH.
+#[unsafe(no_mangle)]
+pub extern "C" fn retrace_session_set_backend(session: *mut retrace_session, backend: u32) -> retrace_status {
+    guard(|| {
+        let b = match backend {
+            RETRACE_BACKEND_EMBREE => Backend::Embree,
+            RETRACE_BACKEND_BVH => Backend::Bvh,
+            other => return Err((RETRACE_INVALID_ARGUMENT, format!("unknown backend {other} (0 = Embree, 1 = BVH)"))),
+        };
+        with_session(session, |s| {
+            s.set_backend(b);
+            Ok(())
+        })
+    })
+}
+
+/// Caps the memory of interpolants, in bytes (0: no cap). Stored for the
+/// interpolating renderer; the base tracer ignores it.
+#[unsafe(no_mangle)]
+pub extern "C" fn retrace_session_set_memory_limit(session: *mut retrace_session, bytes: u64) -> retrace_status {
+    guard(|| {
+        with_session(session, |s| {
+            s.set_memory_limit(bytes);
+            Ok(())
+        })
+    })
+}
+
+/// Moves the camera: `eye`, `look_at` and `up` point to three floats each;
+/// `fov` is the full vertical field of view in degrees.
+///
+/// # Safety
+/// The three pointers are NULL or point to three floats.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_set_camera(
+    session: *mut retrace_session,
+    eye: *const f32,
+    look_at: *const f32,
+    up: *const f32,
+    fov: f32,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let (e, l, u) = unsafe { (vec3(eye, "eye")?, vec3(look_at, "look_at")?, vec3(up, "up")?) };
+        with_session(session, |s| s.set_camera(e, l, u, fov).map_err(session_failure))
+    })
+}
+
+/// Renders a frame into `pixels`: linear RGB (channels = 3) or RGBA with
+/// alpha 1 (channels = 4), rows top to bottom, `len` floats available
+/// (at least width × height × channels).
+///
+/// # Safety
+/// `pixels` is NULL or writable for `len` floats.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_render(
+    session: *mut retrace_session,
+    pixels: *mut f32,
+    len: usize,
+    channels: u32,
+) -> retrace_status {
+    guard(|| {
+        if pixels.is_null() {
+            return Err((RETRACE_NULL_POINTER, "pixels is NULL".into()));
+        }
+        if channels != 3 && channels != 4 {
+            return Err((RETRACE_INVALID_ARGUMENT, format!("channels must be 3 or 4, got {channels}")));
+        }
+        with_session(session, |s| {
+            let need = s.width as usize * s.height as usize * channels as usize;
+            if len < need {
+                return Err((
+                    RETRACE_BUFFER_TOO_SMALL,
+                    format!("buffer holds {len} floats, a {}×{}×{channels} frame needs {need}", s.width, s.height),
+                ));
+            }
+            let frame = s.render().map_err(session_failure)?;
+            // Safety: pixels is writable for len ≥ need floats.
+            let out = unsafe { std::slice::from_raw_parts_mut(pixels, need) };
+            for (px, c) in out.chunks_exact_mut(channels as usize).zip(&frame.rgb) {
+                px[..3].copy_from_slice(&c.to_array());
+                if channels == 4 {
+                    px[3] = 1.0;
+                }
+            }
+            Ok(())
+        })
+    })
+}
+
+/// Renders a frame and writes it to `path` (format by extension).
+///
+/// # Safety
+/// `path` is NULL or NUL-terminated.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_render_to_file(
+    session: *mut retrace_session,
+    path: *const c_char,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let p = unsafe { c_str(path, "path") }?;
+        with_session(session, |s| s.render_to_file(Path::new(p)).map_err(session_failure))
+    })
+}
+
+/// Copies the statistics of the last frame into `*out`.
+///
+/// # Safety
+/// `out` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_stats(
+    session: *mut retrace_session,
+    out: *mut retrace_stats,
+) -> retrace_status {
+    guard(|| {
+        if out.is_null() {
+            return Err((RETRACE_NULL_POINTER, "out is NULL".into()));
+        }
+        let st = with_session(session, |s| {
+            let last = s.last_stats().ok_or((RETRACE_NO_FRAME, "no frame rendered yet".to_string()))?;
+            Ok(retrace_stats {
+                width: s.width,
+                height: s.height,
+                seconds: last.seconds,
+                primary_rays: last.rays.primary,
+                shadow_rays: last.rays.shadow,
+                reflected_rays: last.rays.reflected,
+                refracted_rays: last.rays.refracted,
+                primitives: s.scene().primitive_count() as u64,
+            })
+        })?;
+        // Safety: out is non-null and writable per the contract.
+        unsafe { *out = st };
+        Ok(())
+    })
+}
+
+/// Finds an object by name: `*id` receives its index.
+///
+/// # Safety
+/// `name` is NULL or NUL-terminated; `id` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_find_object(
+    session: *mut retrace_session,
+    name: *const c_char,
+    id: *mut u32,
+) -> retrace_status {
+    guard(|| {
+        if id.is_null() {
+            return Err((RETRACE_NULL_POINTER, "id is NULL".into()));
+        }
+        // Safety: per this function's contract.
+        let n = unsafe { c_str(name, "name") }?;
+        let found = with_session(session, |s| {
+            s.scene().object_id(n).ok_or_else(|| (RETRACE_UNKNOWN_OBJECT, format!("no object named {n:?}")))
+        })?;
+        // Safety: id is non-null and writable per the contract.
+        unsafe { *id = found as u32 };
+        Ok(())
+    })
+}
+
+/// Number of objects in the session's scene.
+///
+/// # Safety
+/// `count` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_object_count(
+    session: *mut retrace_session,
+    count: *mut u32,
+) -> retrace_status {
+    guard(|| {
+        if count.is_null() {
+            return Err((RETRACE_NULL_POINTER, "count is NULL".into()));
+        }
+        let n = with_session(session, |s| Ok(s.scene().objects.len() as u32))?;
+        // Safety: count is non-null and writable per the contract.
+        unsafe { *count = n };
+        Ok(())
+    })
+}
+
+/// The link line a C program needs after `libretrace.a`.
+pub const LINK_LIBS: &str =
+    "-lembree3 -lOpenImageIO -lOpenImageIO_Util -lstdc++ -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc";
