@@ -87,3 +87,27 @@ fn c_program_renders_and_checks_every_error_path() {
     assert!(log.contains("all C API checks passed"), "{log}");
     assert!(out.exists(), "render_to_file wrote the image");
 }
+
+#[test]
+fn readme_c_example_builds_and_runs() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let start = readme.find("```c\n").expect("a C example in README") + 5;
+    let end = start + readme[start..].find("```").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("app.c");
+    std::fs::write(&src, &readme[start..end]).unwrap();
+    let exe = dir.path().join("app");
+    let o = Command::new("cc")
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-o"])
+        .arg(&exe)
+        .arg(&src)
+        .args(link_flags())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "README example does not compile:\n{}", String::from_utf8_lossy(&o.stderr));
+    std::os::unix::fs::symlink(root().join("scenes"), dir.path().join("scenes")).unwrap();
+    let o = Command::new(&exe).current_dir(dir.path()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = retrace::io::read_image(&dir.path().join("out.png")).unwrap();
+    assert_eq!((img.width, img.height), (320, 240));
+}
