@@ -31,6 +31,7 @@ pub mod capi;
 pub mod compare;
 pub mod ffi;
 pub mod geometry;
+pub mod interp;
 pub mod io;
 pub mod math;
 pub mod render;

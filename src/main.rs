@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 use retrace::accel::{self, Backend};
 use retrace::compare::error_stats;
+use retrace::interp::{Interpolator, Params};
 use retrace::io::{self, WriteOptions};
 use retrace::render::{self, RenderOptions};
 use retrace::scene::Scene;
@@ -44,6 +45,19 @@ enum Command {
         /// EXR with 16-bit half floats.
         #[arg(long)]
         half: bool,
+        /// Interpolate radiance where the error predicate allows (radiance interpolants).
+        #[arg(long)]
+        interpolate: bool,
+        /// Error bound ε of the interpolants (relative, per channel).
+        #[arg(long, default_value_t = retrace::interp::Params::DEFAULT_EPSILON)]
+        epsilon: f32,
+        /// Write the error-coded image (blue interpolated, green silhouette, yellow ray tree or
+        /// shaft, magenta non-linear, light grey cheaper to trace, grey never).
+        #[arg(long)]
+        error_image: Option<PathBuf>,
+        /// Cap the interpolants' memory, in MB.
+        #[arg(long)]
+        memory_limit: Option<f64>,
     },
     /// Compare two images: per-pixel error statistics; non-zero exit over a bound.
     Compare {
@@ -66,8 +80,34 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render { scene, output, backend, width, height, threads, stats, exposure, half } => {
-            cmd_render(scene.as_deref(), &output, backend, width, height, threads, stats.as_deref(), exposure, half)
+        Command::Render {
+            scene,
+            output,
+            backend,
+            width,
+            height,
+            threads,
+            stats,
+            exposure,
+            half,
+            interpolate,
+            epsilon,
+            error_image,
+            memory_limit,
+        } => {
+            let interp = Interp { enabled: interpolate, epsilon, error_image, memory_limit };
+            cmd_render(
+                scene.as_deref(),
+                &output,
+                backend,
+                width,
+                height,
+                threads,
+                stats.as_deref(),
+                exposure,
+                half,
+                interp,
+            )
         }
         Command::Compare { a, b, epsilon, max_error, max_fraction } => {
             cmd_compare(&a, &b, epsilon, max_error, max_fraction)
@@ -99,6 +139,13 @@ fn ensure_parent(path: &Path) -> Res<()> {
     Ok(())
 }
 
+struct Interp {
+    enabled: bool,
+    epsilon: f32,
+    error_image: Option<PathBuf>,
+    memory_limit: Option<f64>,
+}
+
 #[allow(clippy::too_many_arguments)]
 fn cmd_render(
     scene_path: Option<&Path>,
@@ -110,6 +157,7 @@ fn cmd_render(
     stats_path: Option<&Path>,
     exposure: Option<f32>,
     half: bool,
+    interp: Interp,
 ) -> Res<ExitCode> {
     let scene = load_scene(scene_path)?;
     let (w, h) = (width.unwrap_or(scene.camera.width), height.unwrap_or(scene.camera.height));
@@ -124,8 +172,38 @@ fn cmd_render(
     let build_start = std::time::Instant::now();
     let accel = accel::build(&scene, backend)?;
     let build_seconds = build_start.elapsed().as_secs_f64();
-    let opts = RenderOptions { width: w, height: h, threads, progress: true };
-    let (frame, stats) = render::render(&scene, accel.as_ref(), &opts);
+    if !(interp.epsilon > 0.0 && interp.epsilon < 1.0) {
+        return Err(format!("--epsilon must be in (0, 1), got {}", interp.epsilon).into());
+    }
+    if interp.memory_limit.is_some_and(|m| !(m > 0.0 && m.is_finite())) {
+        return Err("--memory-limit must be a positive number of MB".into());
+    }
+    if !interp.enabled && (interp.error_image.is_some() || interp.memory_limit.is_some()) {
+        return Err("--error-image and --memory-limit need --interpolate".into());
+    }
+    let mut interp_stats = None;
+    let (frame, stats) = if interp.enabled {
+        let mut params = Params::new(interp.epsilon);
+        params.memory_limit = interp.memory_limit.map_or(0, |m| (m * 1e6) as usize);
+        let mut ip = Interpolator::new(&scene, params);
+        let (frame, stats, istats, classes) = ip.render(&scene, accel.as_ref(), w, h, threads);
+        if let Some(p) = &interp.error_image {
+            ensure_parent(p)?;
+            let coded: Vec<_> = classes.iter().map(|c| c.color()).collect();
+            io::write_rgb(p, w, h, &coded, WriteOptions::default())?;
+            println!("wrote {}", p.display());
+        }
+        println!(
+            "interpolated {:.1}% of pixels with {} interpolants (epsilon {})",
+            100.0 * istats.interpolated_fraction,
+            istats.interpolants,
+            interp.epsilon
+        );
+        interp_stats = Some(istats);
+        (frame, stats)
+    } else {
+        render::render(&scene, accel.as_ref(), &RenderOptions { width: w, height: h, threads, progress: true })
+    };
     let wopts = WriteOptions { exposure: exposure.unwrap_or(scene.settings.exposure), half };
     io::write_rgb(output, w, h, &frame.rgb, wopts)?;
     println!(
@@ -137,7 +215,7 @@ fn cmd_render(
     );
     if let Some(p) = stats_path {
         ensure_parent(p)?;
-        let json = serde_json::json!({
+        let mut json = serde_json::json!({
             "scene": scene.source.display().to_string(),
             "width": w,
             "height": h,
@@ -150,6 +228,22 @@ fn cmd_render(
             "threads": if threads == 0 { rayon::current_num_threads() } else { threads },
             "image_library": io::library(),
         });
+        if let Some(s) = &interp_stats {
+            let extra = serde_json::json!({
+                "epsilon": s.epsilon,
+                "interpolated_fraction": s.interpolated_fraction,
+                "interpolants": s.interpolants,
+                "memory_bytes": {"interpolants": s.interpolant_bytes, "linetrees": s.linetree_bytes, "samples": s.sample_bytes},
+                "pixels_by_class": s.classes,
+                "failed_cells": s.failures,
+                "cells_built": s.cells_built,
+                "evicted": s.evicted,
+                "sample_rays": s.sample_rays,
+            });
+            if let (Some(o), Some(e)) = (json.as_object_mut(), extra.as_object()) {
+                o.extend(e.clone());
+            }
+        }
         std::fs::write(p, serde_json::to_string_pretty(&json)? + "\n")
             .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
         println!("wrote {}", p.display());

@@ -28,7 +28,20 @@ fn header_is_current() {
     assert!(checked_in == fresh, "ffi/retrace.h is out of date: run RETRACE_BLESS=1 cargo test --test capi header");
 }
 
+/// `cargo test` builds the library as an rlib only: build the static
+/// library the C programs link (once per test binary).
+fn ensure_staticlib() {
+    static BUILT: std::sync::OnceLock<()> = std::sync::OnceLock::new();
+    BUILT.get_or_init(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let o =
+            Command::new(cargo).args(["build", "--lib", "--quiet"]).current_dir(root()).output().expect("cargo runs");
+        assert!(o.status.success(), "cargo build --lib failed:\n{}", String::from_utf8_lossy(&o.stderr));
+    });
+}
+
 fn link_flags() -> Vec<String> {
+    ensure_staticlib();
     let o = Command::new(env!("CARGO_BIN_EXE_retrace")).arg("link-flags").output().unwrap();
     assert!(o.status.success());
     String::from_utf8(o.stdout).unwrap().split_whitespace().map(String::from).collect()

@@ -114,3 +114,54 @@ pub fn brute_force(prims: &[Primitive], ray: &Ray) -> Option<Hit> {
 
 #[cfg(test)]
 mod tests;
+
+/// Objects by bounding box, for queries by region (shaft culling): a BVH
+/// over object bounds (obvhs), whatever backend casts the rays.
+pub struct BoxIndex {
+    bvh: Option<obvhs::bvh2::Bvh2>,
+    bounds: Vec<crate::math::Aabb>,
+}
+
+struct Bounded(obvhs::aabb::Aabb);
+impl obvhs::Boundable for Bounded {
+    fn aabb(&self) -> obvhs::aabb::Aabb {
+        self.0
+    }
+}
+
+impl BoxIndex {
+    pub fn new(scene: &Scene) -> Self {
+        let bounds: Vec<crate::math::Aabb> = scene.objects.iter().map(|o| o.prim.bounds()).collect();
+        let prims: Vec<Bounded> =
+            bounds.iter().map(|b| Bounded(obvhs::aabb::Aabb::new(b.min.into(), b.max.into()))).collect();
+        let bvh = (!prims.is_empty()).then(|| {
+            obvhs::bvh2::builder::build_bvh2(
+                &prims,
+                obvhs::BvhBuildParams::fast_build(),
+                &mut std::time::Duration::default(),
+            )
+        });
+        BoxIndex { bvh, bounds }
+    }
+
+    pub fn bounds(&self, object: u32) -> crate::math::Aabb {
+        self.bounds[object as usize]
+    }
+
+    /// Calls `f` with every object whose bounds overlap `b` until it
+    /// returns false.
+    pub fn query(&self, b: &crate::math::Aabb, mut f: impl FnMut(u32) -> bool) {
+        let Some(bvh) = &self.bvh else { return };
+        let q = obvhs::aabb::Aabb::new(b.min.into(), b.max.into());
+        bvh.aabb_traverse(q, |bvh, node| {
+            let n = &bvh.nodes[node as usize];
+            for i in n.first_index..n.first_index + n.prim_count {
+                let id = bvh.primitive_indices[i as usize];
+                if self.bounds[id as usize].overlaps(b) && !f(id) {
+                    return false;
+                }
+            }
+            true
+        });
+    }
+}

@@ -96,6 +96,12 @@ impl Csg {
         None
     }
 
+    pub fn min_curvature_radius(&self, part: u32) -> Option<f32> {
+        let leaf = part >> PART_BITS;
+        let i = self.offsets.partition_point(|&o| o <= leaf).saturating_sub(1);
+        self.children[i].min_curvature_radius(part - (self.offsets[i] << PART_BITS))
+    }
+
     pub fn surface(&self, ray: &Ray, t: f32, part: u32) -> Surface {
         let leaf = part >> PART_BITS;
         let i = self.offsets.partition_point(|&o| o <= leaf).saturating_sub(1);

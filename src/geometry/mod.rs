@@ -206,6 +206,37 @@ impl Primitive {
         }
     }
 
+    /// A lower bound on the radius of curvature of the surface part `part`
+    /// (None: the part is flat). Bounds how far a curved patch bulges
+    /// between the points where it was sampled.
+    pub fn min_curvature_radius(&self, part: u32) -> Option<f32> {
+        let r = match &self.shape {
+            Shape::Sphere(s) => Some(s.radius),
+            Shape::Frustum(f) if part == 0 => Some(f.r0.min(f.r1)),
+            Shape::Csg(c) => return c.min_curvature_radius(part).map(|r| r * self.min_scale_ratio()),
+            _ => None,
+        };
+        r.map(|r| r * self.min_scale_ratio())
+    }
+
+    /// σ_min²/σ_max of the transform (1 without one): how much it can
+    /// shrink a radius of curvature. Bounded with Frobenius norms.
+    fn min_scale_ratio(&self) -> f32 {
+        match &self.xform {
+            None => 1.0,
+            Some(x) => {
+                let m = x.to_world.matrix3;
+                let inv = x.to_local.matrix3;
+                let fro = |a: glam::Mat3A| {
+                    (a.x_axis.length_squared() + a.y_axis.length_squared() + a.z_axis.length_squared()).sqrt()
+                };
+                let smin = 1.0 / fro(inv);
+                let smax = fro(m);
+                smin * smin / smax
+            }
+        }
+    }
+
     /// Number of CSG leaves below (1 for any other shape).
     pub fn leaves(&self) -> u32 {
         match &self.shape {

@@ -117,6 +117,7 @@ impl<'a> Tracer<'a> {
             let tree = REC.then(|| {
                 let pi = it.expect("interner").intern(PiNode {
                     object: BACKGROUND,
+                    part: 0,
                     lights: vec![],
                     occluders: vec![],
                     reflected: None,
@@ -128,6 +129,9 @@ impl<'a> Tracer<'a> {
                     point: ray.o + ray.d,
                     normal: Vec3::ZERO,
                     uv: glam::Vec2::ZERO,
+                    part: 0,
+                    rho_d: Vec3::ZERO,
+                    diffuse_light: Vec3::ZERO,
                     reflected: None,
                     refracted: None,
                 }
@@ -152,6 +156,8 @@ impl<'a> Tracer<'a> {
         let rho_d = scene.diffuse(m, s.uv);
 
         let mut color = scene.settings.ambient * rho_d;
+        // D: what ρd multiplies (ambient and the diffuse lobe's E·cos/π).
+        let mut diffuse_light = scene.settings.ambient;
         let mut lights = Vec::new();
         let mut occluders = Vec::new();
         for (li, light) in scene.lights.iter().enumerate() {
@@ -164,10 +170,12 @@ impl<'a> Tracer<'a> {
             if n.dot(l) <= 0.0 || ng.dot(l) <= 0.0 || n.dot(v) <= 0.0 {
                 continue;
             }
-            let f = ward(n, l, v, rho_d, m.specular, m.roughness);
-            if f.max_element() <= 0.0 {
+            // Skip lights only for materials that reflect none (not for a
+            // black texel: D must not depend on the texture).
+            if m.diffuse.max_element() <= 0.0 && m.specular.max_element() <= 0.0 {
                 continue;
             }
+            let f = ward(n, l, v, rho_d, m.specular, m.roughness);
             counts.shadow += 1;
             let shadow = Ray::segment(above, l, dist);
             let t = self.transmittance::<REC>(&shadow, li as u32, &mut occluders);
@@ -179,6 +187,7 @@ impl<'a> Tracer<'a> {
             }
             let e = light.color * (PI * light.falloff(dist)) * t;
             color += f * e * n.dot(l);
+            diffuse_light += e * (n.dot(l) / PI);
         }
 
         let mut reflected = None;
@@ -218,6 +227,7 @@ impl<'a> Tracer<'a> {
             occluders.dedup();
             let pi = it.expect("interner").intern(PiNode {
                 object: hit.object,
+                part: hit.part,
                 lights,
                 occluders,
                 reflected: reflected.as_ref().map(|t: &RayTree| t.pi),
@@ -229,6 +239,9 @@ impl<'a> Tracer<'a> {
                 point: s.p,
                 normal: n,
                 uv: s.uv,
+                part: hit.part,
+                rho_d,
+                diffuse_light,
                 reflected: reflected.map(Box::new),
                 refracted: refracted.map(Box::new),
             }

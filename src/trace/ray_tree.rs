@@ -20,6 +20,9 @@ pub const BACKGROUND: u32 = u32::MAX;
 pub struct PiNode {
     /// Object hit, or BACKGROUND.
     pub object: u32,
+    /// The part of it (box face, CSG leaf): a crease between parts is a
+    /// discontinuity of the normal.
+    pub part: u32,
     /// Lights that reach the hit point (fully or through transparent
     /// occluders), sorted.
     pub lights: Vec<u32>,
@@ -39,6 +42,12 @@ pub struct RayTree {
     pub point: Vec3,
     pub normal: Vec3,
     pub uv: Vec2,
+    pub part: u32,
+    /// Diffuse reflectance ρd at the hit and the light it reflects
+    /// diffusely, D: radiance = ρd·D + the rest. Interpolants keep D and
+    /// the rest apart, so textures are looked up per pixel, not blurred.
+    pub rho_d: Vec3,
+    pub diffuse_light: Vec3,
     pub reflected: Option<Box<RayTree>>,
     pub refracted: Option<Box<RayTree>>,
 }

@@ -1,0 +1,195 @@
+//! Line space (paper §2.1): a ray through a box B belongs to the face pair
+//! whose principal direction (±x, ±y, ±z) it is most aligned with, and is
+//! named by its intercepts (a, b) with the front face and (c, d) with the
+//! back face, each normalised to [0, 1] over the face expanded by the box
+//! depth h on every side. Every ray through B lands in [0, 1]^4.
+
+use crate::math::{Aabb, Ray};
+use glam::Vec3;
+
+/// One of the six face pairs: principal axis and direction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct FacePair {
+    /// 0, 1, 2 for x, y, z.
+    pub axis: u8,
+    /// Principal direction is +axis (false) or −axis (true).
+    pub negative: bool,
+}
+
+impl FacePair {
+    pub const ALL: [FacePair; 6] = [
+        FacePair { axis: 0, negative: false },
+        FacePair { axis: 0, negative: true },
+        FacePair { axis: 1, negative: false },
+        FacePair { axis: 1, negative: true },
+        FacePair { axis: 2, negative: false },
+        FacePair { axis: 2, negative: true },
+    ];
+
+    /// 0..6, the index into `ALL`.
+    pub fn index(self) -> usize {
+        self.axis as usize * 2 + self.negative as usize
+    }
+
+    /// The face pair of a direction: largest |component|; ties go to the
+    /// lower axis, so a 45° ray has one well-defined pair.
+    pub fn of(d: Vec3) -> Option<FacePair> {
+        let a = d.abs();
+        let axis = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let c = d[axis];
+        (c != 0.0 && c.is_finite()).then_some(FacePair { axis: axis as u8, negative: c < 0.0 })
+    }
+}
+
+/// The line space of one box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LineSpace {
+    pub bounds: Aabb,
+}
+
+/// (a, b, c, d).
+pub type Coords = [f32; 4];
+
+impl LineSpace {
+    pub fn new(bounds: Aabb) -> Self {
+        LineSpace { bounds }
+    }
+
+    /// Front plane coordinate, back plane coordinate and the two other axes.
+    #[inline]
+    fn frame(&self, fp: FacePair) -> (usize, f32, f32, usize, usize) {
+        let k = fp.axis as usize;
+        let (lo, hi) = (self.bounds.min[k], self.bounds.max[k]);
+        let (front, back) = if fp.negative { (hi, lo) } else { (lo, hi) };
+        (k, front, back, (k + 1) % 3, (k + 2) % 3)
+    }
+
+    /// Origin and size of the expanded face on axes u and v.
+    #[inline]
+    fn face(&self, k: usize, u: usize, v: usize) -> (f32, f32, f32, f32) {
+        let h = self.bounds.max[k] - self.bounds.min[k];
+        let (u0, v0) = (self.bounds.min[u] - h, self.bounds.min[v] - h);
+        let (su, sv) =
+            (self.bounds.max[u] - self.bounds.min[u] + 2.0 * h, self.bounds.max[v] - self.bounds.min[v] + 2.0 * h);
+        (u0, v0, su.max(f32::MIN_POSITIVE), sv.max(f32::MIN_POSITIVE))
+    }
+
+    /// Face pair and coordinates of the line of a ray. Lines that miss the
+    /// box may land outside [0, 1]^4.
+    pub fn coords(&self, ray: &Ray) -> Option<(FacePair, Coords)> {
+        let fp = FacePair::of(ray.d)?;
+        let (k, front, back, u, v) = self.frame(fp);
+        let (u0, v0, su, sv) = self.face(k, u, v);
+        // Intercepts with the two planes; |d_k| is the largest component, so
+        // the slopes d_u/d_k, d_v/d_k are at most 1 and never blow up.
+        let tf = (front - ray.o[k]) / ray.d[k];
+        let tb = (back - ray.o[k]) / ray.d[k];
+        let (pu_f, pv_f) = (ray.o[u] + tf * ray.d[u], ray.o[v] + tf * ray.d[v]);
+        let (pu_b, pv_b) = (ray.o[u] + tb * ray.d[u], ray.o[v] + tb * ray.d[v]);
+        Some((fp, [(pu_f - u0) / su, (pv_f - v0) / sv, (pu_b - u0) / su, (pv_b - v0) / sv]))
+    }
+
+    /// The two points of a line on the front and back planes.
+    pub fn endpoints(&self, fp: FacePair, q: Coords) -> (Vec3, Vec3) {
+        let (k, front, back, u, v) = self.frame(fp);
+        let (u0, v0, su, sv) = self.face(k, u, v);
+        let mut f = Vec3::ZERO;
+        let mut b = Vec3::ZERO;
+        f[k] = front;
+        b[k] = back;
+        f[u] = u0 + q[0] * su;
+        f[v] = v0 + q[1] * sv;
+        b[u] = u0 + q[2] * su;
+        b[v] = v0 + q[3] * sv;
+        (f, b)
+    }
+
+    /// The ray of a line, from its front point toward its back point
+    /// (t = 1 at the back plane).
+    pub fn ray(&self, fp: FacePair, q: Coords) -> Ray {
+        let (f, b) = self.endpoints(fp, q);
+        Ray::new(f, b - f)
+    }
+
+    /// Whether a point lies inside the box (then the line of an eye ray from
+    /// it may meet the object behind the eye: such rays are traced).
+    pub fn contains(&self, p: Vec3) -> bool {
+        self.bounds.contains(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rng(seed: &mut u64) -> f32 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 40) as f32) / (1u64 << 24) as f32
+    }
+
+    #[test]
+    fn coordinates_round_trip() {
+        let ls = LineSpace::new(Aabb::new(Vec3::new(-1.0, 0.0, 2.0), Vec3::new(3.0, 0.5, 4.0)));
+        let mut s = 3;
+        for _ in 0..10_000 {
+            let fp = FacePair::ALL[(rng(&mut s) * 6.0) as usize % 6];
+            let q = [rng(&mut s), rng(&mut s), rng(&mut s), rng(&mut s)];
+            let r = ls.ray(fp, q);
+            // The line's own direction may belong to another pair when the
+            // slope exceeds 1; round trips hold within the pair.
+            if FacePair::of(r.d) != Some(fp) {
+                continue;
+            }
+            let (fp2, q2) = ls.coords(&r).unwrap();
+            assert_eq!(fp, fp2);
+            for i in 0..4 {
+                assert!((q[i] - q2[i]).abs() < 1e-5, "{q:?} vs {q2:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_ray_through_the_box_lands_in_the_unit_cube_of_one_pair() {
+        let b = Aabb::new(Vec3::new(0.0, 0.0, 0.0), Vec3::new(2.0, 1.0, 0.25));
+        let ls = LineSpace::new(b);
+        let mut s = 11;
+        let mut n = 0;
+        for _ in 0..20_000 {
+            let p = b.min + (b.max - b.min) * Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s));
+            let d = Vec3::new(rng(&mut s) - 0.5, rng(&mut s) - 0.5, rng(&mut s) - 0.5);
+            if d.length() < 1e-3 {
+                continue;
+            }
+            let r = Ray::new(p - d * 10.0, d);
+            let (fp, q) = ls.coords(&r).unwrap();
+            assert_eq!(Some(fp), FacePair::of(d));
+            assert!(q.iter().all(|x| (-1e-5..=1.0 + 1e-5).contains(x)), "{q:?}");
+            n += 1;
+        }
+        assert!(n > 19_000);
+    }
+
+    #[test]
+    fn boundaries_and_axis_rays_are_exact_and_finite() {
+        let ls = LineSpace::new(Aabb::new(Vec3::ZERO, Vec3::ONE));
+        // Exactly 45° between x and z: the lower axis (x) wins, coords finite.
+        let (fp, q) = ls.coords(&Ray::new(Vec3::new(-1.0, 0.5, -1.0), Vec3::new(1.0, 0.0, 1.0))).unwrap();
+        assert_eq!(fp, FacePair { axis: 0, negative: false });
+        assert!(q.iter().all(|x| x.is_finite()));
+        // Along an axis: zero slopes, front and back points straight across.
+        let (fp, q) = ls.coords(&Ray::new(Vec3::new(0.25, 0.75, 5.0), Vec3::NEG_Z)).unwrap();
+        assert_eq!(fp, FacePair { axis: 2, negative: true });
+        assert!((q[0] - q[2]).abs() < 1e-7 && (q[1] - q[3]).abs() < 1e-7);
+        assert!((q[0] - (0.25 + 1.0) / 3.0).abs() < 1e-6);
+        // Nearly parallel to a face: still bounded.
+        let (_, q) = ls.coords(&Ray::new(Vec3::new(-3.0, 0.5, 0.5), Vec3::new(1.0, 1e-7, -1e-7))).unwrap();
+        assert!(q.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)));
+        assert!(FacePair::of(Vec3::ZERO).is_none());
+    }
+}

@@ -1,0 +1,235 @@
+//! Linetrees (paper §2.2): 4D trees over [0, 1]^4 whose cells split all four
+//! axes at once (16 children). Leaves hold an interpolant — the radiance of
+//! the cell's 16 vertex rays, interpolated quadrilinearly — or a failure
+//! verdict, or nothing yet (built lazily). Cell corners sit on a fixed
+//! integer grid, so neighbouring cells share vertex samples by key.
+
+use super::Reason;
+use glam::Vec3;
+
+/// Grid resolution per axis: cells of depth d have side GRID >> d.
+pub const GRID_BITS: u8 = 12;
+pub const GRID: u32 = 1 << GRID_BITS;
+
+/// Vertex or cell corner on the grid.
+pub type Key = [u16; 4];
+
+/// The 4D cell of a node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Cell {
+    pub lo: Key,
+    pub depth: u8,
+}
+
+impl Cell {
+    pub const ROOT: Cell = Cell { lo: [0; 4], depth: 0 };
+
+    pub fn size(&self) -> u32 {
+        GRID >> self.depth
+    }
+
+    /// The grid point at offsets (0..=4 quarters of the side) from lo.
+    pub fn point(&self, quarters: [u32; 4]) -> Key {
+        let s = self.size();
+        std::array::from_fn(|i| (self.lo[i] as u32 + s * quarters[i] / 4) as u16)
+    }
+
+    /// Corner `c` (bit i set: the high end on axis i).
+    pub fn corner(&self, c: usize) -> Key {
+        self.point(std::array::from_fn(|i| if c >> i & 1 == 1 { 4 } else { 0 }))
+    }
+
+    pub fn child(&self, c: usize) -> Cell {
+        let h = self.size() / 2;
+        Cell {
+            lo: std::array::from_fn(|i| (self.lo[i] as u32 + if c >> i & 1 == 1 { h } else { 0 }) as u16),
+            depth: self.depth + 1,
+        }
+    }
+
+    /// Which child holds q (grid units, fractional).
+    pub fn child_of(&self, q: [f32; 4]) -> usize {
+        let mid = |i: usize| self.lo[i] as f32 + (self.size() / 2) as f32;
+        (0..4).map(|i| ((q[i] >= mid(i)) as usize) << i).sum()
+    }
+
+    /// Local coordinates of q in the cell, each in [0, 1].
+    pub fn local(&self, q: [f32; 4]) -> [f32; 4] {
+        let s = self.size() as f32;
+        std::array::from_fn(|i| ((q[i] - self.lo[i] as f32) / s).clamp(0.0, 1.0))
+    }
+
+    /// Bounds in line-space coordinates ([0, 1]^4).
+    pub fn bounds(&self) -> ([f32; 4], [f32; 4]) {
+        let g = GRID as f32;
+        let s = self.size() as f32;
+        (std::array::from_fn(|i| self.lo[i] as f32 / g), std::array::from_fn(|i| (self.lo[i] as f32 + s) / g))
+    }
+}
+
+/// Line-space coordinates of a grid key.
+pub fn key_coords(k: Key) -> [f32; 4] {
+    std::array::from_fn(|i| k[i] as f32 / GRID as f32)
+}
+
+/// An accepted interpolant: the radiance of the 16 corner rays, split into
+/// the light the diffuse reflectance multiplies and the rest, so that
+/// radiance = ρd(pixel)·D + R with D and R interpolated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Interpolant {
+    pub diffuse: [Vec3; 16],
+    pub rest: [Vec3; 16],
+    /// Frame counter of the last use (LRU eviction).
+    pub last_used: u64,
+}
+
+impl Interpolant {
+    /// Radiance at local coordinates t ∈ [0, 1]^4 for the pixel's own ρd.
+    pub fn eval(&self, t: [f32; 4], rho_d: Vec3) -> Vec3 {
+        rho_d * quadrilinear(&self.diffuse, t) + quadrilinear(&self.rest, t)
+    }
+}
+
+/// Σ_c Π_i (t_i or 1 − t_i) · v_c over the 16 corners.
+pub fn quadrilinear(v: &[Vec3; 16], t: [f32; 4]) -> Vec3 {
+    let mut acc = Vec3::ZERO;
+    for (c, vc) in v.iter().enumerate() {
+        let w: f32 = (0..4).map(|i| if c >> i & 1 == 1 { t[i] } else { 1.0 - t[i] }).product();
+        acc += *vc * w;
+    }
+    acc
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum State {
+    /// Not built yet.
+    Empty,
+    Leaf(Box<Interpolant>),
+    /// The predicate failed at the depth limit: rays here are traced.
+    Failed(Reason),
+    /// Index of the first of 16 consecutive children.
+    Split(u32),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    pub cell: Cell,
+    pub state: State,
+}
+
+/// One linetree: a face pair of one object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Linetree {
+    pub nodes: Vec<Node>,
+}
+
+impl Default for Linetree {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Linetree {
+    pub fn new() -> Self {
+        Linetree { nodes: vec![Node { cell: Cell::ROOT, state: State::Empty }] }
+    }
+
+    /// The leaf (Empty, Leaf or Failed node) holding grid point q.
+    pub fn find(&self, q: [f32; 4]) -> u32 {
+        let mut i = 0u32;
+        loop {
+            let n = &self.nodes[i as usize];
+            match n.state {
+                State::Split(first) => i = first + n.cell.child_of(q) as u32,
+                _ => return i,
+            }
+        }
+    }
+
+    pub fn split(&mut self, node: u32) {
+        let first = self.nodes.len() as u32;
+        let cell = self.nodes[node as usize].cell;
+        self.nodes.extend((0..16).map(|c| Node { cell: cell.child(c), state: State::Empty }));
+        self.nodes[node as usize].state = State::Split(first);
+    }
+
+    pub fn interpolants(&self) -> usize {
+        self.nodes.iter().filter(|n| matches!(n.state, State::Leaf(_))).count()
+    }
+
+    /// Bytes held: nodes plus interpolants.
+    pub fn bytes(&self) -> (usize, usize) {
+        let nodes = self.nodes.capacity() * std::mem::size_of::<Node>();
+        let interps = self.interpolants() * std::mem::size_of::<Interpolant>();
+        (nodes, interps)
+    }
+
+    /// Structural invariants: children tile their parent exactly, one
+    /// level down; every node but the root has exactly one parent.
+    pub fn validate(&self) -> Result<(), String> {
+        let mut parents = vec![0u32; self.nodes.len()];
+        for (i, n) in self.nodes.iter().enumerate() {
+            if let State::Split(first) = n.state {
+                for c in 0..16 {
+                    let j = first as usize + c;
+                    let child = self.nodes.get(j).ok_or(format!("node {i}: child {j} out of range"))?;
+                    if child.cell != n.cell.child(c) {
+                        return Err(format!("node {i}: child {c} has cell {:?}", child.cell));
+                    }
+                    parents[j] += 1;
+                }
+            }
+        }
+        if let Some(j) = (1..self.nodes.len()).find(|&j| parents[j] != 1) {
+            return Err(format!("node {j} has {} parents", parents[j]));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quadrilinear_interpolation_is_exact_on_multilinear_functions() {
+        // f = Σ of products of distinct coordinates, with per-channel weights.
+        let f = |x: [f32; 4]| {
+            Vec3::new(
+                1.0 + 2.0 * x[0] - x[1] + 0.5 * x[2] * x[3],
+                x[0] * x[1] * x[2] * x[3],
+                3.0 * x[0] * x[2] - x[1] * x[3] + 0.25 * x[0] * x[1] * x[3],
+            )
+        };
+        let v: [Vec3; 16] = std::array::from_fn(|c| f(std::array::from_fn(|i| (c >> i & 1) as f32)));
+        let mut s = 7u32;
+        for _ in 0..1000 {
+            let t: [f32; 4] = std::array::from_fn(|_| {
+                s = s.wrapping_mul(1664525).wrapping_add(1013904223);
+                (s >> 8) as f32 / (1u32 << 24) as f32
+            });
+            assert!((quadrilinear(&v, t) - f(t)).abs().max_element() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn cells_tile_and_lookup_descends() {
+        let mut t = Linetree::new();
+        t.split(0);
+        t.split(5);
+        t.validate().unwrap();
+        let q = [GRID as f32 * 0.6, GRID as f32 * 0.1, GRID as f32 * 0.2, GRID as f32 * 0.9];
+        let leaf = t.find(q);
+        let c = t.nodes[leaf as usize].cell;
+        let (lo, hi) = c.bounds();
+        for i in 0..4 {
+            let x = q[i] / GRID as f32;
+            assert!(lo[i] <= x && x <= hi[i]);
+        }
+        assert_eq!(Cell::ROOT.corner(15), [GRID as u16; 4]);
+        assert_eq!(Cell::ROOT.child(3).lo, [GRID as u16 / 2, GRID as u16 / 2, 0, 0]);
+        // A broken tree is caught.
+        t.nodes[17].cell.depth = 5;
+        assert!(t.validate().is_err());
+    }
+}

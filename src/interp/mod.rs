@@ -1,0 +1,486 @@
+//! Radiance interpolants (paper §2; Bala, Dorsey, Teller, TOG 1999): per
+//! object and face pair a linetree over line space, built lazily from the
+//! eye rays of each frame; a pixel whose eye ray lands in an accepted cell
+//! is interpolated from 16 samples instead of traced.
+//!
+//! A frame runs in rounds so that it is parallel and yet deterministic:
+//! every pending eye ray descends its linetree; the empty leaves reached
+//! are built together (their missing vertex samples traced in parallel,
+//! then the error predicate per cell in parallel); repeat until each ray
+//! has an interpolant, a failed cell, or a cell too small to pay. A cell's
+//! verdict depends on the cell alone, never on the thread count or order.
+
+pub mod line_space;
+pub mod linetree;
+pub mod predicate;
+pub mod shaft;
+
+use crate::accel::{Accel, BoxIndex, Hit};
+use crate::math::Ray;
+use crate::render::{Frame, FrameStats, run_in_pool};
+use crate::scene::Scene;
+use crate::trace::ray_tree::{Interner, RayTree};
+use crate::trace::{RayCounts, Tracer};
+use glam::Vec3;
+use line_space::{FacePair, LineSpace};
+use linetree::{Cell, GRID, Interpolant, Key, Linetree, State, key_coords};
+use rayon::prelude::*;
+use std::collections::{BTreeMap, HashMap};
+use std::time::Instant;
+
+/// Eye rays waiting per linetree (object, face pair): (pixel, grid point).
+type Jobs = BTreeMap<(u32, u8), Vec<(u32, [f32; 4])>>;
+
+/// Why a cell got no interpolant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+pub enum Reason {
+    /// Some corner ray misses the object.
+    Silhouette,
+    /// Corner (or test) rays see different things.
+    RayTree,
+    /// Something lies in a shaft around a ray-tree arc.
+    Shaft,
+    /// Radiance is not linear enough for ε even at the depth limit.
+    Nonlinear,
+}
+
+/// What happened at a pixel (the error-coded image, paper Plate B).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+pub enum PixelClass {
+    Interpolated,
+    Failed(Reason),
+    /// Its cell would cover too few pixels to repay 16 samples: traced.
+    Cheaper,
+    /// Not interpolatable: background, non-convex or transparent object, or
+    /// the eye inside the object's line-space box.
+    Never,
+}
+
+impl PixelClass {
+    /// Colours of DESIGN.md: dark blue interpolated; green silhouette;
+    /// yellow ray-tree or shaft discontinuity; magenta subdivision ran out;
+    /// light grey cheaper to trace; grey never interpolated.
+    pub fn color(self) -> Vec3 {
+        match self {
+            PixelClass::Interpolated => Vec3::new(0.02, 0.04, 0.35),
+            PixelClass::Failed(Reason::Silhouette) => Vec3::new(0.1, 0.7, 0.1),
+            PixelClass::Failed(Reason::RayTree | Reason::Shaft) => Vec3::new(0.85, 0.8, 0.05),
+            PixelClass::Failed(Reason::Nonlinear) => Vec3::new(0.8, 0.05, 0.8),
+            PixelClass::Cheaper => Vec3::splat(0.75),
+            PixelClass::Never => Vec3::splat(0.35),
+        }
+    }
+}
+
+/// Parameters of the interpolants.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    /// Relative error bound per channel: |L_interp − L| ≤ ε·max(L, τ).
+    pub epsilon: f32,
+    /// Absolute floor τ of the bound, for dark pixels.
+    pub tau: f32,
+    /// Cells shallower than this are split without a try (the root cell of
+    /// an object spans all of its line space and never passes).
+    pub min_depth: u8,
+    /// Depth limit; at most linetree::GRID_BITS − 2 (test rays sit on a grid
+    /// two levels finer).
+    pub max_depth: u8,
+    /// A cell is built only if at least this many of the frame's eye rays
+    /// land in it (a cell costs up to 16 samples and 17 test rays, shared with its
+    /// neighbours and children).
+    pub min_pixels: usize,
+    /// Interpolant memory cap in bytes (0: none); least recently used
+    /// interpolants go first.
+    pub memory_limit: usize,
+}
+
+impl Params {
+    pub const DEFAULT_EPSILON: f32 = 0.05;
+
+    pub const fn new(epsilon: f32) -> Self {
+        Params { epsilon, tau: 0.02, min_depth: 2, max_depth: 9, min_pixels: 12, memory_limit: 0 }
+    }
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params::new(Params::DEFAULT_EPSILON)
+    }
+}
+
+/// A traced vertex ray: radiance and ray tree (None: it missed the object).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    pub radiance: Vec3,
+    pub tree: Option<RayTree>,
+}
+
+/// One linetree with its vertex sample cache.
+#[derive(Default)]
+struct Tree {
+    lines: Linetree,
+    samples: HashMap<Key, Sample>,
+}
+
+/// Statistics of an interpolated frame.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct InterpStats {
+    pub epsilon: f32,
+    pub pixels: usize,
+    pub interpolated: usize,
+    pub interpolated_fraction: f64,
+    /// Pixels by class.
+    pub classes: BTreeMap<String, usize>,
+    /// Cells that failed the predicate this frame, by reason (split or
+    /// marked failed).
+    pub failures: BTreeMap<String, usize>,
+    pub cells_built: usize,
+    pub interpolants: usize,
+    pub interpolant_bytes: usize,
+    pub linetree_bytes: usize,
+    pub sample_bytes: usize,
+    pub evicted: usize,
+    /// Rays traced to build interpolants (vertex samples and test rays).
+    pub sample_rays: RayCounts,
+}
+
+/// The interpolant store of a scene: every object's linetrees.
+pub struct Interpolator {
+    pub params: Params,
+    spaces: Vec<Option<LineSpace>>,
+    trees: HashMap<(u32, u8), Tree>,
+    interner: Interner,
+    index: BoxIndex,
+    frame: u64,
+}
+
+fn ray_tree_bytes(t: &RayTree) -> usize {
+    std::mem::size_of::<RayTree>()
+        + t.reflected.as_deref().map_or(0, ray_tree_bytes)
+        + t.refracted.as_deref().map_or(0, ray_tree_bytes)
+}
+
+impl Interpolator {
+    pub fn new(scene: &Scene, params: Params) -> Self {
+        let spaces = scene
+            .objects
+            .iter()
+            .map(|o| {
+                let m = &scene.materials[o.material];
+                // Interpolants need convex, opaque surfaces.
+                (o.prim.is_convex() && !m.is_transparent()).then(|| {
+                    let b = o.prim.bounds();
+                    LineSpace::new(b.padded(0.05, 1e-6 * (1.0 + crate::math::max_abs(b.center()))))
+                })
+            })
+            .collect();
+        Interpolator {
+            params,
+            spaces,
+            trees: HashMap::new(),
+            interner: Interner::new(),
+            index: BoxIndex::new(scene),
+            frame: 0,
+        }
+    }
+
+    pub fn interpolant_count(&self) -> usize {
+        self.trees.values().map(|t| t.lines.interpolants()).sum()
+    }
+
+    /// (interpolants, linetree nodes, cached samples) in bytes.
+    pub fn memory(&self) -> (usize, usize, usize) {
+        let (mut i, mut n, mut s) = (0, 0, 0);
+        for t in self.trees.values() {
+            let (nodes, interps) = t.lines.bytes();
+            n += nodes;
+            i += interps;
+            s += t.samples.len() * (std::mem::size_of::<(Key, Sample)>() + 8)
+                + t.samples
+                    .values()
+                    .filter_map(|x| x.tree.as_ref())
+                    .map(|r| ray_tree_bytes(r) - std::mem::size_of::<RayTree>())
+                    .sum::<usize>();
+        }
+        (i, n, s)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        for (k, t) in &self.trees {
+            t.lines.validate().map_err(|e| format!("linetree {k:?}: {e}"))?;
+        }
+        Ok(())
+    }
+
+    /// Renders a frame, interpolating where it may. Returns the frame, its
+    /// statistics and the class of every pixel.
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        accel: &dyn Accel,
+        width: u32,
+        height: u32,
+        threads: usize,
+    ) -> (Frame, FrameStats, InterpStats, Vec<PixelClass>) {
+        run_in_pool(threads, || self.render_frame(scene, accel, width, height))
+    }
+
+    fn render_frame(
+        &mut self,
+        scene: &Scene,
+        accel: &dyn Accel,
+        w: u32,
+        h: u32,
+    ) -> (Frame, FrameStats, InterpStats, Vec<PixelClass>) {
+        let start = Instant::now();
+        self.frame += 1;
+        let frame_no = self.frame;
+        let mut camera = scene.camera.clone();
+        camera.width = w;
+        camera.height = h;
+        let n = (w * h) as usize;
+        let tracer = Tracer::new(scene, accel);
+
+        // Eye rays and first hits, in rows of 16-ray packets.
+        let rays: Vec<Ray> =
+            (0..n).map(|i| camera.ray((i as u32 % w) as f32 + 0.5, (i as u32 / w) as f32 + 0.5)).collect();
+        let mut hits: Vec<Option<Hit>> = vec![None; n];
+        rays.par_chunks(16).zip(hits.par_chunks_mut(16)).for_each(|(r, h)| accel.intersect_many(r, h, true));
+
+        // Where each pixel's line falls.
+        let mut class = vec![PixelClass::Never; n];
+        let mut rgb = vec![Vec3::ZERO; n];
+        let mut jobs: Jobs = BTreeMap::new();
+        for (i, (r, hit)) in rays.iter().zip(&hits).enumerate() {
+            let Some(hit) = hit else { continue };
+            let Some(space) = &self.spaces[hit.object as usize] else { continue };
+            if space.contains(r.o) {
+                continue;
+            }
+            let Some((fp, q)) = space.coords(r) else { continue };
+            let g = q.map(|x| x * GRID as f32);
+            if g.iter().any(|x| !(0.0..=GRID as f32).contains(x)) {
+                continue;
+            }
+            jobs.entry((hit.object, fp.index() as u8)).or_default().push((i as u32, g));
+        }
+
+        let params = self.params;
+        let ctx = predicate::Context {
+            scene,
+            index: &self.index,
+            interner: &self.interner,
+            world: scene.bounds().padded(0.01, 1e-6),
+            epsilon: params.epsilon,
+            tau: params.tau,
+        };
+        let mut stats = InterpStats { epsilon: params.epsilon, pixels: n, ..Default::default() };
+        let mut sample_counts = RayCounts::default();
+        let mut done: Vec<(u32, PixelClass, Vec3)> = Vec::new();
+        let mut pending = jobs;
+
+        while !pending.is_empty() {
+            // Descend: resolve what can be, collect the empty leaves reached.
+            let mut builds: Vec<(u32, u8, u32)> = Vec::new();
+            let mut next: Jobs = BTreeMap::new();
+            for (&key, list) in &pending {
+                let tree = self.trees.entry(key).or_default();
+                let mut waiting: BTreeMap<u32, Vec<(u32, [f32; 4])>> = BTreeMap::new();
+                for &(px, q) in list {
+                    let leaf = tree.lines.find(q);
+                    let node = &mut tree.lines.nodes[leaf as usize];
+                    match &mut node.state {
+                        State::Leaf(it) => {
+                            it.last_used = frame_no;
+                            // The pixel's own diffuse reflectance (texture).
+                            let h = hits[px as usize].expect("jobs have hits");
+                            let o = &scene.objects[h.object as usize];
+                            let uv = o.prim.surface(&rays[px as usize], h.t, h.part).uv;
+                            let rho_d = scene.diffuse(&scene.materials[o.material], uv);
+                            done.push((px, PixelClass::Interpolated, it.eval(node.cell.local(q), rho_d)));
+                        }
+                        State::Failed(r) => done.push((px, PixelClass::Failed(*r), Vec3::ZERO)),
+                        State::Split(_) => unreachable!("find returns leaves"),
+                        State::Empty => waiting.entry(leaf).or_default().push((px, q)),
+                    }
+                }
+                for (leaf, pxs) in waiting {
+                    let cell = tree.lines.nodes[leaf as usize].cell;
+                    if cell.depth < params.min_depth {
+                        tree.lines.split(leaf);
+                        next.entry(key).or_default().extend(pxs);
+                    } else if pxs.len() < params.min_pixels {
+                        done.extend(pxs.iter().map(|&(px, _)| (px, PixelClass::Cheaper, Vec3::ZERO)));
+                    } else {
+                        builds.push((key.0, key.1, leaf));
+                        next.entry(key).or_default().extend(pxs);
+                    }
+                }
+            }
+            if !builds.is_empty() {
+                let (outcomes, counts) = build_cells(&mut self.trees, &self.spaces, &ctx, &tracer, &builds);
+                sample_counts += counts;
+                stats.cells_built += builds.len();
+                for ((obj, fp, leaf), outcome) in builds.iter().zip(outcomes) {
+                    let tree = self.trees.get_mut(&(*obj, *fp)).expect("tree exists");
+                    let depth = tree.lines.nodes[*leaf as usize].cell.depth;
+                    match outcome {
+                        Ok((diffuse, rest)) => {
+                            let it = Interpolant { diffuse, rest, last_used: frame_no };
+                            tree.lines.nodes[*leaf as usize].state = State::Leaf(Box::new(it))
+                        }
+                        Err(reason) => {
+                            *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
+                            if depth < params.max_depth {
+                                tree.lines.split(*leaf);
+                            } else {
+                                tree.lines.nodes[*leaf as usize].state = State::Failed(reason);
+                            }
+                        }
+                    }
+                }
+            }
+            pending = next;
+        }
+
+        // Interpolated pixels are done; trace the rest in parallel.
+        for &(px, c, v) in &done {
+            class[px as usize] = c;
+            if c == PixelClass::Interpolated {
+                rgb[px as usize] = v;
+            }
+        }
+        let traced: Vec<(usize, Vec3, RayCounts)> = (0..n)
+            .into_par_iter()
+            .filter(|&i| class[i] != PixelClass::Interpolated)
+            .map(|i| {
+                let mut c = RayCounts::default();
+                let v = tracer.radiance_hit(&rays[i], hits[i], &mut c);
+                (i, v, c)
+            })
+            .collect();
+        let mut fs = FrameStats::default();
+        fs.rays.primary = (n - traced.len()) as u64;
+        for (i, v, c) in traced {
+            rgb[i] = v;
+            fs.rays += c;
+        }
+        fs.rays += sample_counts;
+        stats.sample_rays = sample_counts;
+
+        stats.evicted = self.enforce_memory_limit();
+        stats.interpolated = class.iter().filter(|c| **c == PixelClass::Interpolated).count();
+        stats.interpolated_fraction = stats.interpolated as f64 / n.max(1) as f64;
+        for c in &class {
+            let name = match c {
+                PixelClass::Failed(r) => format!("failed_{r:?}"),
+                other => format!("{other:?}"),
+            };
+            *stats.classes.entry(name.to_lowercase()).or_default() += 1;
+        }
+        stats.interpolants = self.interpolant_count();
+        (stats.interpolant_bytes, stats.linetree_bytes, stats.sample_bytes) = self.memory();
+        fs.seconds = start.elapsed().as_secs_f64();
+        (Frame { width: w, height: h, rgb }, fs, stats, class)
+    }
+
+    /// Evicts least recently used interpolants (and then cached samples)
+    /// until the memory cap holds. Returns how many interpolants went.
+    fn enforce_memory_limit(&mut self) -> usize {
+        let limit = self.params.memory_limit;
+        if limit == 0 {
+            return 0;
+        }
+        let total = |s: &Self| {
+            let (i, n, c) = s.memory();
+            i + n + c
+        };
+        if total(self) <= limit {
+            return 0;
+        }
+        // Samples are only needed to build: drop them first.
+        for t in self.trees.values_mut() {
+            t.samples = HashMap::new();
+        }
+        let mut leaves: Vec<(u64, (u32, u8), u32)> = Vec::new();
+        for (k, t) in &self.trees {
+            for (i, n) in t.lines.nodes.iter().enumerate() {
+                if let State::Leaf(it) = &n.state {
+                    leaves.push((it.last_used, *k, i as u32));
+                }
+            }
+        }
+        leaves.sort_unstable();
+        let per = std::mem::size_of::<Interpolant>();
+        let mut excess = total(self).saturating_sub(limit);
+        let mut evicted = 0;
+        for (_, k, i) in leaves {
+            if excess == 0 {
+                break;
+            }
+            self.trees.get_mut(&k).expect("tree").lines.nodes[i as usize].state = State::Empty;
+            excess = excess.saturating_sub(per);
+            evicted += 1;
+        }
+        evicted
+    }
+}
+
+/// Traces the missing vertex and test samples of the cells, then runs
+/// the predicate on each: both in parallel.
+fn build_cells(
+    trees: &mut HashMap<(u32, u8), Tree>,
+    spaces: &[Option<LineSpace>],
+    ctx: &predicate::Context,
+    tracer: &Tracer,
+    builds: &[(u32, u8, u32)],
+) -> (Vec<Result<predicate::Accepted, Reason>>, RayCounts) {
+    let cells: Vec<Cell> = builds.iter().map(|&(o, f, l)| trees[&(o, f)].lines.nodes[l as usize].cell).collect();
+    // Missing samples, deduplicated in a fixed order.
+    let mut missing: Vec<(u32, u8, Key)> = Vec::new();
+    for (&(o, f, _), cell) in builds.iter().zip(&cells) {
+        let tree = &trees[&(o, f)];
+        let keys = (0..16).map(|c| cell.corner(c)).chain(predicate::TESTS.iter().map(|q| cell.point(*q)));
+        missing.extend(keys.filter(|k| !tree.samples.contains_key(k)).map(|k| (o, f, k)));
+    }
+    missing.sort_unstable();
+    missing.dedup();
+    let interner = ctx.interner;
+    let traced: Vec<(Sample, RayCounts)> = missing
+        .par_iter()
+        .map(|&(o, f, k)| {
+            let space = spaces[o as usize].as_ref().expect("interpolatable");
+            let ray = space.ray(FacePair::ALL[f as usize], key_coords(k));
+            let mut c = RayCounts::default();
+            let prim = &tracer.scene.objects[o as usize].prim;
+            let s = if prim.intersect(&ray).is_some() {
+                let (radiance, tree) = tracer.radiance_on(&ray, o, interner, &mut c);
+                Sample { radiance, tree: Some(tree) }
+            } else {
+                Sample { radiance: Vec3::ZERO, tree: None }
+            };
+            (s, c)
+        })
+        .collect();
+    let mut counts = RayCounts::default();
+    for ((o, f, k), (s, c)) in missing.into_iter().zip(traced) {
+        counts += c;
+        trees.get_mut(&(o, f)).expect("tree").samples.insert(k, s);
+    }
+    let trees = &*trees;
+    let outcomes = builds
+        .par_iter()
+        .zip(&cells)
+        .map(|(&(o, f, _), cell)| {
+            let tree = &trees[&(o, f)];
+            let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
+            let tests: [&Sample; predicate::TESTS.len()] =
+                std::array::from_fn(|t| &tree.samples[&cell.point(predicate::TESTS[t])]);
+            predicate::evaluate(ctx, o, &corners, &tests)
+        })
+        .collect();
+    (outcomes, counts)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,181 @@
+//! The error predicate (paper §2.2, §3.3; DESIGN.md): a cell gets an
+//! interpolant only if
+//! 1. all 16 corner rays hit the object (no silhouette);
+//! 2. their position-independent ray trees are equal (one interned id);
+//! 3. for every arc of that tree — to a light, or a reflected or refracted
+//!    segment — the shaft bounding the 16 corresponding segments meets no
+//!    object other than the arc's own ends (Haines–Wallace shafts against
+//!    the scene's box index), so interior rays share the tree;
+//! 4. interpolated radiance matches traced radiance within ε at interior
+//!    test rays (a sampled non-linearity test: the floor the TOG paper's
+//!    interval bound improves on; it can miss error peaks between tests).
+
+use super::linetree::quadrilinear;
+use super::shaft::Shaft;
+use super::{Reason, Sample};
+use crate::accel::BoxIndex;
+use crate::math::Aabb;
+use crate::scene::Scene;
+use crate::trace::ray_tree::{BACKGROUND, Interner, RayTree};
+use glam::Vec3;
+
+/// Local coordinates of the interior test rays, in quarters of the cell:
+/// the centre and the centres of the 16 children (so position and direction
+/// both vary; and when the cell splits, every child finds its centre
+/// already traced).
+pub const TESTS: [[u32; 4]; 17] = {
+    let mut t = [[2u32; 4]; 17];
+    let mut c = 0;
+    while c < 16 {
+        let mut i = 0;
+        while i < 4 {
+            t[c + 1][i] = if c >> i & 1 == 1 { 3 } else { 1 };
+            i += 1;
+        }
+        c += 1;
+    }
+    t
+};
+
+/// Fraction of ε the test rays must meet.
+pub const TEST_MARGIN: f32 = 0.5;
+
+/// An accepted cell: per corner the diffusely reflected light D and the rest.
+pub type Accepted = ([Vec3; 16], [Vec3; 16]);
+
+pub struct Context<'a> {
+    pub scene: &'a Scene,
+    pub index: &'a BoxIndex,
+    pub interner: &'a Interner,
+    /// The scene's bounds: rays to the background are clipped to them.
+    pub world: Aabb,
+    pub epsilon: f32,
+    pub tau: f32,
+}
+
+/// Accepts the cell (its 16 corner radiances) or says why not.
+pub fn evaluate(
+    ctx: &Context,
+    object: u32,
+    corners: &[&Sample; 16],
+    tests: &[&Sample; TESTS.len()],
+) -> Result<Accepted, Reason> {
+    // 1. Silhouette.
+    let trees: Vec<&RayTree> =
+        corners.iter().map(|s| s.tree.as_ref()).collect::<Option<_>>().ok_or(Reason::Silhouette)?;
+    // 2. Equal position-independent trees.
+    let pi = trees[0].pi;
+    if trees.iter().any(|t| t.pi != pi) {
+        return Err(Reason::RayTree);
+    }
+    // 3. Shafts around every arc.
+    let Some(start) = start_region(ctx, object, &trees) else { return Err(Reason::Shaft) };
+    let nodes: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
+    if !arcs_clear(ctx, &nodes, start, object) {
+        return Err(Reason::Shaft);
+    }
+    // 4. Non-linearity at test rays.
+    let diffuse: [Vec3; 16] = std::array::from_fn(|i| trees[i].diffuse_light);
+    let rest: [Vec3; 16] = std::array::from_fn(|i| corners[i].radiance - trees[i].rho_d * trees[i].diffuse_light);
+    for (s, q) in tests.iter().zip(TESTS) {
+        let Some(t) = &s.tree else { return Err(Reason::Silhouette) };
+        if t.pi != pi {
+            return Err(Reason::RayTree);
+        }
+        let at = q.map(|x| x as f32 / 4.0);
+        let interp = t.rho_d * quadrilinear(&diffuse, at) + quadrilinear(&rest, at);
+        let err = (interp - s.radiance).abs();
+        // Half of ε at the tests leaves room for the error between them.
+        let bound = s.radiance.max(Vec3::splat(ctx.tau)) * (ctx.epsilon * TEST_MARGIN);
+        if err.cmpgt(bound).any() {
+            return Err(Reason::Nonlinear);
+        }
+    }
+    Ok((diffuse, rest))
+}
+
+/// A box holding every hit point of the cell's rays. All corners hit one
+/// part (equal trees). On a flat part each coordinate of the hit moves
+/// monotonically with each line coordinate, so the corner hits bound the
+/// rest; a curved part can bulge between them by at most the sagitta of
+/// its smallest radius of curvature over the span of the hits.
+fn start_region(ctx: &Context, object: u32, trees: &[&RayTree]) -> Option<Aabb> {
+    let hits = Aabb::from_points(trees.iter().map(|t| t.point));
+    let prim = &ctx.scene.objects[object as usize].prim;
+    match prim.min_curvature_radius(trees[0].part) {
+        None => Some(hits),
+        Some(r) => {
+            let half = hits.extent().length() * 0.5;
+            if half.is_nan() || half >= r {
+                return None;
+            }
+            let sagitta = r - (r * r - half * half).sqrt();
+            Some(hits.padded(0.0, sagitta * 1.01 + 1e-6 * half))
+        }
+    }
+}
+
+fn point_box(p: Vec3) -> Aabb {
+    Aabb::new(p, p)
+}
+
+/// Is the shaft clear of every object but `allowed`?
+fn clear(ctx: &Context, shaft: &Shaft, allowed: &[u32]) -> bool {
+    let mut ok = true;
+    ctx.index.query(&shaft.bounds, |o| {
+        if !allowed.contains(&o) && shaft.overlaps(&ctx.index.bounds(o)) {
+            ok = false;
+        }
+        ok
+    });
+    ok
+}
+
+/// Checks the arcs leaving 16 corresponding ray-tree nodes (equal
+/// position-independent parts), whose hit points lie in `start`.
+fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -> bool {
+    let pi = ctx.interner.get(nodes[0].pi);
+    if pi.object == BACKGROUND {
+        return true;
+    }
+    for &l in &pi.lights {
+        // A visible light: only the object itself and transparent occluders
+        // met on the way may overlap the shaft.
+        let mut allowed: Vec<u32> = pi.occluders.iter().filter(|o| o.0 == l).map(|o| o.1).collect();
+        allowed.push(object);
+        let shaft = Shaft::new(start, point_box(ctx.scene.lights[l as usize].position));
+        if !clear(ctx, &shaft, &allowed) {
+            return false;
+        }
+    }
+    // Fully blocked lights depend on their occluder alone (DESIGN.md).
+    for child in [0, 1] {
+        let kids: Option<Vec<&RayTree>> =
+            nodes.iter().map(|n| if child == 0 { n.reflected.as_deref() } else { n.refracted.as_deref() }).collect();
+        let Some(kids) = kids else { continue };
+        let kids: [&RayTree; 16] = std::array::from_fn(|i| kids[i]);
+        let kpi = ctx.interner.get(kids[0].pi);
+        let ends = if kpi.object == BACKGROUND {
+            // Clip the escaping rays to the scene's bounds.
+            Aabb::from_points(kids.iter().map(|k| {
+                let d = (k.point - k.origin).normalize_or_zero();
+                let r = crate::math::Ray::new(k.origin, d);
+                let t = ctx.world.clip(&r).map_or(0.0, |(_, t1)| t1);
+                k.origin + d * t
+            }))
+        } else {
+            Aabb::from_points(kids.iter().map(|k| k.point))
+        };
+        let mut allowed = vec![object];
+        if kpi.object != BACKGROUND {
+            allowed.push(kpi.object);
+        }
+        if !clear(ctx, &Shaft::new(start, ends), &allowed) {
+            return false;
+        }
+        if kpi.object != BACKGROUND && !arcs_clear(ctx, &kids, ends, kpi.object) {
+            return false;
+        }
+    }
+    true
+}
