@@ -27,6 +27,7 @@
 #![deny(unsafe_code)]
 
 pub mod accel;
+pub mod bench;
 pub mod capi;
 pub mod compare;
 pub mod ffi;

@@ -73,6 +73,27 @@ enum Command {
         #[arg(long)]
         max_fraction: Option<f64>,
     },
+    /// Time against error: the base frame and interpolated frames per ε, in one run;
+    /// writes bench.csv and bench.svg.
+    Bench {
+        scene: Option<PathBuf>,
+        /// Comma-separated error bounds.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![0.01f32, 0.02, 0.05, 0.1, 0.2])]
+        epsilons: Vec<f32>,
+        #[arg(long, default_value = "out/bench")]
+        out_dir: PathBuf,
+        #[arg(long, default_value_t = Backend::Embree)]
+        backend: Backend,
+        #[arg(long)]
+        width: Option<u32>,
+        #[arg(long)]
+        height: Option<u32>,
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Build a cell only if at least this many eye rays land in it.
+        #[arg(long, default_value_t = Params::new(0.05).min_pixels)]
+        min_pixels: usize,
+    },
     /// Print the compiler flags that link a C program against libretrace.a.
     LinkFlags,
 }
@@ -111,6 +132,9 @@ fn main() -> ExitCode {
         }
         Command::Compare { a, b, epsilon, max_error, max_fraction } => {
             cmd_compare(&a, &b, epsilon, max_error, max_fraction)
+        }
+        Command::Bench { scene, epsilons, out_dir, backend, width, height, threads, min_pixels } => {
+            cmd_bench(scene.as_deref(), &epsilons, &out_dir, backend, (width, height), threads, min_pixels)
         }
         Command::LinkFlags => cmd_link_flags(),
     };
@@ -293,5 +317,36 @@ fn cmd_link_flags() -> Res<ExitCode> {
     let dir = exe.parent().ok_or("cannot locate the retrace binary")?;
     let include = Path::new(env!("CARGO_MANIFEST_DIR")).join("ffi");
     println!("-I{} {} {}", include.display(), dir.join("libretrace.a").display(), retrace::capi::LINK_LIBS);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_bench(
+    scene_path: Option<&Path>,
+    epsilons: &[f32],
+    out_dir: &Path,
+    backend: Backend,
+    (width, height): (Option<u32>, Option<u32>),
+    threads: usize,
+    min_pixels: usize,
+) -> Res<ExitCode> {
+    if let Some(e) = epsilons.iter().find(|e| !(**e > 0.0 && **e < 1.0)) {
+        return Err(format!("--epsilons: {e} is not in (0, 1)").into());
+    }
+    let scene = load_scene(scene_path)?;
+    let (w, h) = (width.unwrap_or(scene.camera.width), height.unwrap_or(scene.camera.height));
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!("image size {w}×{h} out of range (1..=16384)").into());
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+    let accel = accel::build(&scene, backend)?;
+    let rows = retrace::bench::run(&scene, accel.as_ref(), epsilons, w, h, threads, min_pixels);
+    let csv = retrace::bench::csv(&rows);
+    print!("{csv}");
+    let csv_path = out_dir.join("bench.csv");
+    std::fs::write(&csv_path, &csv).map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
+    let svg = out_dir.join("bench.svg");
+    let title = format!("{} {w}×{h}, {backend}", scene.source.display());
+    retrace::bench::plot(&rows, &svg, &title).map_err(|e| format!("cannot plot {}: {e}", svg.display()))?;
+    println!("wrote {} and {}", csv_path.display(), svg.display());
     Ok(ExitCode::SUCCESS)
 }

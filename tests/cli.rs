@@ -133,3 +133,62 @@ fn the_binary_links_embree() {
     }
     let _ = PathBuf::new();
 }
+
+#[test]
+fn interpolated_render_writes_the_error_image_and_stats() {
+    let dir = tempfile::tempdir().unwrap();
+    let (img, err, stats) = (path(&dir, "i.exr"), path(&dir, "e.png"), path(&dir, "s.json"));
+    let o = retrace(&[
+        "render",
+        "-o",
+        &img,
+        "--width",
+        "96",
+        "--height",
+        "72",
+        "--interpolate",
+        "--epsilon",
+        "0.05",
+        "--error-image",
+        &err,
+        "--stats",
+        &stats,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    for key in ["interpolated_fraction", "interpolants", "memory_bytes", "epsilon", "failed_cells", "pixels_by_class"] {
+        assert!(json.get(key).is_some(), "{key} missing from {json}");
+    }
+    assert!(json["memory_bytes"]["interpolants"].as_u64().is_some());
+    assert!(json["interpolated_fraction"].as_f64().unwrap() > 0.0);
+    let e = retrace::io::read_image(Path::new(&err)).unwrap();
+    assert_eq!((e.width, e.height), (96, 72));
+    // Interpolation needs a sane ε and is needed by its options.
+    assert_eq!(retrace(&["render", "-o", &img, "--interpolate", "--epsilon", "2"]).status.code(), Some(2));
+    assert_eq!(retrace(&["render", "-o", &img, "--error-image", &err]).status.code(), Some(2));
+}
+
+#[test]
+fn bench_writes_csv_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("b");
+    let o = retrace(&[
+        "bench",
+        &scene("cornell.toml"),
+        "--epsilons",
+        "0.05,0.1",
+        "--width",
+        "64",
+        "--height",
+        "64",
+        "--out-dir",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let csv = std::fs::read_to_string(out.join("bench.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(csv.starts_with("epsilon,"));
+    let svg = std::fs::read_to_string(out.join("bench.svg")).unwrap();
+    assert!(svg.contains("<svg"));
+    assert_eq!(retrace(&["bench", "--epsilons", "0,0.1"]).status.code(), Some(2));
+}

@@ -28,8 +28,13 @@ use rayon::prelude::*;
 use std::collections::{BTreeMap, HashMap};
 use std::time::Instant;
 
-/// Eye rays waiting per linetree (object, face pair): (pixel, grid point).
-type Jobs = BTreeMap<(u32, u8), Vec<(u32, [f32; 4])>>;
+/// Eye rays of one linetree: (pixel, grid point).
+type Jobs = Vec<(u32, [f32; 4])>;
+/// A linetree key: (object, face pair index).
+type TreeKey = (u32, u8);
+/// What descending one linetree yields: resolved pixels, rays still
+/// waiting, leaves to build.
+type Descent = (Vec<(u32, PixelClass, Vec3)>, Jobs, Vec<u32>);
 
 /// Why a cell got no interpolant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
@@ -89,8 +94,8 @@ pub struct Params {
     /// land in it (a cell costs up to 16 samples and 17 test rays, shared with its
     /// neighbours and children).
     pub min_pixels: usize,
-    /// Interpolant memory cap in bytes (0: none); least recently used
-    /// interpolants go first.
+    /// Memory cap of interpolants and linetrees in bytes (0: none), held
+    /// after every frame by dropping the least recently used linetrees.
     pub memory_limit: usize,
 }
 
@@ -138,6 +143,8 @@ pub struct InterpStats {
     pub interpolants: usize,
     pub interpolant_bytes: usize,
     pub linetree_bytes: usize,
+    /// Peak bytes of vertex samples (with their ray trees) during the frame;
+    /// freed at its end.
     pub sample_bytes: usize,
     pub evicted: usize,
     /// Rays traced to build interpolants (vertex samples and test rays).
@@ -247,22 +254,34 @@ impl Interpolator {
         let mut hits: Vec<Option<Hit>> = vec![None; n];
         rays.par_chunks(16).zip(hits.par_chunks_mut(16)).for_each(|(r, h)| accel.intersect_many(r, h, true));
 
-        // Where each pixel's line falls.
+        // Where each pixel's line falls: (linetree, pixel, grid point).
         let mut class = vec![PixelClass::Never; n];
         let mut rgb = vec![Vec3::ZERO; n];
-        let mut jobs: Jobs = BTreeMap::new();
-        for (i, (r, hit)) in rays.iter().zip(&hits).enumerate() {
-            let Some(hit) = hit else { continue };
-            let Some(space) = &self.spaces[hit.object as usize] else { continue };
-            if space.contains(r.o) {
-                continue;
+        let spaces = &self.spaces;
+        let mut located: Vec<((u32, u8), u32, [f32; 4])> = (0..n)
+            .into_par_iter()
+            .filter_map(|i| {
+                let (r, hit) = (&rays[i], hits[i]?);
+                let space = spaces[hit.object as usize].as_ref()?;
+                if space.contains(r.o) {
+                    return None;
+                }
+                let (fp, q) = space.coords(r)?;
+                let g = q.map(|x| x * GRID as f32);
+                g.iter().all(|x| (0.0..=GRID as f32).contains(x)).then_some((
+                    (hit.object, fp.index() as u8),
+                    i as u32,
+                    g,
+                ))
+            })
+            .collect();
+        located.par_sort_unstable_by_key(|j| (j.0, j.1));
+        let mut pending: Vec<(TreeKey, Jobs)> = Vec::new();
+        for (key, px, q) in located {
+            match pending.last_mut() {
+                Some((k, v)) if *k == key => v.push((px, q)),
+                _ => pending.push((key, vec![(px, q)])),
             }
-            let Some((fp, q)) = space.coords(r) else { continue };
-            let g = q.map(|x| x * GRID as f32);
-            if g.iter().any(|x| !(0.0..=GRID as f32).contains(x)) {
-                continue;
-            }
-            jobs.entry((hit.object, fp.index() as u8)).or_default().push((i as u32, g));
         }
 
         let params = self.params;
@@ -277,44 +296,62 @@ impl Interpolator {
         let mut stats = InterpStats { epsilon: params.epsilon, pixels: n, ..Default::default() };
         let mut sample_counts = RayCounts::default();
         let mut done: Vec<(u32, PixelClass, Vec3)> = Vec::new();
-        let mut pending = jobs;
 
         while !pending.is_empty() {
-            // Descend: resolve what can be, collect the empty leaves reached.
-            let mut builds: Vec<(u32, u8, u32)> = Vec::new();
-            let mut next: Jobs = BTreeMap::new();
-            for (&key, list) in &pending {
-                let tree = self.trees.entry(key).or_default();
-                let mut waiting: BTreeMap<u32, Vec<(u32, [f32; 4])>> = BTreeMap::new();
-                for &(px, q) in list {
-                    let leaf = tree.lines.find(q);
-                    let node = &mut tree.lines.nodes[leaf as usize];
-                    match &mut node.state {
-                        State::Leaf(it) => {
-                            it.last_used = frame_no;
-                            // The pixel's own diffuse reflectance (texture).
-                            let h = hits[px as usize].expect("jobs have hits");
-                            let o = &scene.objects[h.object as usize];
-                            let uv = o.prim.surface(&rays[px as usize], h.t, h.part).uv;
-                            let rho_d = scene.diffuse(&scene.materials[o.material], uv);
-                            done.push((px, PixelClass::Interpolated, it.eval(node.cell.local(q), rho_d)));
+            // Descend every linetree in parallel: resolve what can be, gather
+            // the empty leaves reached (one build per leaf).
+            let mut groups: Vec<(TreeKey, Tree, Jobs)> =
+                pending.into_iter().map(|(k, jobs)| (k, self.trees.remove(&k).unwrap_or_default(), jobs)).collect();
+            let (rays, hits) = (&rays, &hits);
+            let results: Vec<Descent> = groups
+                .par_iter_mut()
+                .map(|(_, tree, jobs)| {
+                    let mut resolved = Vec::new();
+                    let mut waiting: Vec<(u32, u32, [f32; 4])> = Vec::new();
+                    for &(px, q) in jobs.iter() {
+                        let leaf = tree.lines.find(q);
+                        let node = &mut tree.lines.nodes[leaf as usize];
+                        match &mut node.state {
+                            State::Leaf(it) => {
+                                it.last_used = frame_no;
+                                // The pixel's own diffuse reflectance (texture).
+                                let h = hits[px as usize].expect("located pixels have hits");
+                                let o = &scene.objects[h.object as usize];
+                                let uv = o.prim.surface(&rays[px as usize], h.t, h.part).uv;
+                                let rho_d = scene.diffuse(&scene.materials[o.material], uv);
+                                resolved.push((px, PixelClass::Interpolated, it.eval(node.cell.local(q), rho_d)));
+                            }
+                            State::Failed(r) => resolved.push((px, PixelClass::Failed(*r), Vec3::ZERO)),
+                            State::Split(_) => unreachable!("find returns leaves"),
+                            State::Empty => waiting.push((leaf, px, q)),
                         }
-                        State::Failed(r) => done.push((px, PixelClass::Failed(*r), Vec3::ZERO)),
-                        State::Split(_) => unreachable!("find returns leaves"),
-                        State::Empty => waiting.entry(leaf).or_default().push((px, q)),
                     }
-                }
-                for (leaf, pxs) in waiting {
-                    let cell = tree.lines.nodes[leaf as usize].cell;
-                    if cell.depth < params.min_depth {
-                        tree.lines.split(leaf);
-                        next.entry(key).or_default().extend(pxs);
-                    } else if pxs.len() < params.min_pixels {
-                        done.extend(pxs.iter().map(|&(px, _)| (px, PixelClass::Cheaper, Vec3::ZERO)));
-                    } else {
-                        builds.push((key.0, key.1, leaf));
-                        next.entry(key).or_default().extend(pxs);
+                    waiting.sort_unstable_by_key(|w| (w.0, w.1));
+                    let (mut next, mut builds) = (Vec::new(), Vec::new());
+                    for run in waiting.chunk_by(|a, b| a.0 == b.0) {
+                        let leaf = run[0].0;
+                        let cell = tree.lines.nodes[leaf as usize].cell;
+                        if cell.depth < params.min_depth {
+                            tree.lines.split(leaf);
+                            next.extend(run.iter().map(|w| (w.1, w.2)));
+                        } else if run.len() < params.min_pixels {
+                            resolved.extend(run.iter().map(|w| (w.1, PixelClass::Cheaper, Vec3::ZERO)));
+                        } else {
+                            builds.push(leaf);
+                            next.extend(run.iter().map(|w| (w.1, w.2)));
+                        }
                     }
+                    (resolved, next, builds)
+                })
+                .collect();
+            let mut builds: Vec<(u32, u8, u32)> = Vec::new();
+            pending = Vec::new();
+            for ((key, tree, _), (resolved, next, b)) in groups.into_iter().zip(results) {
+                self.trees.insert(key, tree);
+                done.extend(resolved);
+                builds.extend(b.into_iter().map(|leaf| (key.0, key.1, leaf)));
+                if !next.is_empty() {
+                    pending.push((key, next));
                 }
             }
             if !builds.is_empty() {
@@ -340,7 +377,6 @@ impl Interpolator {
                     }
                 }
             }
-            pending = next;
         }
 
         // Interpolated pixels are done; trace the rest in parallel.
@@ -368,6 +404,11 @@ impl Interpolator {
         fs.rays += sample_counts;
         stats.sample_rays = sample_counts;
 
+        // Samples serve the builds of this frame only (their peak is reported).
+        stats.sample_bytes = self.memory().2;
+        for t in self.trees.values_mut() {
+            t.samples = HashMap::new();
+        }
         stats.evicted = self.enforce_memory_limit();
         stats.interpolated = class.iter().filter(|c| **c == PixelClass::Interpolated).count();
         stats.interpolated_fraction = stats.interpolated as f64 / n.max(1) as f64;
@@ -379,13 +420,13 @@ impl Interpolator {
             *stats.classes.entry(name.to_lowercase()).or_default() += 1;
         }
         stats.interpolants = self.interpolant_count();
-        (stats.interpolant_bytes, stats.linetree_bytes, stats.sample_bytes) = self.memory();
+        (stats.interpolant_bytes, stats.linetree_bytes, _) = self.memory();
         fs.seconds = start.elapsed().as_secs_f64();
         (Frame { width: w, height: h, rgb }, fs, stats, class)
     }
 
-    /// Evicts least recently used interpolants (and then cached samples)
-    /// until the memory cap holds. Returns how many interpolants went.
+    /// Holds the memory cap: drops whole linetrees, least recently used
+    /// first, until the rest fits. Returns how many interpolants went.
     fn enforce_memory_limit(&mut self) -> usize {
         let limit = self.params.memory_limit;
         if limit == 0 {
@@ -395,32 +436,28 @@ impl Interpolator {
             let (i, n, c) = s.memory();
             i + n + c
         };
-        if total(self) <= limit {
-            return 0;
-        }
-        // Samples are only needed to build: drop them first.
-        for t in self.trees.values_mut() {
-            t.samples = HashMap::new();
-        }
-        let mut leaves: Vec<(u64, (u32, u8), u32)> = Vec::new();
-        for (k, t) in &self.trees {
-            for (i, n) in t.lines.nodes.iter().enumerate() {
-                if let State::Leaf(it) = &n.state {
-                    leaves.push((it.last_used, *k, i as u32));
-                }
-            }
-        }
-        leaves.sort_unstable();
-        let per = std::mem::size_of::<Interpolant>();
-        let mut excess = total(self).saturating_sub(limit);
+        let mut order: Vec<(u64, (u32, u8))> = self
+            .trees
+            .iter()
+            .map(|(k, t)| {
+                let last = t
+                    .lines
+                    .nodes
+                    .iter()
+                    .filter_map(|n| if let State::Leaf(it) = &n.state { Some(it.last_used) } else { None })
+                    .max();
+                (last.unwrap_or(0), *k)
+            })
+            .collect();
+        order.sort_unstable();
         let mut evicted = 0;
-        for (_, k, i) in leaves {
-            if excess == 0 {
+        for (_, k) in order {
+            if total(self) <= limit {
                 break;
             }
-            self.trees.get_mut(&k).expect("tree").lines.nodes[i as usize].state = State::Empty;
-            excess = excess.saturating_sub(per);
-            evicted += 1;
+            if let Some(t) = self.trees.remove(&k) {
+                evicted += t.lines.interpolants();
+            }
         }
         evicted
     }

@@ -46,3 +46,92 @@ fn interpolated_pixels_stay_within_epsilon() {
         }
     }
 }
+
+#[test]
+fn frames_are_deterministic_and_reuse_interpolants() {
+    let s = load("three_spheres.toml");
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let mut one = Interpolator::new(&s, Params::default());
+    let mut two = Interpolator::new(&s, Params::default());
+    let (f1, _, st1, c1) = one.render(&s, a.as_ref(), 120, 90, 1);
+    let (f2, _, st2, c2) = two.render(&s, a.as_ref(), 120, 90, 2);
+    assert_eq!(f1, f2, "the image does not depend on the thread count");
+    assert_eq!(c1, c2);
+    assert_eq!(st1.interpolants, st2.interpolants);
+    assert!(st1.interpolated > 0);
+    // The same view again: every interpolant reused, nothing built.
+    let (f3, _, st3, _) = one.render(&s, a.as_ref(), 120, 90, 2);
+    assert_eq!(st3.cells_built, 0);
+    assert_eq!(st3.sample_rays, RayCounts::default());
+    assert_eq!(f3, f1);
+    // A moved camera reuses them too (interpolants are view-independent).
+    let mut moved = s.clone();
+    moved.camera.eye += Vec3::new(0.3, 0.1, 0.0);
+    let (_, _, st4, _) = one.render(&moved, a.as_ref(), 120, 90, 2);
+    assert!(st4.interpolated > 0);
+    assert!(st4.cells_built < st1.cells_built, "{} vs {}", st4.cells_built, st1.cells_built);
+    one.validate().unwrap();
+}
+
+#[test]
+fn the_memory_cap_holds() {
+    let s = load("cornell.toml");
+    let a = accel::build(&s, Backend::Bvh).unwrap();
+    let mut free = Interpolator::new(&s, Params::default());
+    let (_, _, st, _) = free.render(&s, a.as_ref(), 160, 160, 2);
+    let (i, n, _) = free.memory();
+    assert!(st.interpolants > 0);
+    let cap = (i + n) / 3;
+    let params = Params { memory_limit: cap, ..Params::default() };
+    let mut capped = Interpolator::new(&s, params);
+    for _ in 0..2 {
+        let (_, _, st, _) = capped.render(&s, a.as_ref(), 160, 160, 2);
+        let (i, n, c) = capped.memory();
+        assert!(i + n + c <= cap, "{} bytes over a cap of {cap}", i + n + c);
+        assert!(st.evicted > 0);
+    }
+    assert_eq!(capped.memory().2, 0, "samples are freed after a frame");
+}
+
+/// A one-object scene: a big matte square under a light, possibly with a
+/// blocker casting a shadow edge across it.
+fn plane_scene(blocker: bool) -> Scene {
+    let mut t = String::from(
+        "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\n[settings]\nambient = 0.05\n[[lights]]\nposition = [0, 8, 0]\n\
+         [[objects]]\nname = \"plane\"\ntype = \"box\"\nmin = [-4, -0.1, -4]\nmax = [4, 0, 4]\n",
+    );
+    if blocker {
+        t += "[[objects]]\nname = \"blocker\"\ntype = \"box\"\nmin = [0, 3, -10]\nmax = [10, 3.2, 10]\n";
+    }
+    Scene::from_toml(&t, Path::new("plane.toml")).unwrap()
+}
+
+#[test]
+fn cells_across_shadow_edges_and_silhouettes_are_rejected() {
+    let s = plane_scene(true);
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let mut ip = Interpolator::new(&s, Params::default());
+    let (_, _, st, classes) = ip.render(&s, a.as_ref(), 200, 150, 2);
+    assert!(
+        st.failures.get("RayTree").copied().unwrap_or(0) + st.failures.get("Shaft").copied().unwrap_or(0) > 0,
+        "{st:?}"
+    );
+    assert!(st.failures.get("Silhouette").copied().unwrap_or(0) > 0, "the plane's edge: {st:?}");
+    // Interpolated pixels never straddle the shadow edge at x = 0: the ray
+    // tree of each interpolated pixel's cell matches the traced one, so the
+    // within-ε check is exact there.
+    let (over, n, _, _) = check(&s, 0.05, 200, 150);
+    assert!(n > 0);
+    assert_eq!(over, 0);
+    assert!(classes.contains(&PixelClass::Interpolated));
+    // Without the blocker no cell fails for a ray-tree or shaft reason.
+    let s = plane_scene(false);
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let mut ip = Interpolator::new(&s, Params::default());
+    let (_, _, st, _) = ip.render(&s, a.as_ref(), 200, 150, 2);
+    // Only the slab's edges (a crease between faces, a silhouette) fail.
+    assert_eq!(st.failures.get("Shaft"), None, "{st:?}");
+    let creases = st.failures.get("RayTree").copied().unwrap_or(0);
+    assert!(creases <= st.failures["Silhouette"] / 4, "{st:?}");
+    assert!(st.interpolated_fraction > 0.5, "{st:?}");
+}
