@@ -113,20 +113,16 @@ ambient = 0.07
 background = 0.0
 max_depth = 5
 
+# Two ceiling lights, as a gallery is lit from above.
 [[lights]]
 name = "north"
 position = [14.0, 12.8, 10.0]
-intensity = 0.34
+intensity = 0.42
 
 [[lights]]
 name = "south"
 position = [31.0, 12.8, 20.0]
-intensity = 0.34
-
-[[lights]]
-name = "fill"
-position = [38.0, 9.0, 4.0]
-intensity = 0.14
+intensity = 0.42
 
 [textures.parquet]
 kind = "checker"

@@ -258,7 +258,7 @@ impl Interpolator {
         let mut class = vec![PixelClass::Never; n];
         let mut rgb = vec![Vec3::ZERO; n];
         let spaces = &self.spaces;
-        let mut located: Vec<((u32, u8), u32, [f32; 4])> = (0..n)
+        let located: Vec<(TreeKey, u32, [f32; 4])> = (0..n)
             .into_par_iter()
             .filter_map(|i| {
                 let (r, hit) = (&rays[i], hits[i]?);
@@ -275,15 +275,13 @@ impl Interpolator {
                 ))
             })
             .collect();
-        located.par_sort_unstable_by_key(|j| (j.0, j.1));
-        let mut pending: Vec<(TreeKey, Jobs)> = Vec::new();
+        // Bucket by linetree, keeping pixel order within each.
+        let mut buckets: HashMap<TreeKey, Jobs> = HashMap::new();
         for (key, px, q) in located {
-            match pending.last_mut() {
-                Some((k, v)) if *k == key => v.push((px, q)),
-                _ => pending.push((key, vec![(px, q)])),
-            }
+            buckets.entry(key).or_default().push((px, q));
         }
-
+        let mut pending: Vec<(TreeKey, Jobs)> = buckets.into_iter().collect();
+        pending.sort_unstable_by_key(|p| p.0);
         let params = self.params;
         let ctx = predicate::Context {
             scene,
@@ -412,12 +410,16 @@ impl Interpolator {
         stats.evicted = self.enforce_memory_limit();
         stats.interpolated = class.iter().filter(|c| **c == PixelClass::Interpolated).count();
         stats.interpolated_fraction = stats.interpolated as f64 / n.max(1) as f64;
+        let mut by_class: BTreeMap<PixelClass, usize> = BTreeMap::new();
         for c in &class {
+            *by_class.entry(*c).or_default() += 1;
+        }
+        for (c, k) in by_class {
             let name = match c {
                 PixelClass::Failed(r) => format!("failed_{r:?}"),
                 other => format!("{other:?}"),
             };
-            *stats.classes.entry(name.to_lowercase()).or_default() += 1;
+            stats.classes.insert(name.to_lowercase(), k);
         }
         stats.interpolants = self.interpolant_count();
         (stats.interpolant_bytes, stats.linetree_bytes, _) = self.memory();

@@ -148,7 +148,26 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -
             return false;
         }
     }
-    // Fully blocked lights depend on their occluder alone (DESIGN.md).
+    // A light blocked at every corner by one opaque convex occluder b: its
+    // shadow volume (points whose segment to the light meets b) is convex,
+    // so if all eight corners of the start region are in it, every hit is.
+    for &(l, b) in &pi.occluders {
+        if pi.lights.contains(&l) {
+            continue;
+        }
+        let occ = &ctx.scene.objects[b as usize];
+        if !occ.prim.is_convex() || ctx.scene.materials[occ.material].is_transparent() {
+            return false;
+        }
+        let light = ctx.scene.lights[l as usize].position;
+        let in_shadow = start.corners().iter().all(|&c| {
+            let d = light - c;
+            occ.prim.intersect(&crate::math::Ray::segment(c, d, 1.0)).is_some()
+        });
+        if !in_shadow {
+            return false;
+        }
+    }
     for child in [0, 1] {
         let kids: Option<Vec<&RayTree>> =
             nodes.iter().map(|n| if child == 0 { n.reflected.as_deref() } else { n.refracted.as_deref() }).collect();

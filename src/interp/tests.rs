@@ -20,11 +20,7 @@ fn check(scene: &Scene, eps: f32, w: u32, h: u32) -> (usize, usize, f64, Interpo
         let bound = y.max(Vec3::splat(ip.params.tau)) * eps * 1.001 + Vec3::splat(1e-5);
         if *c == PixelClass::Interpolated {
             if (x - y).abs().cmpgt(bound).any() {
-                if std::env::var_os("RETRACE_DEBUG").is_some() {
-                    let hit = a.intersect(&scene.camera.clone().ray(0.0, 0.0));
-                    let _ = hit;
-                    eprintln!("pixel {} {}: {x} vs {y}", i as u32 % w, i as u32 / w);
-                }
+                eprintln!("pixel {} {}: {x} vs {y}", i as u32 % w, i as u32 / w);
                 over += 1;
             }
         } else {
