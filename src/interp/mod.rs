@@ -249,8 +249,10 @@ impl Interpolator {
         let tracer = Tracer::new(scene, accel);
 
         // Eye rays and first hits, in rows of 16-ray packets.
-        let rays: Vec<Ray> =
-            (0..n).map(|i| camera.ray((i as u32 % w) as f32 + 0.5, (i as u32 / w) as f32 + 0.5)).collect();
+        let rays: Vec<Ray> = (0..n)
+            .into_par_iter()
+            .map(|i| camera.ray((i as u32 % w) as f32 + 0.5, (i as u32 / w) as f32 + 0.5))
+            .collect();
         let mut hits: Vec<Option<Hit>> = vec![None; n];
         rays.par_chunks(16).zip(hits.par_chunks_mut(16)).for_each(|(r, h)| accel.intersect_many(r, h, true));
 

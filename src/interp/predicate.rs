@@ -19,12 +19,13 @@ use crate::scene::Scene;
 use crate::trace::ray_tree::{BACKGROUND, Interner, RayTree};
 use glam::Vec3;
 
-/// Local coordinates of the interior test rays, in quarters of the cell:
-/// the centre and the centres of the 16 children (so position and direction
-/// both vary; and when the cell splits, every child finds its centre
-/// already traced).
-pub const TESTS: [[u32; 4]; 17] = {
-    let mut t = [[2u32; 4]; 17];
+/// Local coordinates of the test rays, in quarters of the cell: the centre,
+/// the centres of the 16 children (position and direction both vary, and a
+/// split finds every child's centre already traced), and the midpoints of
+/// the cell's faces in each position–direction plane, (a, c) and (b, d),
+/// where interpolating a function of the hit position errs most.
+pub const TESTS: [[u32; 4]; 25] = {
+    let mut t = [[2u32; 4]; 25];
     let mut c = 0;
     while c < 16 {
         let mut i = 0;
@@ -33,6 +34,15 @@ pub const TESTS: [[u32; 4]; 17] = {
             i += 1;
         }
         c += 1;
+    }
+    let faces = [[2, 0], [0, 2], [2, 4], [4, 2]];
+    let mut f = 0;
+    while f < 4 {
+        t[17 + f][0] = faces[f][0];
+        t[17 + f][2] = faces[f][1];
+        t[21 + f][1] = faces[f][0];
+        t[21 + f][3] = faces[f][1];
+        f += 1;
     }
     t
 };
