@@ -25,7 +25,8 @@ use glam::Vec3;
 use line_space::{FacePair, LineSpace};
 use linetree::{Cell, GRID, Interpolant, Key, Linetree, State, key_coords};
 use rayon::prelude::*;
-use std::collections::{BTreeMap, HashMap};
+use rustc_hash::FxHashMap as HashMap;
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// Eye rays of one linetree: (pixel, grid point).
@@ -184,7 +185,7 @@ impl Interpolator {
         Interpolator {
             params,
             spaces,
-            trees: HashMap::new(),
+            trees: HashMap::default(),
             interner: Interner::new(),
             index: BoxIndex::new(scene),
             frame: 0,
@@ -278,7 +279,7 @@ impl Interpolator {
             })
             .collect();
         // Bucket by linetree, keeping pixel order within each.
-        let mut buckets: HashMap<TreeKey, Jobs> = HashMap::new();
+        let mut buckets: HashMap<TreeKey, Jobs> = HashMap::default();
         for (key, px, q) in located {
             buckets.entry(key).or_default().push((px, q));
         }
@@ -317,8 +318,12 @@ impl Interpolator {
                                 // The pixel's own diffuse reflectance (texture).
                                 let h = hits[px as usize].expect("located pixels have hits");
                                 let o = &scene.objects[h.object as usize];
-                                let uv = o.prim.surface(&rays[px as usize], h.t, h.part).uv;
-                                let rho_d = scene.diffuse(&scene.materials[o.material], uv);
+                                let m = &scene.materials[o.material];
+                                let rho_d = if m.texture.is_some() {
+                                    scene.diffuse(m, o.prim.surface(&rays[px as usize], h.t, h.part).uv)
+                                } else {
+                                    m.diffuse
+                                };
                                 resolved.push((px, PixelClass::Interpolated, it.eval(node.cell.local(q), rho_d)));
                             }
                             State::Failed(r) => resolved.push((px, PixelClass::Failed(*r), Vec3::ZERO)),
@@ -407,7 +412,7 @@ impl Interpolator {
         // Samples serve the builds of this frame only (their peak is reported).
         stats.sample_bytes = self.memory().2;
         for t in self.trees.values_mut() {
-            t.samples = HashMap::new();
+            t.samples = HashMap::default();
         }
         stats.evicted = self.enforce_memory_limit();
         stats.interpolated = class.iter().filter(|c| **c == PixelClass::Interpolated).count();
@@ -477,12 +482,61 @@ fn build_cells(
     builds: &[(u32, u8, u32)],
 ) -> (Vec<Result<predicate::Accepted, Reason>>, RayCounts) {
     let cells: Vec<Cell> = builds.iter().map(|&(o, f, l)| trees[&(o, f)].lines.nodes[l as usize].cell).collect();
-    // Missing samples, deduplicated in a fixed order.
+    let mut counts = RayCounts::default();
+    // Corners first; discontinuous cells stop there.
+    let corner_keys = |cell: &Cell| (0..16).map(|c| cell.corner(c)).collect::<Vec<_>>();
+    let all: Vec<usize> = (0..builds.len()).collect();
+    counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells, &all, corner_keys);
+    let first: Vec<Result<(), Reason>> = {
+        let trees = &*trees;
+        builds
+            .par_iter()
+            .zip(&cells)
+            .map(|(&(o, f, _), cell)| {
+                let tree = &trees[&(o, f)];
+                let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
+                predicate::discontinuities(ctx, o, &corners)
+            })
+            .collect()
+    };
+    let smooth: Vec<usize> = (0..builds.len()).filter(|&i| first[i].is_ok()).collect();
+    let test_keys = |cell: &Cell| predicate::TESTS.iter().map(|q| cell.point(*q)).collect::<Vec<_>>();
+    counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells, &smooth, test_keys);
+    let trees = &*trees;
+    let outcomes = builds
+        .par_iter()
+        .zip(&cells)
+        .zip(first)
+        .map(|((&(o, f, _), cell), first)| {
+            first?;
+            let tree = &trees[&(o, f)];
+            let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
+            let tests: [&Sample; predicate::TESTS.len()] =
+                std::array::from_fn(|t| &tree.samples[&cell.point(predicate::TESTS[t])]);
+            predicate::linearity(ctx, &corners, &tests)
+        })
+        .collect();
+    (outcomes, counts)
+}
+
+/// Traces, in parallel and in a fixed order, the samples at `keys(cell)`
+/// of the cells `which` that no linetree has cached yet.
+#[allow(clippy::too_many_arguments)]
+fn trace_missing(
+    trees: &mut HashMap<(u32, u8), Tree>,
+    spaces: &[Option<LineSpace>],
+    ctx: &predicate::Context,
+    tracer: &Tracer,
+    builds: &[(u32, u8, u32)],
+    cells: &[Cell],
+    which: &[usize],
+    keys: impl Fn(&Cell) -> Vec<Key>,
+) -> RayCounts {
     let mut missing: Vec<(u32, u8, Key)> = Vec::new();
-    for (&(o, f, _), cell) in builds.iter().zip(&cells) {
+    for &i in which {
+        let (o, f, _) = builds[i];
         let tree = &trees[&(o, f)];
-        let keys = (0..16).map(|c| cell.corner(c)).chain(predicate::TESTS.iter().map(|q| cell.point(*q)));
-        missing.extend(keys.filter(|k| !tree.samples.contains_key(k)).map(|k| (o, f, k)));
+        missing.extend(keys(&cells[i]).into_iter().filter(|k| !tree.samples.contains_key(k)).map(|k| (o, f, k)));
     }
     missing.sort_unstable();
     missing.dedup();
@@ -508,19 +562,7 @@ fn build_cells(
         counts += c;
         trees.get_mut(&(o, f)).expect("tree").samples.insert(k, s);
     }
-    let trees = &*trees;
-    let outcomes = builds
-        .par_iter()
-        .zip(&cells)
-        .map(|(&(o, f, _), cell)| {
-            let tree = &trees[&(o, f)];
-            let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
-            let tests: [&Sample; predicate::TESTS.len()] =
-                std::array::from_fn(|t| &tree.samples[&cell.point(predicate::TESTS[t])]);
-            predicate::evaluate(ctx, o, &corners, &tests)
-        })
-        .collect();
-    (outcomes, counts)
+    counts
 }
 
 #[cfg(test)]

@@ -64,12 +64,9 @@ pub struct Context<'a> {
 }
 
 /// Accepts the cell (its 16 corner radiances) or says why not.
-pub fn evaluate(
-    ctx: &Context,
-    object: u32,
-    corners: &[&Sample; 16],
-    tests: &[&Sample; TESTS.len()],
-) -> Result<Accepted, Reason> {
+/// Tests 1–3, which need the corner samples only: run them first so that a
+/// discontinuous cell costs no test rays.
+pub fn discontinuities(ctx: &Context, object: u32, corners: &[&Sample; 16]) -> Result<(), Reason> {
     // 1. Silhouette.
     let trees: Vec<&RayTree> =
         corners.iter().map(|s| s.tree.as_ref()).collect::<Option<_>>().ok_or(Reason::Silhouette)?;
@@ -84,7 +81,14 @@ pub fn evaluate(
     if !arcs_clear(ctx, &nodes, start, object) {
         return Err(Reason::Shaft);
     }
-    // 4. Non-linearity at test rays.
+    Ok(())
+}
+
+/// Test 4, on a cell that passed tests 1–3: interpolation within ε (with
+/// margin) at the test rays, which must also see what the corners see.
+pub fn linearity(ctx: &Context, corners: &[&Sample; 16], tests: &[&Sample; TESTS.len()]) -> Result<Accepted, Reason> {
+    let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("tests 1-3 passed"));
+    let pi = trees[0].pi;
     let diffuse: [Vec3; 16] = std::array::from_fn(|i| trees[i].diffuse_light);
     let rest: [Vec3; 16] = std::array::from_fn(|i| corners[i].radiance - trees[i].rho_d * trees[i].diffuse_light);
     for (s, q) in tests.iter().zip(TESTS) {
@@ -95,7 +99,7 @@ pub fn evaluate(
         let at = q.map(|x| x as f32 / 4.0);
         let interp = t.rho_d * quadrilinear(&diffuse, at) + quadrilinear(&rest, at);
         let err = (interp - s.radiance).abs();
-        // Half of ε at the tests leaves room for the error between them.
+        // A fraction of ε at the tests leaves room for the error between them.
         let bound = s.radiance.max(Vec3::splat(ctx.tau)) * (ctx.epsilon * TEST_MARGIN);
         if err.cmpgt(bound).any() {
             return Err(Reason::Nonlinear);

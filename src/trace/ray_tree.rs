@@ -5,7 +5,7 @@
 //! part (hit point, normal, texture coordinates) is kept per ray.
 
 use glam::{Vec2, Vec3};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::sync::{Mutex, RwLock};
 
 /// Interned position-independent ray tree.
