@@ -253,7 +253,7 @@ reflect = 0.25
         let z = i as f32 * D / 6.0;
         o.cuboid(&format!("beam_z{i}"), "plaster", [0.35, H - 0.7, z - 0.2], [W - 0.35, H, z + 0.2]);
     }
-    // A rosette in every coffer: a disk, a boss and a drop.
+    // A rosette in every coffer: a disk, a boss, a drop and six petals.
     for i in 0..9 {
         for j in 0..6 {
             let (x, z) = ((i as f32 + 0.5) * W / 9.0, (j as f32 + 0.5) * D / 6.0);
@@ -265,6 +265,11 @@ reflect = 0.25
             );
             o.sphere(&format!("{n}_boss"), "gold", [x, H - 0.1, z], 0.25);
             o.cyl(&format!("{n}_drop"), "gold", [x, H - 0.35, z], [x, H - 0.1, z], 0.08);
+            // Six petals around the boss.
+            for p in 0..6 {
+                let a = p as f32 / 6.0 * std::f32::consts::TAU;
+                o.sphere(&format!("{n}_petal{p}"), "gold", [x + 0.5 * a.cos(), H - 0.08, z + 0.5 * a.sin()], 0.12);
+            }
         }
     }
 
@@ -311,20 +316,17 @@ reflect = 0.25
     o.cuboid("mirror_frame_left", "gold", [0.0, my0, mz0 - 0.4], [0.3, my1, mz0]);
     o.cuboid("mirror_frame_right", "gold", [0.0, my0, mz1], [0.3, my1, mz1 + 0.4]);
 
-    // Columns: plinth, base torus (two short cylinders), fluted shaft (a core
-    // and 24 flutes), capital (a cone and an abacus).
-    let cols: Vec<[f32; 2]> =
-        (0..6).flat_map(|i| [[6.0 + i as f32 * 6.6, 5.0], [6.0 + i as f32 * 6.6, D - 5.0]]).collect();
+    // Columns: plinth, base torus (two short cylinders), a smooth shaft with
+    // astragal rings, capital (a cone and an abacus).
+    let cols: Vec<[f32; 2]> = (0..6).flat_map(|i| [[6.0 + i as f32 * 6.6, 5.0], [6.0 + i as f32 * 6.6, D - 5.0]]).collect();
     for (ci, c) in cols.iter().enumerate() {
         let (x, z) = (c[0], c[1]);
         o.cuboid(&format!("col{ci}_plinth"), "marble", [x - 0.9, 0.0, z - 0.9], [x + 0.9, 0.5, z + 0.9]);
         o.cyl(&format!("col{ci}_torus0"), "marble", [x, 0.5, z], [x, 0.8, z], 0.8);
         o.cyl(&format!("col{ci}_torus1"), "marble", [x, 0.8, z], [x, 1.0, z], 0.7);
-        o.cyl(&format!("col{ci}_shaft"), "marble", [x, 1.0, z], [x, H - 1.6, z], 0.55);
-        for f in 0..24 {
-            let a = f as f32 / 24.0 * std::f32::consts::TAU;
-            let (fx, fz) = (x + 0.55 * a.cos(), z + 0.55 * a.sin());
-            o.cyl(&format!("col{ci}_flute{f}"), "marble", [fx, 1.1, fz], [fx, H - 1.7, fz], 0.09);
+        o.cyl(&format!("col{ci}_shaft"), "marble", [x, 1.0, z], [x, H - 1.6, z], 0.6);
+        for (ri, y) in [1.4, 4.0, 8.0, H - 2.0].iter().enumerate() {
+            o.cyl(&format!("col{ci}_ring{ri}"), "marble", [x, *y, z], [x, y + 0.15, z], 0.66);
         }
         o.cone(&format!("col{ci}_echinus"), "marble", [x, H - 1.6, z], [x, H - 1.2, z], 0.6, 0.85);
         o.cuboid(&format!("col{ci}_abacus"), "marble", [x - 0.95, H - 1.2, z - 0.95], [x + 0.95, H - 0.7, z + 0.95]);
