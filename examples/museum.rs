@@ -318,7 +318,8 @@ reflect = 0.25
 
     // Columns: plinth, base torus (two short cylinders), a smooth shaft with
     // astragal rings, capital (a cone and an abacus).
-    let cols: Vec<[f32; 2]> = (0..6).flat_map(|i| [[6.0 + i as f32 * 6.6, 5.0], [6.0 + i as f32 * 6.6, D - 5.0]]).collect();
+    let cols: Vec<[f32; 2]> =
+        (0..6).flat_map(|i| [[6.0 + i as f32 * 6.6, 5.0], [6.0 + i as f32 * 6.6, D - 5.0]]).collect();
     for (ci, c) in cols.iter().enumerate() {
         let (x, z) = (c[0], c[1]);
         o.cuboid(&format!("col{ci}_plinth"), "marble", [x - 0.9, 0.0, z - 0.9], [x + 0.9, 0.5, z + 0.9]);

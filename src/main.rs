@@ -8,8 +8,19 @@ use retrace::interp::{Interpolator, Params};
 use retrace::io::{self, WriteOptions};
 use retrace::render::{self, RenderOptions};
 use retrace::scene::Scene;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// println! that ends the process quietly when stdout is gone (a closed
+/// pipe, as in `retrace compare a b | head -1`) instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(141);
+        }
+    };
+}
 
 #[derive(Parser)]
 #[command(name = "retrace", version, about = "Incremental Whitted ray tracing for scene editing")]
@@ -215,9 +226,9 @@ fn cmd_render(
             ensure_parent(p)?;
             let coded: Vec<_> = classes.iter().map(|c| c.color()).collect();
             io::write_rgb(p, w, h, &coded, WriteOptions::default())?;
-            println!("wrote {}", p.display());
+            say!("wrote {}", p.display());
         }
-        println!(
+        say!(
             "interpolated {:.1}% of pixels with {} interpolants (epsilon {})",
             100.0 * istats.interpolated_fraction,
             istats.interpolants,
@@ -230,7 +241,7 @@ fn cmd_render(
     };
     let wopts = WriteOptions { exposure: exposure.unwrap_or(scene.settings.exposure), half };
     io::write_rgb(output, w, h, &frame.rgb, wopts)?;
-    println!(
+    say!(
         "wrote {} ({w}×{h}, {} primitives, {backend}, {:.3} s render + {:.3} s build)",
         output.display(),
         scene.primitive_count(),
@@ -270,7 +281,7 @@ fn cmd_render(
         }
         std::fs::write(p, serde_json::to_string_pretty(&json)? + "\n")
             .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-        println!("wrote {}", p.display());
+        say!("wrote {}", p.display());
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -293,12 +304,12 @@ fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fra
         .into());
     }
     let s = error_stats(&ia.rgb(), &ib.rgb(), epsilon);
-    println!("pixels      {}", s.pixels);
-    println!("max         {:.6}", s.max);
-    println!("mean        {:.6}", s.mean);
-    println!("p99.9       {:.6}", s.p999);
-    println!("psnr        {:.2} dB", s.psnr);
-    println!("over        {} ({:.4}% of pixels > {epsilon})", s.over, 100.0 * s.fraction_over);
+    say!("pixels      {}", s.pixels);
+    say!("max         {:.6}", s.max);
+    say!("mean        {:.6}", s.mean);
+    say!("p99.9       {:.6}", s.p999);
+    say!("psnr        {:.2} dB", s.psnr);
+    say!("over        {} ({:.4}% of pixels > {epsilon})", s.over, 100.0 * s.fraction_over);
     let mut ok = true;
     if let Some(m) = max_error.filter(|&m| s.max > m) {
         eprintln!("retrace: max error {:.6} exceeds {m}", s.max);
@@ -316,7 +327,7 @@ fn cmd_link_flags() -> Res<ExitCode> {
     let exe = std::env::current_exe()?;
     let dir = exe.parent().ok_or("cannot locate the retrace binary")?;
     let include = Path::new(env!("CARGO_MANIFEST_DIR")).join("ffi");
-    println!("-I{} {} {}", include.display(), dir.join("libretrace.a").display(), retrace::capi::LINK_LIBS);
+    say!("-I{} {} {}", include.display(), dir.join("libretrace.a").display(), retrace::capi::LINK_LIBS);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -341,12 +352,12 @@ fn cmd_bench(
     let accel = accel::build(&scene, backend)?;
     let rows = retrace::bench::run(&scene, accel.as_ref(), epsilons, w, h, threads, min_pixels);
     let csv = retrace::bench::csv(&rows);
-    print!("{csv}");
+    say!("{}", csv.trim_end());
     let csv_path = out_dir.join("bench.csv");
     std::fs::write(&csv_path, &csv).map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
     let svg = out_dir.join("bench.svg");
     let title = format!("{} {w}×{h}, {backend}", scene.source.display());
     retrace::bench::plot(&rows, &svg, &title).map_err(|e| format!("cannot plot {}: {e}", svg.display()))?;
-    println!("wrote {} and {}", csv_path.display(), svg.display());
+    say!("wrote {} and {}", csv_path.display(), svg.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -192,3 +192,20 @@ fn bench_writes_csv_and_plot() {
     assert!(svg.contains("<svg"));
     assert_eq!(retrace(&["bench", "--epsilons", "0,0.1"]).status.code(), Some(2));
 }
+
+#[test]
+fn a_closed_stdout_is_no_panic() {
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    let img = path(&dir, "p.exr");
+    assert!(retrace(&["render", "-o", &img, "--width", "16", "--height", "12"]).status.success());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_retrace"))
+        .args(["compare", &img, &img])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away at once
+    let o = child.wait_with_output().unwrap();
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"), "{}", String::from_utf8_lossy(&o.stderr));
+}
