@@ -71,6 +71,12 @@ typedef struct retrace_stats {
   uint64_t refracted_rays;
   // Primitives as the acceleration structure counts them.
   uint64_t primitives;
+  // Fraction of pixels interpolated (0 without interpolation).
+  double interpolated_fraction;
+  // Interpolants held after the frame.
+  uint64_t interpolants;
+  // Bytes of interpolants and linetrees held after the frame.
+  uint64_t interpolant_bytes;
 } retrace_stats;
 
 #ifdef __cplusplus
@@ -113,15 +119,20 @@ enum retrace_status retrace_session_set_resolution(struct retrace_session *sessi
                                                    uint32_t width,
                                                    uint32_t height);
 
-// Sets the interpolation error bound ε, in (0, 1). Stored for the
-// interpolating renderer; the base tracer ignores it.
+// Sets the interpolation error bound ε, in (0, 1) (default 0.05). A new ε
+// discards the interpolants built so far.
 enum retrace_status retrace_session_set_epsilon(struct retrace_session *session, float epsilon);
 
 // Selects the backend: RETRACE_BACKEND_EMBREE or RETRACE_BACKEND_BVH.
 enum retrace_status retrace_session_set_backend(struct retrace_session *session, uint32_t backend);
 
-// Caps the memory of interpolants, in bytes (0: no cap). Stored for the
-// interpolating renderer; the base tracer ignores it.
+// Turns radiance interpolation on (nonzero) or off (0). Interpolants are
+// kept across frames and camera moves; off by default.
+enum retrace_status retrace_session_set_interpolate(struct retrace_session *session,
+                                                    int32_t enabled);
+
+// Caps the memory of interpolants and linetrees, in bytes (0: no cap); held
+// after every frame.
 enum retrace_status retrace_session_set_memory_limit(struct retrace_session *session,
                                                      uint64_t bytes);
 

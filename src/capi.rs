@@ -75,6 +75,12 @@ pub struct retrace_stats {
     pub refracted_rays: u64,
     /// Primitives as the acceleration structure counts them.
     pub primitives: u64,
+    /// Fraction of pixels interpolated (0 without interpolation).
+    pub interpolated_fraction: f64,
+    /// Interpolants held after the frame.
+    pub interpolants: u64,
+    /// Bytes of interpolants and linetrees held after the frame.
+    pub interpolant_bytes: u64,
 }
 
 type Shared = Arc<Mutex<Session>>;
@@ -271,8 +277,8 @@ pub extern "C" fn retrace_session_set_resolution(
     guard(|| with_session(session, |s| s.set_resolution(width, height).map_err(session_failure)))
 }
 
-/// Sets the interpolation error bound ε, in (0, 1). Stored for the
-/// interpolating renderer; the base tracer ignores it.
+/// Sets the interpolation error bound ε, in (0, 1) (default 0.05). A new ε
+/// discards the interpolants built so far.
 #[unsafe(no_mangle)]
 pub extern "C" fn retrace_session_set_epsilon(session: *mut retrace_session, epsilon: f32) -> retrace_status {
     guard(|| with_session(session, |s| s.set_epsilon(epsilon).map_err(session_failure)))
@@ -294,8 +300,20 @@ pub extern "C" fn retrace_session_set_backend(session: *mut retrace_session, bac
     })
 }
 
-/// Caps the memory of interpolants, in bytes (0: no cap). Stored for the
-/// interpolating renderer; the base tracer ignores it.
+/// Turns radiance interpolation on (nonzero) or off (0). Interpolants are
+/// kept across frames and camera moves; off by default.
+#[unsafe(no_mangle)]
+pub extern "C" fn retrace_session_set_interpolate(session: *mut retrace_session, enabled: i32) -> retrace_status {
+    guard(|| {
+        with_session(session, |s| {
+            s.set_interpolate(enabled != 0);
+            Ok(())
+        })
+    })
+}
+
+/// Caps the memory of interpolants and linetrees, in bytes (0: no cap); held
+/// after every frame.
 #[unsafe(no_mangle)]
 pub extern "C" fn retrace_session_set_memory_limit(session: *mut retrace_session, bytes: u64) -> retrace_status {
     guard(|| {
@@ -408,6 +426,9 @@ pub unsafe extern "C" fn retrace_session_stats(
                 reflected_rays: last.rays.reflected,
                 refracted_rays: last.rays.refracted,
                 primitives: s.scene().primitive_count() as u64,
+                interpolated_fraction: s.last_interp_stats().map_or(0.0, |i| i.interpolated_fraction),
+                interpolants: s.last_interp_stats().map_or(0, |i| i.interpolants as u64),
+                interpolant_bytes: s.last_interp_stats().map_or(0, |i| (i.interpolant_bytes + i.linetree_bytes) as u64),
             })
         })?;
         // Safety: out is non-null and writable per the contract.

@@ -3,6 +3,7 @@
 //! will arrive here; the C API wraps this type.
 
 use crate::accel::{self, Accel, AccelError, Backend};
+use crate::interp::{InterpStats, Interpolator, Params};
 use crate::io::{self, IoError, WriteOptions};
 use crate::render::{self, Frame, FrameStats, RenderOptions};
 use crate::scene::{Camera, Scene};
@@ -11,7 +12,7 @@ use std::fmt;
 use std::path::Path;
 
 /// Default interpolation error bound ε (per channel, relative).
-pub const DEFAULT_EPSILON: f32 = 0.05;
+pub const DEFAULT_EPSILON: f32 = Params::DEFAULT_EPSILON;
 
 #[derive(Debug)]
 pub enum SessionError {
@@ -40,7 +41,11 @@ pub struct Session {
     pub threads: usize,
     epsilon: f32,
     memory_limit: u64,
+    /// The interpolants, when interpolation is on; kept across frames
+    /// (they do not depend on the view).
+    interp: Option<Interpolator>,
     last: Option<FrameStats>,
+    last_interp: Option<InterpStats>,
 }
 
 impl Session {
@@ -55,7 +60,9 @@ impl Session {
             threads: 0,
             epsilon: DEFAULT_EPSILON,
             memory_limit: 0,
+            interp: None,
             last: None,
+            last_interp: None,
         }
     }
 
@@ -82,13 +89,40 @@ impl Session {
         self.backend
     }
 
-    /// ε of the interpolants (stored for the interpolating renderer).
+    /// ε of the interpolants; a new ε discards the interpolants built for
+    /// the old one.
     pub fn set_epsilon(&mut self, epsilon: f32) -> Result<(), SessionError> {
         if !(epsilon.is_finite() && epsilon > 0.0 && epsilon < 1.0) {
             return Err(SessionError::Invalid(format!("epsilon must be in (0, 1), got {epsilon}")));
         }
-        self.epsilon = epsilon;
+        if epsilon != self.epsilon {
+            self.epsilon = epsilon;
+            self.reset_interpolants();
+        }
         Ok(())
+    }
+
+    /// Turns radiance interpolation on or off.
+    pub fn set_interpolate(&mut self, on: bool) {
+        match (on, self.interp.is_some()) {
+            (true, false) => self.interp = Some(Interpolator::new(&self.scene, self.params())),
+            (false, true) => self.interp = None,
+            _ => {}
+        }
+    }
+
+    pub fn interpolating(&self) -> bool {
+        self.interp.is_some()
+    }
+
+    fn params(&self) -> Params {
+        Params { memory_limit: self.memory_limit as usize, ..Params::new(self.epsilon) }
+    }
+
+    fn reset_interpolants(&mut self) {
+        if self.interp.is_some() {
+            self.interp = Some(Interpolator::new(&self.scene, self.params()));
+        }
     }
 
     pub fn epsilon(&self) -> f32 {
@@ -98,6 +132,9 @@ impl Session {
     /// Memory cap of the interpolants in bytes; 0 = none.
     pub fn set_memory_limit(&mut self, bytes: u64) {
         self.memory_limit = bytes;
+        if let Some(ip) = &mut self.interp {
+            ip.params.memory_limit = bytes as usize;
+        }
     }
 
     pub fn memory_limit(&self) -> u64 {
@@ -135,7 +172,17 @@ impl Session {
         let opts = RenderOptions { width: self.width, height: self.height, threads: self.threads, progress: false };
         self.accel()?;
         let accel = self.accel.as_deref().expect("built above");
-        let (frame, stats) = render::render(&self.scene, accel, &opts);
+        let (frame, stats) = match &mut self.interp {
+            Some(ip) => {
+                let (frame, stats, istats, _) = ip.render(&self.scene, accel, self.width, self.height, self.threads);
+                self.last_interp = Some(istats);
+                (frame, stats)
+            }
+            None => {
+                self.last_interp = None;
+                render::render(&self.scene, accel, &opts)
+            }
+        };
         self.last = Some(stats);
         Ok(frame)
     }
@@ -149,5 +196,10 @@ impl Session {
     /// Statistics of the last frame.
     pub fn last_stats(&self) -> Option<&FrameStats> {
         self.last.as_ref()
+    }
+
+    /// Interpolant statistics of the last frame, if it interpolated.
+    pub fn last_interp_stats(&self) -> Option<&InterpStats> {
+        self.last_interp.as_ref()
     }
 }

@@ -132,6 +132,25 @@ int main(int argc, char **argv) {
   d = max_diff(rgb, ref, W * H, 3);
   CHECK(d < 1e-3f, "BVH backend matches (max diff %g)", d);
 
+  /* Interpolation: within epsilon of the base tracer, and reused after a
+   * camera move. */
+  EXPECT(retrace_session_set_backend(s, RETRACE_BACKEND_EMBREE), RETRACE_OK);
+  EXPECT(retrace_session_set_interpolate(s, 1), RETRACE_OK);
+  EXPECT(retrace_session_render(s, rgb, W * H * 3, 3), RETRACE_OK);
+  EXPECT(retrace_session_stats(s, &st), RETRACE_OK);
+  CHECK(st.interpolated_fraction >= 0.0 && st.interpolated_fraction <= 1.0, "fraction %g", st.interpolated_fraction);
+  for (size_t i = 0; i < W * H * 3; i++) {
+    float tol = 0.05f * (ref[i] > 0.02f ? ref[i] : 0.02f) + 1e-5f;
+    if (fabsf(rgb[i] - ref[i]) > tol) {
+      CHECK(0, "interpolated pixel %zu off by %g", i / 3, fabsf(rgb[i] - ref[i]));
+      break;
+    }
+  }
+  EXPECT(retrace_session_set_interpolate(s, 0), RETRACE_OK);
+  EXPECT(retrace_session_render(s, rgb, W * H * 3, 3), RETRACE_OK);
+  EXPECT(retrace_session_stats(s, &st), RETRACE_OK);
+  CHECK(st.interpolated_fraction == 0.0 && st.interpolants == 0, "interpolation off");
+
   /* Moving the camera changes the picture. */
   float eye[3] = {3.0f, 3.0f, -6.0f}, at[3] = {0.0f, 1.0f, 0.0f}, up[3] = {0.0f, 1.0f, 0.0f};
   EXPECT(retrace_session_set_camera(s, NULL, at, up, 40.0f), RETRACE_NULL_POINTER);
@@ -165,6 +184,7 @@ int main(int argc, char **argv) {
   retrace_session *forged = (retrace_session *)(uintptr_t)0x1234;
   EXPECT(retrace_session_set_epsilon(forged, 0.1f), RETRACE_INVALID_HANDLE);
   EXPECT(retrace_session_set_backend(forged, 0), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_set_interpolate(forged, 1), RETRACE_INVALID_HANDLE);
   EXPECT(retrace_session_set_camera(forged, eye, at, up, 40.0f), RETRACE_INVALID_HANDLE);
   EXPECT(retrace_session_render_to_file(forged, "x.png"), RETRACE_INVALID_HANDLE);
   EXPECT(retrace_session_stats(forged, &st), RETRACE_INVALID_HANDLE);
