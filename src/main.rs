@@ -29,24 +29,47 @@ struct Cli {
     command: Command,
 }
 
+/// What to render and how: shared by `render` and `bench`.
+#[derive(clap::Args)]
+struct View {
+    /// A TOML or NFF scene (default: the built-in three-sphere scene).
+    scene: Option<PathBuf>,
+    #[arg(long, default_value_t = Backend::Embree)]
+    backend: Backend,
+    /// Image width (default: the scene's camera).
+    #[arg(long)]
+    width: Option<u32>,
+    #[arg(long)]
+    height: Option<u32>,
+    /// Worker threads (default: all cores). The image does not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+impl View {
+    /// The scene and the image size, validated.
+    fn load(&self) -> Res<(Scene, u32, u32)> {
+        let scene = match &self.scene {
+            Some(p) => Scene::load(p)?,
+            None => Scene::default_scene(),
+        };
+        let (w, h) = (self.width.unwrap_or(scene.camera.width), self.height.unwrap_or(scene.camera.height));
+        if w == 0 || h == 0 || w > 16384 || h > 16384 {
+            return Err(format!("image size {w}×{h} out of range (1..=16384)").into());
+        }
+        Ok((scene, w, h))
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene (TOML or NFF; the built-in three-sphere scene if none).
     Render {
-        scene: Option<PathBuf>,
+        #[command(flatten)]
+        view: View,
         /// Output image; the extension picks the format (.exr .hdr .tif: linear float; .png .jpg: sRGB 8-bit).
         #[arg(short, long, default_value = "out/render.png")]
         output: PathBuf,
-        #[arg(long, default_value_t = Backend::Embree)]
-        backend: Backend,
-        /// Image width (default: the scene's camera).
-        #[arg(long)]
-        width: Option<u32>,
-        #[arg(long)]
-        height: Option<u32>,
-        /// Worker threads (default: all cores). The image does not depend on it.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
         /// Write statistics as JSON.
         #[arg(long)]
         stats: Option<PathBuf>,
@@ -87,20 +110,13 @@ enum Command {
     /// Time against error: the base frame and interpolated frames per ε, in one run;
     /// writes bench.csv and bench.svg.
     Bench {
-        scene: Option<PathBuf>,
+        #[command(flatten)]
+        view: View,
         /// Comma-separated error bounds.
         #[arg(long, value_delimiter = ',', default_values_t = vec![0.01f32, 0.02, 0.05, 0.1, 0.2])]
         epsilons: Vec<f32>,
         #[arg(long, default_value = "out/bench")]
         out_dir: PathBuf,
-        #[arg(long, default_value_t = Backend::Embree)]
-        backend: Backend,
-        #[arg(long)]
-        width: Option<u32>,
-        #[arg(long)]
-        height: Option<u32>,
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
         /// Build a cell only if at least this many eye rays land in it.
         #[arg(long, default_value_t = Params::new(0.05).min_pixels)]
         min_pixels: usize,
@@ -112,41 +128,14 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render {
-            scene,
-            output,
-            backend,
-            width,
-            height,
-            threads,
-            stats,
-            exposure,
-            half,
-            interpolate,
-            epsilon,
-            error_image,
-            memory_limit,
-        } => {
+        Command::Render { view, output, stats, exposure, half, interpolate, epsilon, error_image, memory_limit } => {
             let interp = Interp { enabled: interpolate, epsilon, error_image, memory_limit };
-            cmd_render(
-                scene.as_deref(),
-                &output,
-                backend,
-                width,
-                height,
-                threads,
-                stats.as_deref(),
-                exposure,
-                half,
-                interp,
-            )
+            cmd_render(&view, &output, stats.as_deref(), exposure, half, interp)
         }
         Command::Compare { a, b, epsilon, max_error, max_fraction } => {
             cmd_compare(&a, &b, epsilon, max_error, max_fraction)
         }
-        Command::Bench { scene, epsilons, out_dir, backend, width, height, threads, min_pixels } => {
-            cmd_bench(scene.as_deref(), &epsilons, &out_dir, backend, (width, height), threads, min_pixels)
-        }
+        Command::Bench { view, epsilons, out_dir, min_pixels } => cmd_bench(&view, &epsilons, &out_dir, min_pixels),
         Command::LinkFlags => cmd_link_flags(),
     };
     match result {
@@ -159,13 +148,6 @@ fn main() -> ExitCode {
 }
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
-
-fn load_scene(path: Option<&Path>) -> Res<Scene> {
-    Ok(match path {
-        Some(p) => Scene::load(p)?,
-        None => Scene::default_scene(),
-    })
-}
 
 fn ensure_parent(path: &Path) -> Res<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -181,32 +163,19 @@ struct Interp {
     memory_limit: Option<f64>,
 }
 
-#[allow(clippy::too_many_arguments)]
 fn cmd_render(
-    scene_path: Option<&Path>,
+    view: &View,
     output: &Path,
-    backend: Backend,
-    width: Option<u32>,
-    height: Option<u32>,
-    threads: usize,
     stats_path: Option<&Path>,
     exposure: Option<f32>,
     half: bool,
     interp: Interp,
 ) -> Res<ExitCode> {
-    let scene = load_scene(scene_path)?;
-    let (w, h) = (width.unwrap_or(scene.camera.width), height.unwrap_or(scene.camera.height));
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(format!("image size {w}×{h} out of range (1..=16384)").into());
-    }
+    let (scene, w, h) = view.load()?;
+    let (backend, threads) = (view.backend, view.threads);
     if exposure.is_some_and(|e| !(e > 0.0 && e.is_finite())) {
         return Err("--exposure must be a positive number".into());
     }
-    // Check the output before spending time on the render.
-    ensure_parent(output)?;
-    let build_start = std::time::Instant::now();
-    let accel = accel::build(&scene, backend)?;
-    let build_seconds = build_start.elapsed().as_secs_f64();
     if !(interp.epsilon > 0.0 && interp.epsilon < 1.0) {
         return Err(format!("--epsilon must be in (0, 1), got {}", interp.epsilon).into());
     }
@@ -216,6 +185,11 @@ fn cmd_render(
     if !interp.enabled && (interp.error_image.is_some() || interp.memory_limit.is_some()) {
         return Err("--error-image and --memory-limit need --interpolate".into());
     }
+    // Check the output before spending time on the render.
+    ensure_parent(output)?;
+    let build_start = std::time::Instant::now();
+    let accel = accel::build(&scene, backend)?;
+    let build_seconds = build_start.elapsed().as_secs_f64();
     let mut interp_stats = None;
     let (frame, stats) = if interp.enabled {
         let mut params = Params::new(interp.epsilon);
@@ -331,23 +305,12 @@ fn cmd_link_flags() -> Res<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_bench(
-    scene_path: Option<&Path>,
-    epsilons: &[f32],
-    out_dir: &Path,
-    backend: Backend,
-    (width, height): (Option<u32>, Option<u32>),
-    threads: usize,
-    min_pixels: usize,
-) -> Res<ExitCode> {
+fn cmd_bench(view: &View, epsilons: &[f32], out_dir: &Path, min_pixels: usize) -> Res<ExitCode> {
     if let Some(e) = epsilons.iter().find(|e| !(**e > 0.0 && **e < 1.0)) {
         return Err(format!("--epsilons: {e} is not in (0, 1)").into());
     }
-    let scene = load_scene(scene_path)?;
-    let (w, h) = (width.unwrap_or(scene.camera.width), height.unwrap_or(scene.camera.height));
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(format!("image size {w}×{h} out of range (1..=16384)").into());
-    }
+    let (scene, w, h) = view.load()?;
+    let (backend, threads) = (view.backend, view.threads);
     std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let accel = accel::build(&scene, backend)?;
     let rows = retrace::bench::run(&scene, accel.as_ref(), epsilons, w, h, threads, min_pixels);
