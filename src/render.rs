@@ -110,14 +110,6 @@ fn progress_bar(show: bool, len: u64) -> indicatif::ProgressBar {
     bar
 }
 
-/// One eye ray per pixel of the camera, for callers that trace themselves.
-pub fn eye_ray(scene: &Scene, w: u32, h: u32, x: u32, y: u32) -> Ray {
-    let mut c = scene.camera.clone();
-    c.width = w;
-    c.height = h;
-    c.ray(x as f32 + 0.5, y as f32 + 0.5)
-}
-
 /// First hits of a batch, as the renderer computes them.
 pub fn first_hits(accel: &dyn Accel, rays: &[Ray]) -> Vec<Option<Hit>> {
     let mut hits = vec![None; rays.len()];

@@ -111,10 +111,6 @@ impl Session {
         }
     }
 
-    pub fn interpolating(&self) -> bool {
-        self.interp.is_some()
-    }
-
     fn params(&self) -> Params {
         Params { memory_limit: self.memory_limit as usize, ..Params::new(self.epsilon) }
     }

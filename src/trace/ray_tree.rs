@@ -88,16 +88,4 @@ impl Interner {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
-
-    /// Every object a tree depends on: hits, occluders, children.
-    pub fn objects(&self, id: PiId, out: &mut Vec<u32>) {
-        let n = self.get(id);
-        if n.object != BACKGROUND {
-            out.push(n.object);
-        }
-        out.extend(n.occluders.iter().map(|o| o.1));
-        for c in [n.reflected, n.refracted].into_iter().flatten() {
-            self.objects(c, out);
-        }
-    }
 }
