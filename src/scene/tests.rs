@@ -173,3 +173,32 @@ fn unreadable_file_is_an_error_not_a_panic() {
     let e = Scene::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
     assert!(e.to_string().contains("/nonexistent/scene.toml"), "{e}");
 }
+
+#[test]
+fn obj_meshes_load_with_their_transform() {
+    let dir = tempfile::tempdir().unwrap();
+    // A unit square of two triangles in the xy plane, with normals.
+    std::fs::write(
+        dir.path().join("quad.obj"),
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\nf 1//1 3//1 4//1\n",
+    )
+    .unwrap();
+    let text = format!(
+        "{CAMERA}[[objects]]\nname = \"quad\"\ntype = \"mesh\"\nfile = \"quad.obj\"\ntransform = {{ scale = 2, translate = [0, 0, 3] }}\n"
+    );
+    let s = Scene::from_toml(&text, &dir.path().join("scene.toml")).unwrap();
+    let prim = &s.objects[0].prim;
+    assert_eq!(prim.leaf_count(), 2);
+    assert!(!prim.is_convex());
+    let b = prim.bounds();
+    assert_eq!((b.min, b.max), (glam::Vec3::new(0.0, 0.0, 3.0), glam::Vec3::new(2.0, 2.0, 3.0)));
+    let r = crate::math::Ray::new(glam::Vec3::new(1.5, 0.5, 0.0), glam::Vec3::Z);
+    let (t, part) = prim.intersect(&r).unwrap();
+    assert!((t - 3.0).abs() < 1e-6);
+    assert!((prim.surface(&r, t, part).shading_n - glam::Vec3::Z).length() < 1e-6);
+    // A missing or broken OBJ is a located error.
+    let bad = format!("{CAMERA}[[objects]]\ntype = \"mesh\"\nfile = \"nope.obj\"\n");
+    let e = Scene::from_toml(&bad, &dir.path().join("scene.toml")).unwrap_err();
+    assert_eq!(e.line, 6, "{e}");
+    assert!(e.message.contains("nope.obj"), "{e}");
+}
