@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job: renders the built-in default scene with both backends,
-# compares them, and writes images and a report to out/.
+# compares them, renders it again with radiance interpolants, renders the
+# museum, and writes images and a report to out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
@@ -10,6 +11,7 @@ mkdir -p out
 $bin render -o out/default.png --stats out/default.embree.json
 $bin render -o out/default.exr --backend embree --stats out/default.embree.json
 $bin render -o out/default.bvh.exr --backend bvh --stats out/default.bvh.json
+$bin render -o out/default.interp.exr --interpolate --error-image out/default.error.png --stats out/default.interp.json
 $bin render scenes/museum.toml -o out/museum.png --stats out/museum.json
 {
   echo "# retrace report ($(date -u +%Y-%m-%dT%H:%M:%SZ), $(nproc) cores)"
@@ -18,7 +20,13 @@ $bin render scenes/museum.toml -o out/museum.png --stats out/museum.json
   echo '```'
   $bin compare out/default.exr out/default.bvh.exr --epsilon 1e-3
   echo '```'
-  for f in out/default.embree.json out/default.bvh.json out/museum.json; do
+  echo
+  echo "## Default scene, radiance interpolants (epsilon 0.05) against the base tracer"
+  echo "Error-coded image: out/default.error.png"
+  echo '```'
+  $bin compare out/default.exr out/default.interp.exr --epsilon 0.05
+  echo '```'
+  for f in out/default.embree.json out/default.bvh.json out/default.interp.json out/museum.json; do
     echo "### $f"; echo '```json'; cat "$f"; echo '```'
   done
 } > out/report.md
