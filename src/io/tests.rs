@@ -83,3 +83,20 @@ fn failures_are_errors_and_keep_earlier_files() {
     std::fs::write(dir.path().join("junk.png"), b"not a png").unwrap();
     assert!(read_image(&dir.path().join("junk.png")).is_err());
 }
+
+#[test]
+fn the_pure_rust_fallback_writes_every_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let data: Vec<f32> = gradient(4, 3).iter().flat_map(|p| p.to_array()).map(|x| x.min(1.0)).collect();
+    for (ext, f) in
+        [("exr", Format::Exr), ("hdr", Format::Hdr), ("tif", Format::Tiff), ("png", Format::Png), ("jpg", Format::Jpeg)]
+    {
+        let p = dir.path().join(format!("r.{ext}"));
+        write_with_image_crate(&p, f, 4, 3, &data).unwrap_or_else(|e| panic!("{ext}: {e}"));
+        let img = read_with_image_crate(&p).unwrap();
+        assert_eq!((img.width, img.height), (4, 3), "{ext}");
+        if f == Format::Exr {
+            assert!((img.rgb()[5] - Vec3::from_slice(&data[15..18])).abs().max_element() < 1e-6);
+        }
+    }
+}
