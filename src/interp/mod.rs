@@ -307,28 +307,47 @@ impl Interpolator {
             let results: Vec<Descent> = groups
                 .par_iter_mut()
                 .map(|(_, tree, jobs)| {
-                    let mut resolved = Vec::new();
-                    let mut waiting: Vec<(u32, u32, [f32; 4])> = Vec::new();
-                    for &(px, q) in jobs.iter() {
-                        let leaf = tree.lines.find(q);
-                        let node = &mut tree.lines.nodes[leaf as usize];
-                        match &mut node.state {
-                            State::Leaf(it) => {
-                                it.last_used = frame_no;
-                                // The pixel's own diffuse reflectance (texture).
-                                let h = hits[px as usize].expect("located pixels have hits");
-                                let o = &scene.objects[h.object as usize];
-                                let m = &scene.materials[o.material];
-                                let rho_d = if m.texture.is_some() {
-                                    scene.diffuse(m, o.prim.surface(&rays[px as usize], h.t, h.part).uv)
-                                } else {
-                                    m.diffuse
+                    // Look up in parallel chunks (a big linetree, the floor's,
+                    // holds a large share of the pixels), then stamp the leaves.
+                    let lines = &tree.lines;
+                    let looked: Vec<(u32, u32, [f32; 4], Option<(PixelClass, Vec3)>)> = jobs
+                        .par_chunks(4096)
+                        .flat_map_iter(|chunk| {
+                            chunk.iter().map(|&(px, q)| {
+                                let leaf = lines.find(q);
+                                let node = &lines.nodes[leaf as usize];
+                                let out = match &node.state {
+                                    State::Leaf(it) => {
+                                        // The pixel's own diffuse reflectance (texture).
+                                        let h = hits[px as usize].expect("located pixels have hits");
+                                        let o = &scene.objects[h.object as usize];
+                                        let m = &scene.materials[o.material];
+                                        let rho_d = if m.texture.is_some() {
+                                            scene.diffuse(m, o.prim.surface(&rays[px as usize], h.t, h.part).uv)
+                                        } else {
+                                            m.diffuse
+                                        };
+                                        Some((PixelClass::Interpolated, it.eval(node.cell.local(q), rho_d)))
+                                    }
+                                    State::Failed(r) => Some((PixelClass::Failed(*r), Vec3::ZERO)),
+                                    State::Split(_) => unreachable!("find returns leaves"),
+                                    State::Empty => None,
                                 };
-                                resolved.push((px, PixelClass::Interpolated, it.eval(node.cell.local(q), rho_d)));
+                                (leaf, px, q, out)
+                            })
+                        })
+                        .collect();
+                    let mut resolved = Vec::with_capacity(looked.len());
+                    let mut waiting: Vec<(u32, u32, [f32; 4])> = Vec::new();
+                    for (leaf, px, q, out) in looked {
+                        match out {
+                            Some((class, v)) => {
+                                if let State::Leaf(it) = &mut tree.lines.nodes[leaf as usize].state {
+                                    it.last_used = frame_no;
+                                }
+                                resolved.push((px, class, v));
                             }
-                            State::Failed(r) => resolved.push((px, PixelClass::Failed(*r), Vec3::ZERO)),
-                            State::Split(_) => unreachable!("find returns leaves"),
-                            State::Empty => waiting.push((leaf, px, q)),
+                            None => waiting.push((leaf, px, q)),
                         }
                     }
                     waiting.sort_unstable_by_key(|w| (w.0, w.1));
