@@ -37,6 +37,10 @@ type TreeKey = (u32, u8);
 /// waiting, leaves to build.
 type Descent = (Vec<(u32, PixelClass, Vec3)>, Jobs, Vec<u32>);
 
+/// A pixel looked up in its linetree: leaf, pixel, grid point, and the
+/// result unless the leaf is empty.
+type Lookup = (u32, u32, [f32; 4], Option<(PixelClass, Vec3)>);
+
 /// Why a cell got no interpolant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 pub enum Reason {
@@ -310,7 +314,7 @@ impl Interpolator {
                     // Look up in parallel chunks (a big linetree, the floor's,
                     // holds a large share of the pixels), then stamp the leaves.
                     let lines = &tree.lines;
-                    let looked: Vec<(u32, u32, [f32; 4], Option<(PixelClass, Vec3)>)> = jobs
+                    let looked: Vec<Lookup> = jobs
                         .par_chunks(4096)
                         .flat_map_iter(|chunk| {
                             chunk.iter().map(|&(px, q)| {
