@@ -96,7 +96,8 @@ pub struct Params {
     /// two levels finer).
     pub max_depth: u8,
     /// A cell is built only if at least this many of the frame's eye rays
-    /// land in it (a cell costs up to 16 samples and 17 test rays, shared with its
+    /// land in it (a cell costs up to 16 corner samples and, if it has no
+    /// discontinuity, 25 test rays, shared with its
     /// neighbours and children).
     pub min_pixels: usize,
     /// Memory cap of interpolants and linetrees in bytes (0: none), held

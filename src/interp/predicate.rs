@@ -5,7 +5,9 @@
 //! 3. for every arc of that tree — to a light, or a reflected or refracted
 //!    segment — the shaft bounding the 16 corresponding segments meets no
 //!    object other than the arc's own ends (Haines–Wallace shafts against
-//!    the scene's box index), so interior rays share the tree;
+//!    the scene's box index), so interior rays share the tree; a light
+//!    blocked at every corner must be blocked by one convex occluder whose
+//!    shadow volume holds the cell's whole hit region;
 //! 4. interpolated radiance matches traced radiance within ε at interior
 //!    test rays (a sampled non-linearity test: the floor the TOG paper's
 //!    interval bound improves on; it can miss error peaks between tests).
