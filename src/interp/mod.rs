@@ -161,7 +161,7 @@ pub struct InterpStats {
 pub struct Interpolator {
     pub params: Params,
     spaces: Vec<Option<LineSpace>>,
-    trees: HashMap<(u32, u8), Tree>,
+    trees: HashMap<TreeKey, Tree>,
     interner: Interner,
     index: BoxIndex,
     frame: u64,
@@ -469,7 +469,7 @@ impl Interpolator {
             let (i, n, c) = s.memory();
             i + n + c
         };
-        let mut order: Vec<(u64, (u32, u8))> = self
+        let mut order: Vec<(u64, TreeKey)> = self
             .trees
             .iter()
             .map(|(k, t)| {
@@ -499,7 +499,7 @@ impl Interpolator {
 /// Traces the missing vertex and test samples of the cells, then runs
 /// the predicate on each: both in parallel.
 fn build_cells(
-    trees: &mut HashMap<(u32, u8), Tree>,
+    trees: &mut HashMap<TreeKey, Tree>,
     spaces: &[Option<LineSpace>],
     ctx: &predicate::Context,
     tracer: &Tracer,
@@ -547,7 +547,7 @@ fn build_cells(
 /// of the cells `which` that no linetree has cached yet.
 #[allow(clippy::too_many_arguments)]
 fn trace_missing(
-    trees: &mut HashMap<(u32, u8), Tree>,
+    trees: &mut HashMap<TreeKey, Tree>,
     spaces: &[Option<LineSpace>],
     ctx: &predicate::Context,
     tracer: &Tracer,
