@@ -248,6 +248,7 @@ fn cmd_render(
                 "cells_built": s.cells_built,
                 "evicted": s.evicted,
                 "sample_rays": s.sample_rays,
+                "seconds_by_phase": s.seconds,
             });
             if let (Some(o), Some(e)) = (json.as_object_mut(), extra.as_object()) {
                 o.extend(e.clone());

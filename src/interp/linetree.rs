@@ -146,11 +146,13 @@ impl Linetree {
         }
     }
 
-    pub fn split(&mut self, node: u32) {
+    /// Splits a leaf; returns the index of its first child.
+    pub fn split(&mut self, node: u32) -> u32 {
         let first = self.nodes.len() as u32;
         let cell = self.nodes[node as usize].cell;
         self.nodes.extend((0..16).map(|c| Node { cell: cell.child(c), state: State::Empty }));
         self.nodes[node as usize].state = State::Split(first);
+        first
     }
 
     pub fn interpolants(&self) -> usize {

@@ -19,8 +19,8 @@ use crate::accel::{Accel, BoxIndex, Hit};
 use crate::math::Ray;
 use crate::render::{Frame, FrameStats, run_in_pool};
 use crate::scene::Scene;
-use crate::trace::ray_tree::{Interner, RayTree};
-use crate::trace::{RayCounts, Tracer};
+use crate::trace::ray_tree::{Interner, PiId, RayTree};
+use crate::trace::{Along, RayCounts, Tracer};
 use glam::Vec3;
 use line_space::{FacePair, LineSpace};
 use linetree::{Cell, GRID, Interpolant, Key, Linetree, State, key_coords};
@@ -33,13 +33,98 @@ use std::time::Instant;
 type Jobs = Vec<(u32, [f32; 4])>;
 /// A linetree key: (object, face pair index).
 type TreeKey = (u32, u8);
-/// What descending one linetree yields: resolved pixels, rays still
-/// waiting, leaves to build.
-type Descent = (Vec<(u32, PixelClass, Vec3)>, Jobs, Vec<u32>);
+/// A cell's test-4 verdict, the test rays it evaluated afresh, their rays.
+type Tested = (Result<predicate::Accepted, Reason>, Vec<(Key, PiId, Option<Along>)>, RayCounts);
 
-/// A pixel looked up in its linetree: leaf, pixel, grid point, and the
-/// result unless the leaf is empty.
-type Lookup = (u32, u32, [f32; 4], Option<(PixelClass, Vec3)>);
+/// Pixels waiting on one empty leaf of one linetree.
+struct Group {
+    key: TreeKey,
+    leaf: u32,
+    jobs: Jobs,
+}
+
+/// What descending one linetree yields: resolved pixels, the empty leaves
+/// reached with their pixels, and the leaves used (for LRU stamps).
+#[derive(Default)]
+struct Descent {
+    resolved: Vec<(u32, PixelClass, Vec3)>,
+    groups: Vec<(u32, Jobs)>,
+    used: Vec<u32>,
+}
+
+/// A built cell's outcome, with its pixels interpolated or partitioned.
+enum Verdict {
+    Accepted(TreeKey, u32, Box<Interpolant>, Vec<(u32, PixelClass, Vec3)>),
+    Split(TreeKey, u32, Reason, Box<[Jobs; 16]>),
+    Failed(TreeKey, u32, Reason, Jobs),
+}
+
+/// Splits jobs among the 16 children of a cell, keeping pixel order.
+fn partition(cell: &Cell, jobs: Jobs) -> [Jobs; 16] {
+    let mut out: [Jobs; 16] = Default::default();
+    for j in jobs {
+        out[cell.child_of(j.1)].push(j);
+    }
+    out
+}
+
+/// Below this many pixels a subtree is descended on one thread.
+const PARALLEL_DESCENT: usize = 4096;
+
+/// Sends each job down from `node` to its leaf: pixels in accepted cells are
+/// interpolated, those in failed cells marked, the rest grouped by leaf.
+fn descend(lines: &Linetree, node: u32, jobs: Jobs, rho_d: &(impl Fn(u32) -> Vec3 + Sync)) -> Descent {
+    let n = &lines.nodes[node as usize];
+    match &n.state {
+        State::Split(first) => {
+            let parts = partition(&n.cell, jobs);
+            let big = parts.iter().map(Vec::len).sum::<usize>() >= PARALLEL_DESCENT;
+            let run = |(c, p): (usize, Jobs)| {
+                if p.is_empty() { Descent::default() } else { descend(lines, first + c as u32, p, rho_d) }
+            };
+            let kids: Vec<Descent> = if big {
+                parts.into_par_iter().enumerate().map(run).collect()
+            } else {
+                parts.into_iter().enumerate().map(run).collect()
+            };
+            let mut out = Descent::default();
+            for k in kids {
+                out.resolved.extend(k.resolved);
+                out.groups.extend(k.groups);
+                out.used.extend(k.used);
+            }
+            out
+        }
+        State::Leaf(it) => Descent {
+            resolved: jobs
+                .iter()
+                .map(|&(p, q)| (p, PixelClass::Interpolated, it.eval(n.cell.local(q), rho_d(p))))
+                .collect(),
+            used: vec![node],
+            ..Default::default()
+        },
+        State::Failed(r) => Descent {
+            resolved: jobs.iter().map(|j| (j.0, PixelClass::Failed(*r), Vec3::ZERO)).collect(),
+            ..Default::default()
+        },
+        State::Empty => Descent { groups: vec![(node, jobs)], ..Default::default() },
+    }
+}
+
+/// Where the time of an interpolated frame went, in seconds (wall clock).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct PhaseSeconds {
+    /// Eye rays, their first hits and line-space coordinates.
+    pub eye_rays: f64,
+    /// Linetree descents, grouping and interpolation.
+    pub lookup: f64,
+    /// Tracing vertex samples and test rays.
+    pub samples: f64,
+    /// The error predicate.
+    pub predicate: f64,
+    /// Tracing the pixels not interpolated.
+    pub trace: f64,
+}
 
 /// Why a cell got no interpolant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
@@ -131,6 +216,9 @@ pub struct Sample {
 struct Tree {
     lines: Linetree,
     samples: HashMap<Key, Sample>,
+    /// Test rays evaluated along a ray tree, by grid point and tree: shared
+    /// between a cell and its children, which test at its quarter points.
+    tests: HashMap<(Key, PiId), Option<Along>>,
 }
 
 /// Statistics of an interpolated frame.
@@ -155,6 +243,7 @@ pub struct InterpStats {
     pub evicted: usize,
     /// Rays traced to build interpolants (vertex samples and test rays).
     pub sample_rays: RayCounts,
+    pub seconds: PhaseSeconds,
 }
 
 /// The interpolant store of a scene: every object's linetrees.
@@ -288,8 +377,8 @@ impl Interpolator {
         for (key, px, q) in located {
             buckets.entry(key).or_default().push((px, q));
         }
-        let mut pending: Vec<(TreeKey, Jobs)> = buckets.into_iter().collect();
-        pending.sort_unstable_by_key(|p| p.0);
+        let mut by_tree: Vec<(TreeKey, Jobs)> = buckets.into_iter().collect();
+        by_tree.sort_unstable_by_key(|p| p.0);
         let params = self.params;
         let ctx = predicate::Context {
             scene,
@@ -302,110 +391,135 @@ impl Interpolator {
         let mut stats = InterpStats { epsilon: params.epsilon, pixels: n, ..Default::default() };
         let mut sample_counts = RayCounts::default();
         let mut done: Vec<(u32, PixelClass, Vec3)> = Vec::new();
+        // The pixel's own diffuse reflectance (a texture stays sharp).
+        let rho_d = |px: u32| {
+            let h = hits[px as usize].expect("located pixels have hits");
+            let o = &scene.objects[h.object as usize];
+            let m = &scene.materials[o.material];
+            if m.texture.is_some() {
+                scene.diffuse(m, o.prim.surface(&rays[px as usize], h.t, h.part).uv)
+            } else {
+                m.diffuse
+            }
+        };
+        stats.seconds.eye_rays = start.elapsed().as_secs_f64();
 
-        while !pending.is_empty() {
-            // Descend every linetree in parallel: resolve what can be, gather
-            // the empty leaves reached (one build per leaf).
-            let mut groups: Vec<(TreeKey, Tree, Jobs)> =
-                pending.into_iter().map(|(k, jobs)| (k, self.trees.remove(&k).unwrap_or_default(), jobs)).collect();
-            let (rays, hits) = (&rays, &hits);
-            let results: Vec<Descent> = groups
-                .par_iter_mut()
-                .map(|(_, tree, jobs)| {
-                    // Look up in parallel chunks (a big linetree, the floor's,
-                    // holds a large share of the pixels), then stamp the leaves.
-                    let lines = &tree.lines;
-                    let looked: Vec<Lookup> = jobs
-                        .par_chunks(4096)
-                        .flat_map_iter(|chunk| {
-                            chunk.iter().map(|&(px, q)| {
-                                let leaf = lines.find(q);
-                                let node = &lines.nodes[leaf as usize];
-                                let out = match &node.state {
-                                    State::Leaf(it) => {
-                                        // The pixel's own diffuse reflectance (texture).
-                                        let h = hits[px as usize].expect("located pixels have hits");
-                                        let o = &scene.objects[h.object as usize];
-                                        let m = &scene.materials[o.material];
-                                        let rho_d = if m.texture.is_some() {
-                                            scene.diffuse(m, o.prim.surface(&rays[px as usize], h.t, h.part).uv)
-                                        } else {
-                                            m.diffuse
-                                        };
-                                        Some((PixelClass::Interpolated, it.eval(node.cell.local(q), rho_d)))
-                                    }
-                                    State::Failed(r) => Some((PixelClass::Failed(*r), Vec3::ZERO)),
-                                    State::Split(_) => unreachable!("find returns leaves"),
-                                    State::Empty => None,
-                                };
-                                (leaf, px, q, out)
-                            })
-                        })
-                        .collect();
-                    let mut resolved = Vec::with_capacity(looked.len());
-                    let mut waiting: Vec<(u32, u32, [f32; 4])> = Vec::new();
-                    for (leaf, px, q, out) in looked {
-                        match out {
-                            Some((class, v)) => {
-                                if let State::Leaf(it) = &mut tree.lines.nodes[leaf as usize].state {
-                                    it.last_used = frame_no;
-                                }
-                                resolved.push((px, class, v));
-                            }
-                            None => waiting.push((leaf, px, q)),
-                        }
-                    }
-                    waiting.sort_unstable_by_key(|w| (w.0, w.1));
-                    let (mut next, mut builds) = (Vec::new(), Vec::new());
-                    for run in waiting.chunk_by(|a, b| a.0 == b.0) {
-                        let leaf = run[0].0;
-                        let cell = tree.lines.nodes[leaf as usize].cell;
-                        if cell.depth < params.min_depth {
-                            tree.lines.split(leaf);
-                            next.extend(run.iter().map(|w| (w.1, w.2)));
-                        } else if run.len() < params.min_pixels {
-                            resolved.extend(run.iter().map(|w| (w.1, PixelClass::Cheaper, Vec3::ZERO)));
-                        } else {
-                            builds.push(leaf);
-                            next.extend(run.iter().map(|w| (w.1, w.2)));
-                        }
-                    }
-                    (resolved, next, builds)
+        // Every pixel descends its linetree once; those reaching an empty
+        // leaf wait there as a group.
+        let lookup_start = Instant::now();
+        let mut groups: Vec<Group> = Vec::new();
+        {
+            let trees = &self.trees;
+            let descents: Vec<(TreeKey, Descent)> = by_tree
+                .into_par_iter()
+                .map(|(key, jobs)| {
+                    let d = match trees.get(&key) {
+                        Some(t) => descend(&t.lines, 0, jobs, &rho_d),
+                        None => Descent { groups: vec![(0, jobs)], ..Default::default() },
+                    };
+                    (key, d)
                 })
                 .collect();
-            let mut builds: Vec<(u32, u8, u32)> = Vec::new();
-            pending = Vec::new();
-            for ((key, tree, _), (resolved, next, b)) in groups.into_iter().zip(results) {
-                self.trees.insert(key, tree);
-                done.extend(resolved);
-                builds.extend(b.into_iter().map(|leaf| (key.0, key.1, leaf)));
-                if !next.is_empty() {
-                    pending.push((key, next));
+            let mut stamps = Vec::new();
+            for (key, d) in descents {
+                done.extend(d.resolved);
+                groups.extend(d.groups.into_iter().map(|(leaf, jobs)| Group { key, leaf, jobs }));
+                stamps.push((key, d.used));
+            }
+            for (key, used) in stamps.into_iter().filter(|s| !s.1.is_empty()) {
+                let tree = self.trees.get_mut(&key).expect("a used leaf's tree exists");
+                for leaf in used {
+                    if let State::Leaf(it) = &mut tree.lines.nodes[leaf as usize].state {
+                        it.last_used = frame_no;
+                    }
                 }
             }
-            if !builds.is_empty() {
-                let (outcomes, counts) = build_cells(&mut self.trees, &self.spaces, &ctx, &tracer, &builds);
-                sample_counts += counts;
-                stats.cells_built += builds.len();
-                for ((obj, fp, leaf), outcome) in builds.iter().zip(outcomes) {
-                    let tree = self.trees.get_mut(&(*obj, *fp)).expect("tree exists");
-                    let depth = tree.lines.nodes[*leaf as usize].cell.depth;
+        }
+        stats.seconds.lookup += lookup_start.elapsed().as_secs_f64();
+
+        // Rounds: settle each waiting group (split cells above the minimum
+        // depth, give up on those too small to pay), build the rest together,
+        // then interpolate their pixels or pass them down to the children.
+        while !groups.is_empty() {
+            let settle_start = Instant::now();
+            let mut stack = groups;
+            let mut waiting: Vec<Group> = Vec::new();
+            while let Some(g) = stack.pop() {
+                let tree = self.trees.entry(g.key).or_default();
+                let cell = tree.lines.nodes[g.leaf as usize].cell;
+                if cell.depth < params.min_depth {
+                    let first = tree.lines.split(g.leaf);
+                    for (c, jobs) in partition(&cell, g.jobs).into_iter().enumerate() {
+                        if !jobs.is_empty() {
+                            stack.push(Group { key: g.key, leaf: first + c as u32, jobs });
+                        }
+                    }
+                } else if g.jobs.len() < params.min_pixels {
+                    done.extend(g.jobs.iter().map(|j| (j.0, PixelClass::Cheaper, Vec3::ZERO)));
+                } else {
+                    waiting.push(g);
+                }
+            }
+            stats.seconds.lookup += settle_start.elapsed().as_secs_f64();
+            if waiting.is_empty() {
+                break;
+            }
+            let builds: Vec<(u32, u8, u32)> = waiting.iter().map(|g| (g.key.0, g.key.1, g.leaf)).collect();
+            let (outcomes, counts) =
+                build_cells(&mut self.trees, &self.spaces, &ctx, &tracer, &builds, &mut stats.seconds);
+            sample_counts += counts;
+            stats.cells_built += builds.len();
+
+            // Interpolate or partition in parallel, then record sequentially.
+            let apply_start = Instant::now();
+            let trees = &self.trees;
+            let verdicts: Vec<Verdict> = waiting
+                .into_par_iter()
+                .zip(outcomes)
+                .map(|(g, outcome)| {
+                    let cell = trees[&g.key].lines.nodes[g.leaf as usize].cell;
                     match outcome {
                         Ok((diffuse, rest)) => {
                             let it = Interpolant { diffuse, rest, last_used: frame_no };
-                            tree.lines.nodes[*leaf as usize].state = State::Leaf(Box::new(it))
+                            let px: Vec<(u32, PixelClass, Vec3)> = g
+                                .jobs
+                                .iter()
+                                .map(|&(p, q)| (p, PixelClass::Interpolated, it.eval(cell.local(q), rho_d(p))))
+                                .collect();
+                            Verdict::Accepted(g.key, g.leaf, Box::new(it), px)
                         }
-                        Err(reason) => {
-                            *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
-                            if depth < params.max_depth {
-                                tree.lines.split(*leaf);
-                            } else {
-                                tree.lines.nodes[*leaf as usize].state = State::Failed(reason);
+                        Err(reason) if cell.depth < params.max_depth => {
+                            Verdict::Split(g.key, g.leaf, reason, Box::new(partition(&cell, g.jobs)))
+                        }
+                        Err(reason) => Verdict::Failed(g.key, g.leaf, reason, g.jobs),
+                    }
+                })
+                .collect();
+            groups = Vec::new();
+            for v in verdicts {
+                match v {
+                    Verdict::Accepted(key, leaf, it, px) => {
+                        self.trees.get_mut(&key).expect("tree").lines.nodes[leaf as usize].state = State::Leaf(it);
+                        done.extend(px);
+                    }
+                    Verdict::Split(key, leaf, reason, parts) => {
+                        *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
+                        let first = self.trees.get_mut(&key).expect("tree").lines.split(leaf);
+                        for (c, jobs) in parts.into_iter().enumerate() {
+                            if !jobs.is_empty() {
+                                groups.push(Group { key, leaf: first + c as u32, jobs });
                             }
                         }
                     }
+                    Verdict::Failed(key, leaf, reason, jobs) => {
+                        *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
+                        self.trees.get_mut(&key).expect("tree").lines.nodes[leaf as usize].state =
+                            State::Failed(reason);
+                        done.extend(jobs.iter().map(|j| (j.0, PixelClass::Failed(reason), Vec3::ZERO)));
+                    }
                 }
             }
+            stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
         }
 
         // Interpolated pixels are done; trace the rest in parallel.
@@ -415,6 +529,7 @@ impl Interpolator {
                 rgb[px as usize] = v;
             }
         }
+        let trace_start = Instant::now();
         let traced: Vec<(usize, Vec3, RayCounts)> = (0..n)
             .into_par_iter()
             .filter(|&i| class[i] != PixelClass::Interpolated)
@@ -432,11 +547,13 @@ impl Interpolator {
         }
         fs.rays += sample_counts;
         stats.sample_rays = sample_counts;
+        stats.seconds.trace = trace_start.elapsed().as_secs_f64();
 
         // Samples serve the builds of this frame only (their peak is reported).
         stats.sample_bytes = self.memory().2;
         for t in self.trees.values_mut() {
             t.samples = HashMap::default();
+            t.tests = HashMap::default();
         }
         stats.evicted = self.enforce_memory_limit();
         stats.interpolated = class.iter().filter(|c| **c == PixelClass::Interpolated).count();
@@ -504,13 +621,13 @@ fn build_cells(
     ctx: &predicate::Context,
     tracer: &Tracer,
     builds: &[(u32, u8, u32)],
+    seconds: &mut PhaseSeconds,
 ) -> (Vec<Result<predicate::Accepted, Reason>>, RayCounts) {
+    let t0 = Instant::now();
     let cells: Vec<Cell> = builds.iter().map(|&(o, f, l)| trees[&(o, f)].lines.nodes[l as usize].cell).collect();
     let mut counts = RayCounts::default();
     // Corners first; discontinuous cells stop there.
-    let corner_keys = |cell: &Cell| (0..16).map(|c| cell.corner(c)).collect::<Vec<_>>();
-    let all: Vec<usize> = (0..builds.len()).collect();
-    counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells, &all, corner_keys);
+    counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells);
     let first: Vec<Result<(), Reason>> = {
         let trees = &*trees;
         builds
@@ -523,29 +640,56 @@ fn build_cells(
             })
             .collect()
     };
-    let smooth: Vec<usize> = (0..builds.len()).filter(|&i| first[i].is_ok()).collect();
-    let test_keys = |cell: &Cell| predicate::TESTS.iter().map(|q| cell.point(*q)).collect::<Vec<_>>();
-    counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells, &smooth, test_keys);
-    let trees = &*trees;
-    let outcomes = builds
-        .par_iter()
-        .zip(&cells)
-        .zip(first)
-        .map(|((&(o, f, _), cell), first)| {
-            first?;
-            let tree = &trees[&(o, f)];
-            let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
-            let tests: [&Sample; predicate::TESTS.len()] =
-                std::array::from_fn(|t| &tree.samples[&cell.point(predicate::TESTS[t])]);
-            predicate::linearity(ctx, &corners, &tests)
-        })
-        .collect();
+    let t1 = Instant::now();
+    // Test rays of the cells that passed: along the corners' ray tree, which
+    // tests 1–3 proved holds inside (no shadow rays, no scene queries).
+    let evaluated: Vec<Tested> = {
+        let trees = &*trees;
+        builds
+            .par_iter()
+            .zip(&cells)
+            .zip(first)
+            .map(|((&(o, f, _), cell), first)| {
+                let mut fresh = Vec::new();
+                let mut c = RayCounts::default();
+                if let Err(r) = first {
+                    return (Err(r), fresh, c);
+                }
+                let tree = &trees[&(o, f)];
+                let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
+                let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
+                let space = spaces[o as usize].as_ref().expect("interpolatable");
+                let tests: [Option<Along>; predicate::TESTS.len()] = std::array::from_fn(|t| {
+                    let k = cell.point(predicate::TESTS[t]);
+                    if let Some(v) = tree.tests.get(&(k, pi)) {
+                        return *v;
+                    }
+                    let ray = space.ray(FacePair::ALL[f as usize], key_coords(k));
+                    c.primary += 1;
+                    let v = tracer.radiance_along(&ray, pi, ctx.interner, 0, Vec3::ONE, &mut c);
+                    fresh.push((k, pi, v));
+                    v
+                });
+                (predicate::linearity(ctx, &corners, &tests), fresh, c)
+            })
+            .collect()
+    };
+    let mut outcomes = Vec::with_capacity(evaluated.len());
+    for ((o, f, _), (outcome, fresh, c)) in builds.iter().zip(evaluated) {
+        counts += c;
+        let tree = trees.get_mut(&(*o, *f)).expect("tree");
+        tree.tests.extend(fresh.into_iter().map(|(k, pi, v)| ((k, pi), v)));
+        outcomes.push(outcome);
+    }
+    seconds.samples += (t1 - t0).as_secs_f64();
+    seconds.predicate += t1.elapsed().as_secs_f64();
     (outcomes, counts)
 }
 
-/// Traces, in parallel and in a fixed order, the samples at `keys(cell)`
-/// of the cells `which` that no linetree has cached yet.
-#[allow(clippy::too_many_arguments)]
+/// Traces the corner samples of the cells that their linetree has not
+/// cached yet: linetrees in parallel, and the samples of each in parallel.
+/// A sample depends on its linetree and grid point alone, so the order of
+/// work never shows in the result.
 fn trace_missing(
     trees: &mut HashMap<TreeKey, Tree>,
     spaces: &[Option<LineSpace>],
@@ -553,40 +697,52 @@ fn trace_missing(
     tracer: &Tracer,
     builds: &[(u32, u8, u32)],
     cells: &[Cell],
-    which: &[usize],
-    keys: impl Fn(&Cell) -> Vec<Key>,
 ) -> RayCounts {
-    let mut missing: Vec<(u32, u8, Key)> = Vec::new();
-    for &i in which {
-        let (o, f, _) = builds[i];
-        let tree = &trees[&(o, f)];
-        missing.extend(keys(&cells[i]).into_iter().filter(|k| !tree.samples.contains_key(k)).map(|k| (o, f, k)));
+    let mut wanted: HashMap<TreeKey, Vec<usize>> = HashMap::default();
+    for (i, &(o, f, _)) in builds.iter().enumerate() {
+        wanted.entry((o, f)).or_default().push(i);
     }
-    missing.sort_unstable();
-    missing.dedup();
+    let mut work: Vec<(TreeKey, &mut Tree, Vec<usize>)> =
+        trees.iter_mut().filter_map(|(k, t)| wanted.remove(k).map(|w| (*k, t, w))).collect();
+    work.sort_unstable_by_key(|w| w.0);
     let interner = ctx.interner;
-    let traced: Vec<(Sample, RayCounts)> = missing
-        .par_iter()
-        .map(|&(o, f, k)| {
-            let space = spaces[o as usize].as_ref().expect("interpolatable");
-            let ray = space.ray(FacePair::ALL[f as usize], key_coords(k));
-            let mut c = RayCounts::default();
-            let prim = &tracer.scene.objects[o as usize].prim;
-            let s = if prim.intersect(&ray).is_some() {
-                let (radiance, tree) = tracer.radiance_on(&ray, o, interner, &mut c);
-                Sample { radiance, tree: Some(tree) }
-            } else {
-                Sample { radiance: Vec3::ZERO, tree: None }
-            };
-            (s, c)
+    work.par_iter_mut()
+        .map(|((o, f), tree, which)| {
+            let mut missing: Vec<Key> = which
+                .iter()
+                .flat_map(|&i| (0..16).map(move |c| cells[i].corner(c)))
+                .filter(|k| !tree.samples.contains_key(k))
+                .collect();
+            missing.sort_unstable();
+            missing.dedup();
+            let space = spaces[*o as usize].as_ref().expect("interpolatable");
+            let prim = &tracer.scene.objects[*o as usize].prim;
+            let traced: Vec<(Sample, RayCounts)> = missing
+                .par_iter()
+                .map(|&k| {
+                    let ray = space.ray(FacePair::ALL[*f as usize], key_coords(k));
+                    let mut c = RayCounts::default();
+                    let s = if prim.intersect(&ray).is_some() {
+                        let (radiance, tree) = tracer.radiance_on(&ray, *o, interner, &mut c);
+                        Sample { radiance, tree: Some(tree) }
+                    } else {
+                        Sample { radiance: Vec3::ZERO, tree: None }
+                    };
+                    (s, c)
+                })
+                .collect();
+            let mut counts = RayCounts::default();
+            tree.samples.reserve(traced.len());
+            for (k, (s, c)) in missing.into_iter().zip(traced) {
+                counts += c;
+                tree.samples.insert(k, s);
+            }
+            counts
         })
-        .collect();
-    let mut counts = RayCounts::default();
-    for ((o, f, k), (s, c)) in missing.into_iter().zip(traced) {
-        counts += c;
-        trees.get_mut(&(o, f)).expect("tree").samples.insert(k, s);
-    }
-    counts
+        .reduce(RayCounts::default, |mut a, b| {
+            a += b;
+            a
+        })
 }
 
 #[cfg(test)]

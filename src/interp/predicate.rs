@@ -18,6 +18,7 @@ use super::{Reason, Sample};
 use crate::accel::BoxIndex;
 use crate::math::Aabb;
 use crate::scene::Scene;
+use crate::trace::Along;
 use crate::trace::ray_tree::{BACKGROUND, Interner, RayTree};
 use glam::Vec3;
 
@@ -87,22 +88,23 @@ pub fn discontinuities(ctx: &Context, object: u32, corners: &[&Sample; 16]) -> R
 }
 
 /// Test 4, on a cell that passed tests 1–3: interpolation within ε (with
-/// margin) at the test rays, which must also see what the corners see.
-pub fn linearity(ctx: &Context, corners: &[&Sample; 16], tests: &[&Sample; TESTS.len()]) -> Result<Accepted, Reason> {
+/// margin) at the test rays, evaluated along the corners' ray tree (None:
+/// the test ray left it).
+pub fn linearity(
+    ctx: &Context,
+    corners: &[&Sample; 16],
+    tests: &[Option<Along>; TESTS.len()],
+) -> Result<Accepted, Reason> {
     let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("tests 1-3 passed"));
-    let pi = trees[0].pi;
     let diffuse: [Vec3; 16] = std::array::from_fn(|i| trees[i].diffuse_light);
     let rest: [Vec3; 16] = std::array::from_fn(|i| corners[i].radiance - trees[i].rho_d * trees[i].diffuse_light);
     for (s, q) in tests.iter().zip(TESTS) {
-        let Some(t) = &s.tree else { return Err(Reason::Silhouette) };
-        if t.pi != pi {
-            return Err(Reason::RayTree);
-        }
+        let Some(t) = s else { return Err(Reason::RayTree) };
         let at = q.map(|x| x as f32 / 4.0);
         let interp = t.rho_d * quadrilinear(&diffuse, at) + quadrilinear(&rest, at);
-        let err = (interp - s.radiance).abs();
+        let err = (interp - t.radiance).abs();
         // A fraction of ε at the tests leaves room for the error between them.
-        let bound = s.radiance.max(Vec3::splat(ctx.tau)) * (ctx.epsilon * TEST_MARGIN);
+        let bound = t.radiance.max(Vec3::splat(ctx.tau)) * (ctx.epsilon * TEST_MARGIN);
         if err.cmpgt(bound).any() {
             return Err(Reason::Nonlinear);
         }

@@ -14,7 +14,7 @@ use crate::accel::{Accel, Hit};
 use crate::math::{Ray, max_abs};
 use crate::scene::{Material, Scene};
 use glam::Vec3;
-use ray_tree::{BACKGROUND, Interner, PiNode, RayTree};
+use ray_tree::{BACKGROUND, Interner, PiId, PiNode, RayTree};
 use shading::{reflect, refract, ward};
 use std::f32::consts::PI;
 
@@ -140,20 +140,10 @@ impl<'a> Tracer<'a> {
         };
         let obj = &scene.objects[hit.object as usize];
         let m = &scene.materials[obj.material];
-        let s = obj.prim.surface(ray, hit.t, hit.part);
-        let d = ray.d.normalize();
-        // Face the normals toward the incoming ray: flat shapes are two-sided,
-        // and a ray inside a transparent solid sees its inner side.
-        let entering = d.dot(s.n) < 0.0;
-        let ng = if entering { s.n } else { -s.n };
-        let mut n = if entering { s.shading_n } else { -s.shading_n };
-        if n.dot(ng) <= 0.0 {
-            n = ng;
-        }
-        let v = -d;
-        let off = spawn_offset(s.p, ray.o);
-        let above = s.p + ng * off;
-        let rho_d = scene.diffuse(m, s.uv);
+        let fr = self.hit_frame(ray, hit);
+        let (d, n, ng, off) = (fr.d, fr.n, fr.ng, fr.off);
+        let (entering, above, s) = (fr.entering, fr.above, fr.s);
+        let rho_d = fr.rho_d;
 
         let mut color = scene.settings.ambient * rho_d;
         // D: what ρd multiplies (ambient and the diffuse lobe's E·cos/π).
@@ -161,21 +151,7 @@ impl<'a> Tracer<'a> {
         let mut lights = Vec::new();
         let mut occluders = Vec::new();
         for (li, light) in scene.lights.iter().enumerate() {
-            let to_light = light.position - above;
-            let dist = to_light.length();
-            if dist <= 0.0 {
-                continue;
-            }
-            let l = to_light / dist;
-            if n.dot(l) <= 0.0 || ng.dot(l) <= 0.0 || n.dot(v) <= 0.0 {
-                continue;
-            }
-            // Skip lights only for materials that reflect none (not for a
-            // black texel: D must not depend on the texture).
-            if m.diffuse.max_element() <= 0.0 && m.specular.max_element() <= 0.0 {
-                continue;
-            }
-            let f = ward(n, l, v, rho_d, m.specular, m.roughness);
+            let Some((l, dist)) = fr.facing(m, light.position) else { continue };
             counts.shadow += 1;
             let shadow = Ray::segment(above, l, dist);
             let t = self.transmittance::<REC>(&shadow, li as u32, &mut occluders);
@@ -185,9 +161,7 @@ impl<'a> Tracer<'a> {
             if REC {
                 lights.push(li as u32);
             }
-            let e = light.color * (PI * light.falloff(dist)) * t;
-            color += f * e * n.dot(l);
-            diffuse_light += e * (n.dot(l) / PI);
+            fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
         }
 
         let mut reflected = None;
@@ -249,6 +223,119 @@ impl<'a> Tracer<'a> {
         (color, tree)
     }
 
+    /// The shading frame of a hit, shared by the traced path and
+    /// `radiance_along`, so that both compute one formula.
+    fn hit_frame(&self, ray: &Ray, hit: Hit) -> HitFrame {
+        let scene = self.scene;
+        let obj = &scene.objects[hit.object as usize];
+        let m = &scene.materials[obj.material];
+        let s = obj.prim.surface(ray, hit.t, hit.part);
+        let d = ray.d.normalize();
+        // Face the normals toward the incoming ray: flat shapes are two-sided,
+        // and a ray inside a transparent solid sees its inner side.
+        let entering = d.dot(s.n) < 0.0;
+        let ng = if entering { s.n } else { -s.n };
+        let mut n = if entering { s.shading_n } else { -s.shading_n };
+        if n.dot(ng) <= 0.0 {
+            n = ng;
+        }
+        let off = spawn_offset(s.p, ray.o);
+        HitFrame { d, n, ng, off, entering, above: s.p + ng * off, rho_d: scene.diffuse(m, s.uv), s }
+    }
+
+    /// Radiance of a ray whose position-independent ray tree is known to be
+    /// `pi`, as the error predicate proves it for every ray of a cell that
+    /// passed its discontinuity tests: each arc is intersected with the
+    /// tree's own object alone, lights the tree sees (shafts proved them
+    /// clear) or has blocked (a convex shadow volume proved it) cast no
+    /// shadow ray. None if the ray leaves the tree: it misses the object or
+    /// hits another part, a light it saw turns away, or a light the corners
+    /// saw facing away reaches it (that one is traced to find out).
+    pub fn radiance_along(
+        &self,
+        ray: &Ray,
+        pi: PiId,
+        interner: &Interner,
+        depth: u32,
+        weight: Vec3,
+        counts: &mut RayCounts,
+    ) -> Option<Along> {
+        let scene = self.scene;
+        let node = interner.get(pi);
+        if node.object == BACKGROUND {
+            let radiance = scene.settings.background;
+            return Some(Along { radiance, rho_d: Vec3::ZERO, diffuse_light: Vec3::ZERO });
+        }
+        let obj = &scene.objects[node.object as usize];
+        let (t, part) = obj.prim.intersect(ray)?;
+        if part != node.part {
+            return None;
+        }
+        let m = &scene.materials[obj.material];
+        let fr = self.hit_frame(ray, Hit { t, object: node.object, part });
+        let mut color = scene.settings.ambient * fr.rho_d;
+        let mut diffuse_light = scene.settings.ambient;
+        let mut scratch = Vec::new();
+        for (li, light) in scene.lights.iter().enumerate() {
+            let seen = node.lights.binary_search(&(li as u32)).is_ok();
+            let Some((l, dist)) = fr.facing(m, light.position) else {
+                if seen {
+                    return None;
+                }
+                continue;
+            };
+            let met = node.occluders.iter().any(|o| o.0 == li as u32);
+            let t = match (seen, met) {
+                (true, false) => Vec3::ONE,
+                (false, true) => continue,
+                // Coloured by transparent occluders, or unknown: trace it.
+                _ => {
+                    counts.shadow += 1;
+                    let t = self.transmittance::<false>(&Ray::segment(fr.above, l, dist), li as u32, &mut scratch);
+                    if seen != (t.max_element() > 0.0) {
+                        return None;
+                    }
+                    t
+                }
+            };
+            if t.max_element() > 0.0 {
+                fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
+            }
+        }
+        let mut reflected = false;
+        let mut refracted = false;
+        if depth < scene.settings.max_depth {
+            let mut kr = m.reflect;
+            if m.is_transparent() {
+                let eta = if fr.entering { 1.0 / m.ior } else { m.ior };
+                match refract(fr.d, fr.n, eta) {
+                    None => kr += m.transmit,
+                    Some(t_dir) => {
+                        let w = weight * m.transmit;
+                        if w.max_element() > scene.settings.min_weight {
+                            let r = Ray::new(fr.s.p - fr.ng * fr.off, t_dir);
+                            let c = self.radiance_along(&r, node.refracted?, interner, depth + 1, w, counts)?.radiance;
+                            color += m.transmit * c;
+                            refracted = true;
+                        }
+                    }
+                }
+            }
+            let w = weight * kr;
+            if kr.max_element() > 0.0 && w.max_element() > scene.settings.min_weight {
+                let r = Ray::new(fr.above, reflect(fr.d, fr.n));
+                let c = self.radiance_along(&r, node.reflected?, interner, depth + 1, w, counts)?.radiance;
+                color += kr * c;
+                reflected = true;
+            }
+        }
+        (reflected == node.reflected.is_some() && refracted == node.refracted.is_some()).then_some(Along {
+            radiance: color,
+            rho_d: fr.rho_d,
+            diffuse_light,
+        })
+    }
+
     /// Light transmitted along a shadow segment: 1 if clear, 0 if an opaque
     /// object blocks it, the product of transmittances of the transparent
     /// surfaces it enters otherwise. Records occluders when asked.
@@ -281,6 +368,70 @@ impl<'a> Tracer<'a> {
             ray = Ray::segment(p + ray.d * step, ray.d, remaining);
         }
         t
+    }
+}
+
+/// Radiance along a known ray tree, with the first hit's ρd and D.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Along {
+    pub radiance: Vec3,
+    pub rho_d: Vec3,
+    pub diffuse_light: Vec3,
+}
+
+/// Where a ray hit and how it is lit: the frame both shading paths share.
+struct HitFrame {
+    s: crate::geometry::Surface,
+    /// Unit ray direction.
+    d: Vec3,
+    /// Shading and geometric normals, facing the ray.
+    n: Vec3,
+    ng: Vec3,
+    /// Spawn offset and the point above the surface rays leave from.
+    off: f32,
+    above: Vec3,
+    entering: bool,
+    rho_d: Vec3,
+}
+
+impl HitFrame {
+    /// Direction and distance to a light that can light this hit at all:
+    /// in front of the surface, seen from the front, by a material that
+    /// reflects some light (not a black texel: D must not depend on it).
+    fn facing(&self, m: &Material, position: Vec3) -> Option<(Vec3, f32)> {
+        let to_light = position - self.above;
+        let dist = to_light.length();
+        if dist <= 0.0 {
+            return None;
+        }
+        let l = to_light / dist;
+        let v = -self.d;
+        if self.n.dot(l) <= 0.0 || self.ng.dot(l) <= 0.0 || self.n.dot(v) <= 0.0 {
+            return None;
+        }
+        if m.diffuse.max_element() <= 0.0 && m.specular.max_element() <= 0.0 {
+            return None;
+        }
+        Some((l, dist))
+    }
+
+    /// Adds a light's contribution, transmitted by t, to the radiance and
+    /// to D.
+    #[allow(clippy::too_many_arguments)]
+    fn add_light(
+        &self,
+        m: &Material,
+        light: &crate::scene::Light,
+        l: Vec3,
+        dist: f32,
+        t: Vec3,
+        color: &mut Vec3,
+        diffuse_light: &mut Vec3,
+    ) {
+        let f = ward(self.n, l, -self.d, self.rho_d, m.specular, m.roughness);
+        let e = light.color * (PI * light.falloff(dist)) * t;
+        *color += f * e * self.n.dot(l);
+        *diffuse_light += e * (self.n.dot(l) / PI);
     }
 }
 

@@ -243,3 +243,35 @@ fn the_image_does_not_depend_on_the_thread_count() {
     assert_eq!(one, three);
     assert_eq!(s1.rays, s2.rays);
 }
+
+#[test]
+fn radiance_along_a_known_tree_equals_the_traced_radiance() {
+    // Test rays of the error predicate are evaluated along the corners' tree;
+    // on the ray whose own tree it is, that must be the traced radiance.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut checked = 0;
+    for name in ["museum.toml", "glass.toml", "cornell.toml"] {
+        let s = Scene::load(&root.join(name)).unwrap();
+        let a = accel::build(&s, Backend::Embree).unwrap();
+        let tr = Tracer::new(&s, a.as_ref());
+        let it = Interner::new();
+        let mut c = RayCounts::default();
+        let cam = s.camera.clone();
+        for i in 0..400u32 {
+            let (x, y) = ((i * 37 % 101) as f32 / 101.0, (i * 53 % 97) as f32 / 97.0);
+            let ray = cam.ray(x * cam.width as f32, y * cam.height as f32);
+            let Some(h) = a.intersect(&ray) else { continue };
+            let (traced, tree) = tr.radiance_on(&ray, h.object, &it, &mut c);
+            let along = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c).expect("its own tree");
+            let tol = 1e-4 * traced.max_element().max(1.0);
+            assert!((along.radiance - traced).abs().max_element() <= tol, "{name}: {} vs {traced}", along.radiance);
+            assert_eq!(along.rho_d, tree.rho_d);
+            assert!((along.diffuse_light - tree.diffuse_light).abs().max_element() <= tol);
+            checked += 1;
+            // A ray that misses the tree's object leaves the tree.
+            let away = Ray::new(tree.point + ray.d.normalize() * 1e3, ray.d);
+            assert!(tr.radiance_along(&away, tree.pi, &it, 0, Vec3::ONE, &mut c).is_none());
+        }
+    }
+    assert!(checked > 600, "{checked}");
+}
