@@ -38,7 +38,7 @@ pub fn run(
     w: u32,
     h: u32,
     threads: usize,
-    min_pixels: usize,
+    params: Params,
 ) -> Vec<Row> {
     let opts = RenderOptions { width: w, height: h, threads, progress: false };
     // Warm up once, then time the base frame.
@@ -47,8 +47,7 @@ pub fn run(
     epsilons
         .iter()
         .map(|&eps| {
-            let mut params = Params::new(eps);
-            params.min_pixels = min_pixels;
+            let params = Params { epsilon: eps, ..params };
             let mut ip = Interpolator::new(scene, params);
             let (frame, fs, st, _) = ip.render(scene, accel, w, h, threads);
             let (_, rs, _, _) = ip.render(scene, accel, w, h, threads);

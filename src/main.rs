@@ -92,6 +92,8 @@ enum Command {
         /// Cap the interpolants' memory, in MB.
         #[arg(long)]
         memory_limit: Option<f64>,
+        #[command(flatten)]
+        cells: Cells,
     },
     /// Compare two images: per-pixel error statistics; non-zero exit over a bound.
     Compare {
@@ -117,25 +119,62 @@ enum Command {
         epsilons: Vec<f32>,
         #[arg(long, default_value = "out/bench")]
         out_dir: PathBuf,
-        /// Build a cell only if at least this many eye rays land in it.
-        #[arg(long, default_value_t = Params::new(0.05).min_pixels)]
-        min_pixels: usize,
+        #[command(flatten)]
+        cells: Cells,
     },
     /// Print the compiler flags that link a C program against libretrace.a.
     LinkFlags,
 }
 
+/// How far linetrees subdivide and which cells are worth building.
+#[derive(clap::Args, Clone, Copy, Debug)]
+struct Cells {
+    /// Build a cell only if at least this many eye rays land in it.
+    #[arg(long, default_value_t = Params::default().min_pixels)]
+    min_pixels: usize,
+    /// Depth limit of linetree cells (at most 10).
+    #[arg(long, default_value_t = Params::default().max_depth)]
+    max_depth: u8,
+}
+
+impl Cells {
+    fn params(self, epsilon: f32) -> Res<Params> {
+        if self.max_depth > Params::MAX_DEPTH || self.max_depth < Params::default().min_depth {
+            let (lo, hi) = (Params::default().min_depth, Params::MAX_DEPTH);
+            return Err(format!("--max-depth must be in {lo}..={hi}, got {}", self.max_depth).into());
+        }
+        if self.min_pixels == 0 {
+            return Err("--min-pixels must be at least 1".into());
+        }
+        let mut p = Params::new(epsilon);
+        p.min_pixels = self.min_pixels;
+        p.max_depth = self.max_depth;
+        Ok(p)
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render { view, output, stats, exposure, half, interpolate, epsilon, error_image, memory_limit } => {
-            let interp = Interp { enabled: interpolate, epsilon, error_image, memory_limit };
+        Command::Render {
+            view,
+            output,
+            stats,
+            exposure,
+            half,
+            interpolate,
+            epsilon,
+            error_image,
+            memory_limit,
+            cells,
+        } => {
+            let interp = Interp { enabled: interpolate, epsilon, error_image, memory_limit, cells };
             cmd_render(&view, &output, stats.as_deref(), exposure, half, interp)
         }
         Command::Compare { a, b, epsilon, max_error, max_fraction } => {
             cmd_compare(&a, &b, epsilon, max_error, max_fraction)
         }
-        Command::Bench { view, epsilons, out_dir, min_pixels } => cmd_bench(&view, &epsilons, &out_dir, min_pixels),
+        Command::Bench { view, epsilons, out_dir, cells } => cmd_bench(&view, &epsilons, &out_dir, cells),
         Command::LinkFlags => cmd_link_flags(),
     };
     match result {
@@ -161,6 +200,7 @@ struct Interp {
     epsilon: f32,
     error_image: Option<PathBuf>,
     memory_limit: Option<f64>,
+    cells: Cells,
 }
 
 fn cmd_render(
@@ -192,7 +232,7 @@ fn cmd_render(
     let build_seconds = build_start.elapsed().as_secs_f64();
     let mut interp_stats = None;
     let (frame, stats) = if interp.enabled {
-        let mut params = Params::new(interp.epsilon);
+        let mut params = interp.cells.params(interp.epsilon)?;
         params.memory_limit = interp.memory_limit.map_or(0, |m| (m * 1e6) as usize);
         let mut ip = Interpolator::new(&scene, params);
         let (frame, stats, istats, classes) = ip.render(&scene, accel.as_ref(), w, h, threads);
@@ -306,15 +346,16 @@ fn cmd_link_flags() -> Res<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_bench(view: &View, epsilons: &[f32], out_dir: &Path, min_pixels: usize) -> Res<ExitCode> {
+fn cmd_bench(view: &View, epsilons: &[f32], out_dir: &Path, cells: Cells) -> Res<ExitCode> {
     if let Some(e) = epsilons.iter().find(|e| !(**e > 0.0 && **e < 1.0)) {
         return Err(format!("--epsilons: {e} is not in (0, 1)").into());
     }
+    let params = cells.params(Params::DEFAULT_EPSILON)?;
     let (scene, w, h) = view.load()?;
     let (backend, threads) = (view.backend, view.threads);
     std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let accel = accel::build(&scene, backend)?;
-    let rows = retrace::bench::run(&scene, accel.as_ref(), epsilons, w, h, threads, min_pixels);
+    let rows = retrace::bench::run(&scene, accel.as_ref(), epsilons, w, h, threads, params);
     let csv = retrace::bench::csv(&rows);
     say!("{}", csv.trim_end());
     let csv_path = out_dir.join("bench.csv");

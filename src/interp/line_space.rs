@@ -124,6 +124,76 @@ impl LineSpace {
     }
 }
 
+/// An object's line space cut into tiles. A long, thin object (a floor, a
+/// wall) gets a grid of boxes of bounded aspect, each with its own face
+/// pairs: in the line space of one box that is far longer than it is deep,
+/// a cell's lines spread far apart on the surface at any depth, and cells
+/// across a shadow edge fail over wide bands. A ray belongs to the tile
+/// holding its hit point; the lines of a cell are lines of the whole object
+/// all the same (its samples hit wherever they hit).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tiles {
+    bounds: Aabb,
+    n: [u32; 3],
+    spaces: Vec<LineSpace>,
+}
+
+impl Tiles {
+    /// A tile is at most this many times longer than the object is thin...
+    pub const ASPECT: f32 = 16.0;
+    /// ...unless that would make more than this many tiles along an axis.
+    pub const MAX_PER_AXIS: u32 = 16;
+
+    /// Tiles of an object's bounds; `pad` turns a tile into its line-space box.
+    pub fn new(bounds: Aabb, pad: impl Fn(Aabb) -> Aabb) -> Self {
+        let e = bounds.extent();
+        let side = (e.min_element() * Self::ASPECT).max(e.max_element() / Self::MAX_PER_AXIS as f32);
+        let n: [u32; 3] = std::array::from_fn(|i| {
+            if side > 0.0 { ((e[i] / side).ceil() as u32).clamp(1, Self::MAX_PER_AXIS) } else { 1 }
+        });
+        let step = e / Vec3::new(n[0] as f32, n[1] as f32, n[2] as f32);
+        let mut spaces = Vec::with_capacity((n[0] * n[1] * n[2]) as usize);
+        for z in 0..n[2] {
+            for y in 0..n[1] {
+                for x in 0..n[0] {
+                    let lo = bounds.min + step * Vec3::new(x as f32, y as f32, z as f32);
+                    let hi = if x + 1 == n[0] && y + 1 == n[1] && z + 1 == n[2] { bounds.max } else { lo + step };
+                    // The last tile on each axis ends exactly at the bounds.
+                    let hi = Vec3::new(
+                        if x + 1 == n[0] { bounds.max.x } else { hi.x },
+                        if y + 1 == n[1] { bounds.max.y } else { hi.y },
+                        if z + 1 == n[2] { bounds.max.z } else { hi.z },
+                    );
+                    spaces.push(LineSpace::new(pad(Aabb::new(lo, hi))));
+                }
+            }
+        }
+        Tiles { bounds, n, spaces }
+    }
+
+    pub fn len(&self) -> usize {
+        self.spaces.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.spaces.is_empty()
+    }
+
+    /// The tile holding a point of the object (clamped to the grid).
+    pub fn tile_of(&self, p: Vec3) -> u32 {
+        let e = self.bounds.extent();
+        let idx: [u32; 3] = std::array::from_fn(|i| {
+            let t = if e[i] > 0.0 { (p[i] - self.bounds.min[i]) / e[i] } else { 0.0 };
+            ((t * self.n[i] as f32).floor().max(0.0) as u32).min(self.n[i] - 1)
+        });
+        idx[0] + self.n[0] * (idx[1] + self.n[1] * idx[2])
+    }
+
+    pub fn space(&self, tile: u32) -> &LineSpace {
+        &self.spaces[tile as usize]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -131,6 +201,26 @@ mod tests {
     fn rng(seed: &mut u64) -> f32 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((*seed >> 40) as f32) / (1u64 << 24) as f32
+    }
+
+    #[test]
+    fn tiles_cover_the_object_and_hold_their_points() {
+        let floor = Aabb::new(Vec3::new(0.0, -0.5, 0.0), Vec3::new(45.0, 0.0, 30.0));
+        let t = Tiles::new(floor, |b| b);
+        // Tiles of side max(16 · 0.5, 45 / 16) = 8.
+        assert_eq!(t.len(), 6 * 4);
+        let mut s = 11;
+        for _ in 0..2000 {
+            let p = floor.min + floor.extent() * Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s));
+            let b = t.space(t.tile_of(p)).bounds;
+            assert!(b.padded(0.0, 1e-4).contains(p), "{p} not in {b:?}");
+        }
+        // A ball is one tile; a flat disk is cut along its two long axes.
+        assert_eq!(Tiles::new(Aabb::new(Vec3::ZERO, Vec3::ONE), |b| b).len(), 1);
+        let disk = Tiles::new(Aabb::new(Vec3::ZERO, Vec3::new(4.0, 0.0, 4.0)), |b| b);
+        // Side max(16 · 0, 4 / 16).
+        assert_eq!(disk.len(), 16 * 16);
+        assert!(disk.space(disk.tile_of(Vec3::new(4.0, 0.0, 4.0))).bounds.contains(Vec3::new(4.0, 0.0, 4.0)));
     }
 
     #[test]

@@ -6,6 +6,7 @@
 
 use super::Reason;
 use glam::Vec3;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Grid resolution per axis: cells of depth d have side GRID >> d.
 pub const GRID_BITS: u8 = 12;
@@ -75,29 +76,76 @@ pub fn key_coords(k: Key) -> [f32; 4] {
 /// An accepted interpolant: the radiance of the 16 corner rays, split into
 /// the light the diffuse reflectance multiplies and the rest, so that
 /// radiance = ρd(pixel)·D + R with D and R interpolated.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug)]
 pub struct Interpolant {
     pub diffuse: [Vec3; 16],
     pub rest: [Vec3; 16],
-    /// Frame counter of the last use (LRU eviction).
-    pub last_used: u64,
+    /// Frame counter of the last use (LRU eviction): atomic, so that the
+    /// parallel image pass stamps it through a shared reference.
+    last_used: AtomicU64,
+}
+
+impl Clone for Interpolant {
+    fn clone(&self) -> Self {
+        Interpolant::new(self.diffuse, self.rest, self.last_used())
+    }
+}
+
+impl PartialEq for Interpolant {
+    fn eq(&self, o: &Self) -> bool {
+        self.diffuse == o.diffuse && self.rest == o.rest
+    }
 }
 
 impl Interpolant {
+    pub fn new(diffuse: [Vec3; 16], rest: [Vec3; 16], frame: u64) -> Self {
+        Interpolant { diffuse, rest, last_used: AtomicU64::new(frame) }
+    }
+
+    pub fn last_used(&self) -> u64 {
+        self.last_used.load(Ordering::Relaxed)
+    }
+
+    /// Marks the interpolant used in `frame` (a load first: most pixels find
+    /// it already stamped, and a store would bounce the cache line).
+    pub fn touch(&self, frame: u64) {
+        if self.last_used.load(Ordering::Relaxed) != frame {
+            self.last_used.store(frame, Ordering::Relaxed);
+        }
+    }
+
     /// Radiance at local coordinates t ∈ [0, 1]^4 for the pixel's own ρd.
     pub fn eval(&self, t: [f32; 4], rho_d: Vec3) -> Vec3 {
-        rho_d * quadrilinear(&self.diffuse, t) + quadrilinear(&self.rest, t)
+        let w = weights(t);
+        let (mut d, mut r) = (Vec3::ZERO, Vec3::ZERO);
+        for ((dc, rc), wc) in self.diffuse.iter().zip(&self.rest).zip(w) {
+            d += *dc * wc;
+            r += *rc * wc;
+        }
+        rho_d * d + r
     }
+}
+
+/// The 16 quadrilinear weights Π_i (t_i or 1 − t_i), built as a tensor
+/// product (corner c has bit i set for the high end on axis i).
+#[inline]
+pub fn weights(t: [f32; 4]) -> [f32; 16] {
+    let mut w = [0.0f32; 16];
+    w[0] = 1.0;
+    for (i, &ti) in t.iter().enumerate() {
+        let n = 1 << i;
+        for c in 0..n {
+            w[c + n] = w[c] * ti;
+            w[c] *= 1.0 - ti;
+        }
+    }
+    w
 }
 
 /// Σ_c Π_i (t_i or 1 − t_i) · v_c over the 16 corners.
 pub fn quadrilinear(v: &[Vec3; 16], t: [f32; 4]) -> Vec3 {
-    let mut acc = Vec3::ZERO;
-    for (c, vc) in v.iter().enumerate() {
-        let w: f32 = (0..4).map(|i| if c >> i & 1 == 1 { t[i] } else { 1.0 - t[i] }).product();
-        acc += *vc * w;
-    }
-    acc
+    let w = weights(t);
+    v.iter().zip(w).fold(Vec3::ZERO, |acc, (vc, wc)| acc + *vc * wc)
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -107,6 +155,9 @@ pub enum State {
     Leaf(Box<Interpolant>),
     /// The predicate failed at the depth limit: rays here are traced.
     Failed(Reason),
+    /// Too few eye rays of the view named land here to pay for a build:
+    /// they are traced while that view lasts.
+    Sparse(u64),
     /// Index of the first of 16 consecutive children.
     Split(u32),
 }

@@ -22,7 +22,7 @@ use crate::scene::Scene;
 use crate::trace::ray_tree::{Interner, PiId, RayTree};
 use crate::trace::{Along, RayCounts, Tracer};
 use glam::Vec3;
-use line_space::{FacePair, LineSpace};
+use line_space::{FacePair, LineSpace, Tiles};
 use linetree::{Cell, GRID, Interpolant, Key, Linetree, State, key_coords};
 use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
@@ -31,8 +31,8 @@ use std::time::Instant;
 
 /// Eye rays of one linetree: (pixel, grid point).
 type Jobs = Vec<(u32, [f32; 4])>;
-/// A linetree key: (object, face pair index).
-type TreeKey = (u32, u8);
+/// A linetree key: (object, tile · 6 + face pair index).
+type TreeKey = (u32, u32);
 /// A cell's test-4 verdict, the test rays it evaluated afresh, their rays.
 type Tested = (Result<predicate::Accepted, Reason>, Vec<(Key, PiId, Option<Along>)>, RayCounts);
 
@@ -43,13 +43,18 @@ struct Group {
     jobs: Jobs,
 }
 
-/// What descending one linetree yields: resolved pixels, the empty leaves
-/// reached with their pixels, and the leaves used (for LRU stamps).
+/// What descending one linetree yields: the leaves reached, with their
+/// pixels.
 #[derive(Default)]
 struct Descent {
-    resolved: Vec<(u32, PixelClass, Vec3)>,
     groups: Vec<(u32, Jobs)>,
-    used: Vec<u32>,
+}
+
+/// A pixel whose leaf needs a build: linetree, pixel, grid point.
+struct Waiting {
+    key: TreeKey,
+    px: u32,
+    q: [f32; 4],
 }
 
 /// A built cell's outcome, with its pixels interpolated or partitioned.
@@ -61,61 +66,88 @@ enum Verdict {
 
 /// Splits jobs among the 16 children of a cell, keeping pixel order.
 fn partition(cell: &Cell, jobs: Jobs) -> [Jobs; 16] {
-    let mut out: [Jobs; 16] = Default::default();
-    for j in jobs {
-        out[cell.child_of(j.1)].push(j);
+    let which: Vec<u8> = jobs.iter().map(|j| cell.child_of(j.1) as u8).collect();
+    let mut count = [0usize; 16];
+    for &c in &which {
+        count[c as usize] += 1;
+    }
+    let mut out: [Jobs; 16] = std::array::from_fn(|c| Vec::with_capacity(count[c]));
+    for (j, c) in jobs.into_iter().zip(which) {
+        out[c as usize].push(j);
     }
     out
+}
+
+/// The line space and face pair of a linetree.
+fn tile_space(spaces: &[Option<Tiles>], object: u32, f: u32) -> (&LineSpace, FacePair) {
+    let tiles = spaces[object as usize].as_ref().expect("interpolatable");
+    (tiles.space(f / 6), FacePair::ALL[(f % 6) as usize])
 }
 
 /// Below this many pixels a subtree is descended on one thread.
 const PARALLEL_DESCENT: usize = 4096;
 
-/// Sends each job down from `node` to its leaf: pixels in accepted cells are
-/// interpolated, those in failed cells marked, the rest grouped by leaf.
-fn descend(lines: &Linetree, node: u32, jobs: Jobs, rho_d: &(impl Fn(u32) -> Vec3 + Sync)) -> Descent {
+/// Sends each waiting job down from `node` to its leaf and groups the jobs
+/// by leaf. (The image pass resolved every job whose leaf could.)
+fn descend(lines: &Linetree, node: u32, jobs: Jobs, view: u64) -> Descent {
     let n = &lines.nodes[node as usize];
     match &n.state {
         State::Split(first) => {
             let parts = partition(&n.cell, jobs);
             let big = parts.iter().map(Vec::len).sum::<usize>() >= PARALLEL_DESCENT;
             let run = |(c, p): (usize, Jobs)| {
-                if p.is_empty() { Descent::default() } else { descend(lines, first + c as u32, p, rho_d) }
+                if p.is_empty() { Descent::default() } else { descend(lines, first + c as u32, p, view) }
             };
             let kids: Vec<Descent> = if big {
                 parts.into_par_iter().enumerate().map(run).collect()
             } else {
                 parts.into_iter().enumerate().map(run).collect()
             };
-            let mut out = Descent::default();
-            for k in kids {
-                out.resolved.extend(k.resolved);
-                out.groups.extend(k.groups);
-                out.used.extend(k.used);
-            }
-            out
+            Descent { groups: kids.into_iter().flat_map(|k| k.groups).collect() }
         }
-        State::Leaf(it) => Descent {
-            resolved: jobs
-                .iter()
-                .map(|&(p, q)| (p, PixelClass::Interpolated, it.eval(n.cell.local(q), rho_d(p))))
-                .collect(),
-            used: vec![node],
-            ..Default::default()
-        },
-        State::Failed(r) => Descent {
-            resolved: jobs.iter().map(|j| (j.0, PixelClass::Failed(*r), Vec3::ZERO)).collect(),
-            ..Default::default()
-        },
-        State::Empty => Descent { groups: vec![(node, jobs)], ..Default::default() },
+        state => {
+            debug_assert!(waits(state, view), "the image pass resolved {state:?}");
+            Descent { groups: vec![(node, jobs)] }
+        }
     }
+}
+
+/// Whether a pixel reaching a leaf in this state waits for a build.
+fn waits(state: &State, view: u64) -> bool {
+    match state {
+        State::Empty => true,
+        State::Sparse(v) => *v != view,
+        _ => false,
+    }
+}
+
+/// The linetree and grid point of an eye ray's line, if its object takes
+/// interpolants and the eye is outside the line-space box.
+fn locate(spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f32; 4])> {
+    let tiles = spaces[hit.object as usize].as_ref()?;
+    let tile = tiles.tile_of(ray.at(hit.t));
+    let space = tiles.space(tile);
+    if space.contains(ray.o) {
+        return None;
+    }
+    let (fp, q) = space.coords(ray)?;
+    let g = q.map(|x| x * GRID as f32);
+    g.iter().all(|x| (0.0..=GRID as f32).contains(x)).then_some(((hit.object, tile * 6 + fp.index() as u32), g))
+}
+
+/// A pixel's own diffuse reflectance (a texture stays sharp).
+fn rho_d(scene: &Scene, ray: &Ray, h: Hit) -> Vec3 {
+    let o = &scene.objects[h.object as usize];
+    let m = &scene.materials[o.material];
+    if m.texture.is_some() { scene.diffuse(m, o.prim.surface(ray, h.t, h.part).uv) } else { m.diffuse }
 }
 
 /// Where the time of an interpolated frame went, in seconds (wall clock).
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct PhaseSeconds {
-    /// Eye rays, their first hits and line-space coordinates.
-    pub eye_rays: f64,
+    /// The pass over the image: eye rays, their first hits, interpolation
+    /// from existing interpolants and tracing where none can serve.
+    pub image_pass: f64,
     /// Linetree descents, grouping and interpolation.
     pub lookup: f64,
     /// Tracing vertex samples and test rays.
@@ -192,6 +224,8 @@ pub struct Params {
 
 impl Params {
     pub const DEFAULT_EPSILON: f32 = 0.05;
+    /// Test rays sit on a grid two levels below the deepest cell.
+    pub const MAX_DEPTH: u8 = linetree::GRID_BITS - 2;
 
     pub const fn new(epsilon: f32) -> Self {
         Params { epsilon, tau: 0.02, min_depth: 2, max_depth: 9, min_pixels: 12, memory_limit: 0 }
@@ -249,11 +283,15 @@ pub struct InterpStats {
 /// The interpolant store of a scene: every object's linetrees.
 pub struct Interpolator {
     pub params: Params,
-    spaces: Vec<Option<LineSpace>>,
+    spaces: Vec<Option<Tiles>>,
     trees: HashMap<TreeKey, Tree>,
     interner: Interner,
     index: BoxIndex,
     frame: u64,
+    /// The camera of the last frame, and a counter of views (camera and
+    /// resolution) that names the one sparse marks are valid for.
+    last_camera: Option<crate::scene::Camera>,
+    view: u64,
 }
 
 fn ray_tree_bytes(t: &RayTree) -> usize {
@@ -272,7 +310,8 @@ impl Interpolator {
                 // Interpolants need convex, opaque surfaces.
                 (o.prim.is_convex() && !m.is_transparent()).then(|| {
                     let b = o.prim.bounds();
-                    LineSpace::new(b.padded(0.05, 1e-6 * (1.0 + crate::math::max_abs(b.center()))))
+                    let abs = 1e-6 * (1.0 + crate::math::max_abs(b.center()));
+                    Tiles::new(b, |t| t.padded(0.05, abs))
                 })
             })
             .collect();
@@ -283,6 +322,8 @@ impl Interpolator {
             interner: Interner::new(),
             index: BoxIndex::new(scene),
             frame: 0,
+            last_camera: None,
+            view: 0,
         }
     }
 
@@ -342,43 +383,13 @@ impl Interpolator {
         camera.height = h;
         let n = (w * h) as usize;
         let tracer = Tracer::new(scene, accel);
-
-        // Eye rays and first hits, in rows of 16-ray packets.
-        let rays: Vec<Ray> = (0..n)
-            .into_par_iter()
-            .map(|i| camera.ray((i as u32 % w) as f32 + 0.5, (i as u32 / w) as f32 + 0.5))
-            .collect();
-        let mut hits: Vec<Option<Hit>> = vec![None; n];
-        rays.par_chunks(16).zip(hits.par_chunks_mut(16)).for_each(|(r, h)| accel.intersect_many(r, h, true));
-
-        // Where each pixel's line falls: (linetree, pixel, grid point).
-        let mut class = vec![PixelClass::Never; n];
-        let mut rgb = vec![Vec3::ZERO; n];
-        let spaces = &self.spaces;
-        let located: Vec<(TreeKey, u32, [f32; 4])> = (0..n)
-            .into_par_iter()
-            .filter_map(|i| {
-                let (r, hit) = (&rays[i], hits[i]?);
-                let space = spaces[hit.object as usize].as_ref()?;
-                if space.contains(r.o) {
-                    return None;
-                }
-                let (fp, q) = space.coords(r)?;
-                let g = q.map(|x| x * GRID as f32);
-                g.iter().all(|x| (0.0..=GRID as f32).contains(x)).then_some((
-                    (hit.object, fp.index() as u8),
-                    i as u32,
-                    g,
-                ))
-            })
-            .collect();
-        // Bucket by linetree, keeping pixel order within each.
-        let mut buckets: HashMap<TreeKey, Jobs> = HashMap::default();
-        for (key, px, q) in located {
-            buckets.entry(key).or_default().push((px, q));
+        // Cells too sparse to build are marked for one view: a new camera
+        // (or resolution) clears the marks.
+        if self.last_camera.as_ref() != Some(&camera) {
+            self.view += 1;
+            self.last_camera = Some(camera.clone());
         }
-        let mut by_tree: Vec<(TreeKey, Jobs)> = buckets.into_iter().collect();
-        by_tree.sort_unstable_by_key(|p| p.0);
+        let view = self.view;
         let params = self.params;
         let ctx = predicate::Context {
             scene,
@@ -390,22 +401,87 @@ impl Interpolator {
         };
         let mut stats = InterpStats { epsilon: params.epsilon, pixels: n, ..Default::default() };
         let mut sample_counts = RayCounts::default();
-        let mut done: Vec<(u32, PixelClass, Vec3)> = Vec::new();
-        // The pixel's own diffuse reflectance (a texture stays sharp).
-        let rho_d = |px: u32| {
-            let h = hits[px as usize].expect("located pixels have hits");
-            let o = &scene.objects[h.object as usize];
-            let m = &scene.materials[o.material];
-            if m.texture.is_some() {
-                scene.diffuse(m, o.prim.surface(&rays[px as usize], h.t, h.part).uv)
-            } else {
-                m.diffuse
-            }
-        };
-        stats.seconds.eye_rays = start.elapsed().as_secs_f64();
+        let mut rgb = vec![Vec3::ZERO; n];
+        let mut class = vec![PixelClass::Never; n];
+        let mut fs = FrameStats::default();
 
-        // Every pixel descends its linetree once; those reaching an empty
-        // leaf wait there as a group.
+        // One pass over the image, a row at a time in 16-ray packets: each
+        // eye ray is interpolated if an interpolant holds its line, traced if
+        // its object has none or its cell failed or is too sparse in this
+        // view, and otherwise waits for a build.
+        let waiting: Vec<(Vec<Waiting>, Vec<Option<Hit>>, RayCounts)> = {
+            let (spaces, trees) = (&self.spaces, &self.trees);
+            let (camera, tracer) = (&camera, &tracer);
+            rgb.par_chunks_mut(w as usize)
+                .zip(class.par_chunks_mut(w as usize))
+                .enumerate()
+                .map(|(y, (rgb_row, class_row))| {
+                    let rays: Vec<Ray> = (0..w).map(|x| camera.ray(x as f32 + 0.5, y as f32 + 0.5)).collect();
+                    let mut hits: Vec<Option<Hit>> = vec![None; w as usize];
+                    for (r, h) in rays.chunks(16).zip(hits.chunks_mut(16)) {
+                        accel.intersect_many(r, h, true);
+                    }
+                    let mut wait = Vec::new();
+                    let mut c = RayCounts::default();
+                    for (x, (ray, &hit)) in rays.iter().zip(&hits).enumerate() {
+                        let px = (y * w as usize + x) as u32;
+                        let located = hit.and_then(|h| locate(spaces, ray, h));
+                        let found = located.map(|(key, q)| {
+                            let leaf = trees.get(&key).map(|t| {
+                                let leaf = t.lines.find(q);
+                                (&t.lines.nodes[leaf as usize], leaf)
+                            });
+                            (key, q, leaf)
+                        });
+                        match found {
+                            None => {
+                                rgb_row[x] = tracer.radiance_hit(ray, hit, &mut c);
+                            }
+                            Some((key, q, Some((node, _)))) if !waits(&node.state, view) => match &node.state {
+                                State::Leaf(it) => {
+                                    it.touch(frame_no);
+                                    c.primary += 1;
+                                    let h = hit.expect("located rays hit");
+                                    rgb_row[x] = it.eval(node.cell.local(q), rho_d(scene, ray, h));
+                                    class_row[x] = PixelClass::Interpolated;
+                                    let _ = key;
+                                }
+                                other => {
+                                    class_row[x] = match other {
+                                        State::Failed(r) => PixelClass::Failed(*r),
+                                        _ => PixelClass::Cheaper,
+                                    };
+                                    rgb_row[x] = tracer.radiance_hit(ray, hit, &mut c);
+                                }
+                            },
+                            Some((key, q, _)) => {
+                                wait.push(Waiting { key, px, q });
+                            }
+                        }
+                    }
+                    (wait, hits, c)
+                })
+                .collect()
+        };
+        let mut hits_of: Vec<Option<Hit>> = Vec::with_capacity(n);
+        let mut all: Vec<(TreeKey, u32, [f32; 4])> = Vec::new();
+        for (row, hits, c) in waiting {
+            fs.rays += c;
+            hits_of.extend(hits);
+            all.extend(row.into_iter().map(|wt| (wt.key, wt.px, wt.q)));
+        }
+        // By linetree, pixels in order within each.
+        all.par_sort_unstable_by_key(|j| (j.0, j.1));
+        let by_tree: Vec<(TreeKey, Jobs)> =
+            all.chunk_by(|a, b| a.0 == b.0).map(|run| (run[0].0, run.iter().map(|j| (j.1, j.2)).collect())).collect();
+        drop(all);
+        let mut done: Vec<(u32, PixelClass, Vec3)> = Vec::new();
+        let eye = |px: u32| camera.ray((px % w) as f32 + 0.5, (px / w) as f32 + 0.5);
+        let hit_of = |px: u32| hits_of[px as usize].expect("waiting pixels have hits");
+        let pixel_rho_d = |px: u32| rho_d(scene, &eye(px), hit_of(px));
+        stats.seconds.image_pass = start.elapsed().as_secs_f64();
+
+        // The waiting pixels descend their linetree and wait by leaf.
         let lookup_start = Instant::now();
         let mut groups: Vec<Group> = Vec::new();
         {
@@ -414,25 +490,14 @@ impl Interpolator {
                 .into_par_iter()
                 .map(|(key, jobs)| {
                     let d = match trees.get(&key) {
-                        Some(t) => descend(&t.lines, 0, jobs, &rho_d),
-                        None => Descent { groups: vec![(0, jobs)], ..Default::default() },
+                        Some(t) => descend(&t.lines, 0, jobs, view),
+                        None => Descent { groups: vec![(0, jobs)] },
                     };
                     (key, d)
                 })
                 .collect();
-            let mut stamps = Vec::new();
             for (key, d) in descents {
-                done.extend(d.resolved);
                 groups.extend(d.groups.into_iter().map(|(leaf, jobs)| Group { key, leaf, jobs }));
-                stamps.push((key, d.used));
-            }
-            for (key, used) in stamps.into_iter().filter(|s| !s.1.is_empty()) {
-                let tree = self.trees.get_mut(&key).expect("a used leaf's tree exists");
-                for leaf in used {
-                    if let State::Leaf(it) = &mut tree.lines.nodes[leaf as usize].state {
-                        it.last_used = frame_no;
-                    }
-                }
             }
         }
         stats.seconds.lookup += lookup_start.elapsed().as_secs_f64();
@@ -455,6 +520,7 @@ impl Interpolator {
                         }
                     }
                 } else if g.jobs.len() < params.min_pixels {
+                    tree.lines.nodes[g.leaf as usize].state = State::Sparse(view);
                     done.extend(g.jobs.iter().map(|j| (j.0, PixelClass::Cheaper, Vec3::ZERO)));
                 } else {
                     waiting.push(g);
@@ -464,7 +530,7 @@ impl Interpolator {
             if waiting.is_empty() {
                 break;
             }
-            let builds: Vec<(u32, u8, u32)> = waiting.iter().map(|g| (g.key.0, g.key.1, g.leaf)).collect();
+            let builds: Vec<(u32, u32, u32)> = waiting.iter().map(|g| (g.key.0, g.key.1, g.leaf)).collect();
             let (outcomes, counts) =
                 build_cells(&mut self.trees, &self.spaces, &ctx, &tracer, &builds, &mut stats.seconds);
             sample_counts += counts;
@@ -480,11 +546,11 @@ impl Interpolator {
                     let cell = trees[&g.key].lines.nodes[g.leaf as usize].cell;
                     match outcome {
                         Ok((diffuse, rest)) => {
-                            let it = Interpolant { diffuse, rest, last_used: frame_no };
+                            let it = Interpolant::new(diffuse, rest, frame_no);
                             let px: Vec<(u32, PixelClass, Vec3)> = g
                                 .jobs
                                 .iter()
-                                .map(|&(p, q)| (p, PixelClass::Interpolated, it.eval(cell.local(q), rho_d(p))))
+                                .map(|&(p, q)| (p, PixelClass::Interpolated, it.eval(cell.local(q), pixel_rho_d(p))))
                                 .collect();
                             Verdict::Accepted(g.key, g.leaf, Box::new(it), px)
                         }
@@ -522,28 +588,25 @@ impl Interpolator {
             stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
         }
 
-        // Interpolated pixels are done; trace the rest in parallel.
-        for &(px, c, v) in &done {
-            class[px as usize] = c;
-            if c == PixelClass::Interpolated {
-                rgb[px as usize] = v;
-            }
-        }
+        // The pixels that waited: interpolated by the new cells, or traced.
         let trace_start = Instant::now();
-        let traced: Vec<(usize, Vec3, RayCounts)> = (0..n)
+        let traced: Vec<(u32, PixelClass, Vec3, RayCounts)> = done
             .into_par_iter()
-            .filter(|&i| class[i] != PixelClass::Interpolated)
-            .map(|i| {
-                let mut c = RayCounts::default();
-                let v = tracer.radiance_hit(&rays[i], hits[i], &mut c);
-                (i, v, c)
+            .map(|(px, c, v)| {
+                let mut counts = RayCounts::default();
+                if c == PixelClass::Interpolated {
+                    counts.primary = 1;
+                    (px, c, v, counts)
+                } else {
+                    let v = tracer.radiance_hit(&eye(px), Some(hit_of(px)), &mut counts);
+                    (px, c, v, counts)
+                }
             })
             .collect();
-        let mut fs = FrameStats::default();
-        fs.rays.primary = (n - traced.len()) as u64;
-        for (i, v, c) in traced {
-            rgb[i] = v;
-            fs.rays += c;
+        for (px, c, v, counts) in traced {
+            class[px as usize] = c;
+            rgb[px as usize] = v;
+            fs.rays += counts;
         }
         fs.rays += sample_counts;
         stats.sample_rays = sample_counts;
@@ -594,7 +657,7 @@ impl Interpolator {
                     .lines
                     .nodes
                     .iter()
-                    .filter_map(|n| if let State::Leaf(it) = &n.state { Some(it.last_used) } else { None })
+                    .filter_map(|n| if let State::Leaf(it) = &n.state { Some(it.last_used()) } else { None })
                     .max();
                 (last.unwrap_or(0), *k)
             })
@@ -617,10 +680,10 @@ impl Interpolator {
 /// the predicate on each: both in parallel.
 fn build_cells(
     trees: &mut HashMap<TreeKey, Tree>,
-    spaces: &[Option<LineSpace>],
+    spaces: &[Option<Tiles>],
     ctx: &predicate::Context,
     tracer: &Tracer,
-    builds: &[(u32, u8, u32)],
+    builds: &[(u32, u32, u32)],
     seconds: &mut PhaseSeconds,
 ) -> (Vec<Result<predicate::Accepted, Reason>>, RayCounts) {
     let t0 = Instant::now();
@@ -658,13 +721,13 @@ fn build_cells(
                 let tree = &trees[&(o, f)];
                 let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
                 let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
-                let space = spaces[o as usize].as_ref().expect("interpolatable");
+                let (space, fp) = tile_space(spaces, o, f);
                 let tests: [Option<Along>; predicate::TESTS.len()] = std::array::from_fn(|t| {
                     let k = cell.point(predicate::TESTS[t]);
                     if let Some(v) = tree.tests.get(&(k, pi)) {
                         return *v;
                     }
-                    let ray = space.ray(FacePair::ALL[f as usize], key_coords(k));
+                    let ray = space.ray(fp, key_coords(k));
                     c.primary += 1;
                     let v = tracer.radiance_along(&ray, pi, ctx.interner, 0, Vec3::ONE, &mut c);
                     fresh.push((k, pi, v));
@@ -692,10 +755,10 @@ fn build_cells(
 /// work never shows in the result.
 fn trace_missing(
     trees: &mut HashMap<TreeKey, Tree>,
-    spaces: &[Option<LineSpace>],
+    spaces: &[Option<Tiles>],
     ctx: &predicate::Context,
     tracer: &Tracer,
-    builds: &[(u32, u8, u32)],
+    builds: &[(u32, u32, u32)],
     cells: &[Cell],
 ) -> RayCounts {
     let mut wanted: HashMap<TreeKey, Vec<usize>> = HashMap::default();
@@ -715,12 +778,12 @@ fn trace_missing(
                 .collect();
             missing.sort_unstable();
             missing.dedup();
-            let space = spaces[*o as usize].as_ref().expect("interpolatable");
+            let (space, fp) = tile_space(spaces, *o, *f);
             let prim = &tracer.scene.objects[*o as usize].prim;
             let traced: Vec<(Sample, RayCounts)> = missing
                 .par_iter()
                 .map(|&k| {
-                    let ray = space.ray(FacePair::ALL[*f as usize], key_coords(k));
+                    let ray = space.ray(fp, key_coords(k));
                     let mut c = RayCounts::default();
                     let s = if prim.intersect(&ray).is_some() {
                         let (radiance, tree) = tracer.radiance_on(&ray, *o, interner, &mut c);

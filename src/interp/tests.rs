@@ -81,10 +81,11 @@ fn the_memory_cap_holds() {
     let params = Params { memory_limit: cap, ..Params::default() };
     let mut capped = Interpolator::new(&s, params);
     for _ in 0..2 {
-        let (_, _, st, _) = capped.render(&s, a.as_ref(), 160, 160, 2);
+        capped.render(&s, a.as_ref(), 160, 160, 2);
         let (i, n, c) = capped.memory();
         assert!(i + n + c <= cap, "{} bytes over a cap of {cap}", i + n + c);
-        assert!(st.evicted > 0);
+        // Linetrees went (those holding only failure marks first).
+        assert!(capped.trees.len() < free.trees.len());
     }
     assert_eq!(capped.memory().2, 0, "samples are freed after a frame");
 }
@@ -124,10 +125,48 @@ fn cells_across_shadow_edges_and_silhouettes_are_rejected() {
     let s = plane_scene(false);
     let a = accel::build(&s, Backend::Embree).unwrap();
     let mut ip = Interpolator::new(&s, Params::default());
-    let (_, _, st, _) = ip.render(&s, a.as_ref(), 200, 150, 2);
-    // Only the slab's edges (a crease between faces, a silhouette) fail.
+    let (w, h) = (200, 150);
+    let (_, _, st, classes) = ip.render(&s, a.as_ref(), w, h, 2);
+    // Nothing can block the light; ray trees differ only across the slab's
+    // rim (a crease between faces, or its silhouette), so every pixel whose
+    // cell failed on a ray tree lies near a pixel that sees another face.
     assert_eq!(st.failures.get("Shaft"), None, "{st:?}");
-    let creases = st.failures.get("RayTree").copied().unwrap_or(0);
-    assert!(creases <= st.failures["Silhouette"] / 4, "{st:?}");
+    let mut cam = s.camera.clone();
+    (cam.width, cam.height) = (w, h);
+    let seen: Vec<Option<u32>> =
+        (0..w * h).map(|i| a.intersect(&cam.ray((i % w) as f32 + 0.5, (i / w) as f32 + 0.5)).map(|h| h.part)).collect();
+    for (i, c) in classes.iter().enumerate() {
+        if *c == PixelClass::Failed(Reason::RayTree) {
+            let (x, y) = ((i as u32 % w) as i64, (i as u32 / w) as i64);
+            let near = (-8..=8i64).flat_map(|dy| (-8..=8i64).map(move |dx| (x + dx, y + dy))).any(|(u, v)| {
+                (0..w as i64).contains(&u) && (0..h as i64).contains(&v) && seen[(v * w as i64 + u) as usize] != seen[i]
+            });
+            assert!(near, "pixel {x} {y} failed on its ray tree far from the rim");
+        }
+    }
     assert!(st.interpolated_fraction > 0.5, "{st:?}");
+}
+
+#[test]
+fn sparse_marks_last_one_view() {
+    // At 40×30 most cells get too few eye rays and are marked sparse; at
+    // 160×120 (a new view) they must be built as a fresh interpolator would.
+    let s = load("cornell.toml");
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let mut warm = Interpolator::new(&s, Params::default());
+    let (_, _, small, _) = warm.render(&s, a.as_ref(), 40, 30, 2);
+    assert!(small.classes.get("cheaper").copied().unwrap_or(0) > 0, "{:?}", small.classes);
+    let (_, _, big, _) = warm.render(&s, a.as_ref(), 160, 120, 2);
+    let mut fresh = Interpolator::new(&s, Params::default());
+    let (_, _, alone, _) = fresh.render(&s, a.as_ref(), 160, 120, 2);
+    assert!(
+        big.interpolated_fraction >= 0.95 * alone.interpolated_fraction,
+        "{} after a small frame vs {} fresh",
+        big.interpolated_fraction,
+        alone.interpolated_fraction
+    );
+    // The same view again traces its sparse cells without looking again.
+    let (_, _, again, _) = warm.render(&s, a.as_ref(), 160, 120, 2);
+    assert_eq!(again.cells_built, 0);
+    assert_eq!(again.interpolated, big.interpolated);
 }

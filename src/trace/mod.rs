@@ -340,9 +340,13 @@ impl<'a> Tracer<'a> {
     /// object blocks it, the product of transmittances of the transparent
     /// surfaces it enters otherwise. Records occluders when asked.
     fn transmittance<const REC: bool>(&self, shadow: &Ray, light: u32, occluders: &mut Vec<(u32, u32)>) -> Vec3 {
-        if !self.transparent && !REC {
-            // Any-hit is enough when nothing transmits.
-            return if self.accel.occluded(shadow) { Vec3::ZERO } else { Vec3::ONE };
+        if !self.transparent {
+            // Any-hit is enough when nothing transmits; a recorded ray that
+            // is blocked then finds its nearest occluder below.
+            let blocked = self.accel.occluded(shadow);
+            if !REC || !blocked {
+                return if blocked { Vec3::ZERO } else { Vec3::ONE };
+            }
         }
         let mut t = Vec3::ONE;
         let mut ray = *shadow;
