@@ -54,6 +54,17 @@ impl Cell {
         (0..4).map(|i| ((q[i] >= mid(i)) as usize) << i).sum()
     }
 
+    /// Whether grid point q lies in the cell, as `Linetree::find` assigns
+    /// points (a point on a shared face goes to the upper cell; the top
+    /// face of the root is left to `find`).
+    pub fn holds(&self, q: [f32; 4]) -> bool {
+        let s = self.size() as f32;
+        (0..4).all(|i| {
+            let lo = self.lo[i] as f32;
+            q[i] >= lo && q[i] < lo + s
+        })
+    }
+
     /// Local coordinates of q in the cell, each in [0, 1].
     pub fn local(&self, q: [f32; 4]) -> [f32; 4] {
         let s = self.size() as f32;
@@ -156,8 +167,9 @@ pub enum State {
     /// The predicate failed at the depth limit: rays here are traced.
     Failed(Reason),
     /// Too few eye rays of the view named land here to pay for a build:
-    /// they are traced while that view lasts.
-    Sparse(u64),
+    /// they are traced while that view lasts. The reason is the parent's
+    /// failure, if the cell came from one.
+    Sparse(u64, Option<Reason>),
     /// Index of the first of 16 consecutive children.
     Split(u32),
 }
@@ -281,6 +293,18 @@ mod tests {
         }
         assert_eq!(Cell::ROOT.corner(15), [GRID as u16; 4]);
         assert_eq!(Cell::ROOT.child(3).lo, [GRID as u16 / 2, GRID as u16 / 2, 0, 0]);
+        // holds() agrees with find() on every leaf, faces and corners included.
+        for i in 0..4000u32 {
+            let q: [f32; 4] =
+                std::array::from_fn(|a| ((i as u64 * (7 + 2 * a as u64) * 2654435761) % (GRID as u64 + 1)) as f32);
+            let q = if i % 3 == 0 { q.map(|x| (x / 256.0).round() * 256.0) } else { q };
+            let leaf = t.find(q);
+            for (j, n) in t.nodes.iter().enumerate() {
+                if !matches!(n.state, State::Split(_)) && n.cell.holds(q) {
+                    assert_eq!(j as u32, leaf, "{q:?}");
+                }
+            }
+        }
         // A broken tree is caught.
         t.nodes[17].cell.depth = 5;
         assert!(t.validate().is_err());

@@ -41,6 +41,9 @@ struct Group {
     key: TreeKey,
     leaf: u32,
     jobs: Jobs,
+    /// Why the parent cell failed, if it did: pixels that a sparse child
+    /// leaves to tracing are shown (and counted) under that reason.
+    failed: Option<Reason>,
 }
 
 /// What descending one linetree yields: the leaves reached, with their
@@ -116,7 +119,7 @@ fn descend(lines: &Linetree, node: u32, jobs: Jobs, view: u64) -> Descent {
 fn waits(state: &State, view: u64) -> bool {
     match state {
         State::Empty => true,
-        State::Sparse(v) => *v != view,
+        State::Sparse(v, _) => *v != view,
         _ => false,
     }
 }
@@ -175,8 +178,11 @@ pub enum Reason {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 pub enum PixelClass {
     Interpolated,
+    /// Its cell failed the predicate at the depth limit, or a coarser cell
+    /// failed and the finer one holding the pixel was too sparse to build.
     Failed(Reason),
-    /// Its cell would cover too few pixels to repay 16 samples: traced.
+    /// Its cell would cover too few pixels to repay its samples, and no
+    /// coarser cell failed: traced.
     Cheaper,
     /// Not interpolatable: background, non-convex or transparent object, or
     /// the eye inside the object's line-space box.
@@ -423,14 +429,25 @@ impl Interpolator {
                     }
                     let mut wait = Vec::new();
                     let mut c = RayCounts::default();
+                    // Neighbouring pixels mostly share a linetree and often a
+                    // leaf: try the last ones before a lookup and a descent.
+                    let mut last: Option<(TreeKey, Option<&Tree>, u32)> = None;
                     for (x, (ray, &hit)) in rays.iter().zip(&hits).enumerate() {
                         let px = (y * w as usize + x) as u32;
                         let located = hit.and_then(|h| locate(spaces, ray, h));
                         let found = located.map(|(key, q)| {
-                            let leaf = trees.get(&key).map(|t| {
-                                let leaf = t.lines.find(q);
+                            let tree = match last {
+                                Some((k, t, _)) if k == key => t,
+                                _ => trees.get(&key),
+                            };
+                            let leaf = tree.map(|t| {
+                                let leaf = match last {
+                                    Some((k, _, l)) if k == key && t.lines.nodes[l as usize].cell.holds(q) => l,
+                                    _ => t.lines.find(q),
+                                };
                                 (&t.lines.nodes[leaf as usize], leaf)
                             });
+                            last = Some((key, tree, leaf.map_or(0, |l| l.1)));
                             (key, q, leaf)
                         });
                         match found {
@@ -448,7 +465,7 @@ impl Interpolator {
                                 }
                                 other => {
                                     class_row[x] = match other {
-                                        State::Failed(r) => PixelClass::Failed(*r),
+                                        State::Failed(r) | State::Sparse(_, Some(r)) => PixelClass::Failed(*r),
                                         _ => PixelClass::Cheaper,
                                     };
                                     rgb_row[x] = tracer.radiance_hit(ray, hit, &mut c);
@@ -497,7 +514,13 @@ impl Interpolator {
                 })
                 .collect();
             for (key, d) in descents {
-                groups.extend(d.groups.into_iter().map(|(leaf, jobs)| Group { key, leaf, jobs }));
+                groups.extend(d.groups.into_iter().map(|(leaf, jobs)| {
+                    let failed = match self.trees.get(&key).map(|t| &t.lines.nodes[leaf as usize].state) {
+                        Some(State::Sparse(_, r)) => *r,
+                        _ => None,
+                    };
+                    Group { key, leaf, jobs, failed }
+                }));
             }
         }
         stats.seconds.lookup += lookup_start.elapsed().as_secs_f64();
@@ -516,12 +539,13 @@ impl Interpolator {
                     let first = tree.lines.split(g.leaf);
                     for (c, jobs) in partition(&cell, g.jobs).into_iter().enumerate() {
                         if !jobs.is_empty() {
-                            stack.push(Group { key: g.key, leaf: first + c as u32, jobs });
+                            stack.push(Group { key: g.key, leaf: first + c as u32, jobs, failed: None });
                         }
                     }
                 } else if g.jobs.len() < params.min_pixels {
-                    tree.lines.nodes[g.leaf as usize].state = State::Sparse(view);
-                    done.extend(g.jobs.iter().map(|j| (j.0, PixelClass::Cheaper, Vec3::ZERO)));
+                    tree.lines.nodes[g.leaf as usize].state = State::Sparse(view, g.failed);
+                    let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
+                    done.extend(g.jobs.iter().map(|j| (j.0, class, Vec3::ZERO)));
                 } else {
                     waiting.push(g);
                 }
@@ -573,7 +597,7 @@ impl Interpolator {
                         let first = self.trees.get_mut(&key).expect("tree").lines.split(leaf);
                         for (c, jobs) in parts.into_iter().enumerate() {
                             if !jobs.is_empty() {
-                                groups.push(Group { key, leaf: first + c as u32, jobs });
+                                groups.push(Group { key, leaf: first + c as u32, jobs, failed: Some(reason) });
                             }
                         }
                     }

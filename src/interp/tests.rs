@@ -124,7 +124,9 @@ fn cells_across_shadow_edges_and_silhouettes_are_rejected() {
     // Without the blocker no cell fails for a ray-tree or shaft reason.
     let s = plane_scene(false);
     let a = accel::build(&s, Backend::Embree).unwrap();
-    let mut ip = Interpolator::new(&s, Params::default());
+    // Every cell tried down to the depth limit (none left as too sparse),
+    // so a pixel's failure is its own cell's.
+    let mut ip = Interpolator::new(&s, Params { min_pixels: 1, ..Params::default() });
     let (w, h) = (200, 150);
     let (_, _, st, classes) = ip.render(&s, a.as_ref(), w, h, 2);
     // Nothing can block the light; ray trees differ only across the slab's
