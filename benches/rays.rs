@@ -33,6 +33,8 @@ fn workload(scene: &Scene, accel: &dyn Accel) -> Workload {
         .map(|(x, y)| cam.ray(x as f32 + 0.5, y as f32 + 0.5))
         .collect();
     let mut shadow = Vec::new();
+    let b = scene.bounds();
+    let scale = b.min.abs().max(b.max.abs()).max_element();
     for (r, h) in primary.iter().zip(first_hits(accel, &primary)) {
         let Some(h) = h else { continue };
         let p = r.at(h.t);
@@ -40,7 +42,7 @@ fn workload(scene: &Scene, accel: &dyn Accel) -> Workload {
             let d = l.position - p;
             let dist = d.length();
             let dir = d / dist;
-            let o = p + dir * spawn_offset(p, r.o);
+            let o = p + dir * spawn_offset(p, scale);
             shadow.push(Ray::segment(o, dir, dist));
         }
     }

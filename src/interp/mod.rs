@@ -404,6 +404,7 @@ impl Interpolator {
             world: scene.bounds().padded(0.01, 1e-6),
             epsilon: params.epsilon,
             tau: params.tau,
+            scale: tracer.scale,
         };
         let mut stats = InterpStats { epsilon: params.epsilon, pixels: n, ..Default::default() };
         let mut sample_counts = RayCounts::default();

@@ -64,6 +64,8 @@ pub struct Context<'a> {
     pub world: Aabb,
     pub epsilon: f32,
     pub tau: f32,
+    /// The tracer's offset scale (`Tracer::scale`).
+    pub scale: f32,
 }
 
 /// Accepts the cell (its 16 corner radiances) or says why not.
@@ -112,25 +114,31 @@ pub fn linearity(
     Ok((diffuse, rest))
 }
 
-/// A box holding every hit point of the cell's rays. All corners hit one
-/// part (equal trees). On a flat part each coordinate of the hit moves
-/// monotonically with each line coordinate, so the corner hits bound the
-/// rest; a curved part can bulge between them by at most the sagitta of
-/// its smallest radius of curvature over the span of the hits.
+/// A box holding every hit point of the cell's rays, and every point its
+/// rays spawn shadow and reflected rays from (the hit lifted along the
+/// normal by the spawn offset). All corners hit one part (equal trees). On
+/// a flat part each coordinate of the hit moves monotonically with each
+/// line coordinate (a central projection of a line onto a plane), so the
+/// corner hits bound the rest; a curved part can bulge between them by at
+/// most the sagitta of its smallest radius of curvature over the span.
 fn start_region(ctx: &Context, object: u32, trees: &[&RayTree]) -> Option<Aabb> {
     let hits = Aabb::from_points(trees.iter().map(|t| t.point));
     let prim = &ctx.scene.objects[object as usize].prim;
-    match prim.min_curvature_radius(trees[0].part) {
-        None => Some(hits),
+    let bulge = match prim.min_curvature_radius(trees[0].part) {
+        None => 0.0,
         Some(r) => {
             let half = hits.extent().length() * 0.5;
             if half.is_nan() || half >= r {
                 return None;
             }
             let sagitta = r - (r * r - half * half).sqrt();
-            Some(hits.padded(0.0, sagitta * 1.01 + 1e-6 * half))
+            sagitta * 1.01 + 1e-6 * half
         }
-    }
+    };
+    // The offset grows with |p|: take it at the box's largest coordinate,
+    // and a little over for the rounding of the hits themselves.
+    let lift = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale) * 1.01;
+    Some(hits.padded(0.0, bulge + lift))
 }
 
 fn point_box(p: Vec3) -> Aabb {

@@ -38,10 +38,16 @@ impl std::ops::AddAssign for RayCounts {
 
 /// Offset of a spawned ray's origin along the normal: proportional to the
 /// magnitude of the coordinates, whose rounding error it must clear, so a
-/// scene scaled by any factor renders the same up to scale.
+/// scene scaled by any factor renders the same up to scale. It depends on
+/// the hit point (and the scene's size, `scale`) alone, never on where the
+/// ray came from: then the radiance of a line is one function whichever
+/// origin traces it, which interpolants need (an eye ray and a linetree
+/// sample through one point must agree at a shadow edge). The floor, a
+/// hundredth of the scene's size, clears the rounding of rays from afar
+/// that hit points near 0.
 #[inline]
-pub fn spawn_offset(p: Vec3, from: Vec3) -> f32 {
-    1e-4 * max_abs(p).max(max_abs(from)).max(f32::MIN_POSITIVE)
+pub fn spawn_offset(p: Vec3, scale: f32) -> f32 {
+    1e-4 * max_abs(p).max(0.01 * scale).max(f32::MIN_POSITIVE)
 }
 
 /// How to trace: the scene and an acceleration structure over it.
@@ -50,6 +56,8 @@ pub struct Tracer<'a> {
     pub accel: &'a dyn Accel,
     /// Whether any material transmits: if none, shadow rays are any-hit.
     transparent: bool,
+    /// The scene's size (largest coordinate of its bounds), for offsets.
+    pub scale: f32,
 }
 
 /// Shadow-ray loop limit through transparent occluders.
@@ -57,7 +65,13 @@ const MAX_SHADOW_CROSSINGS: usize = 32;
 
 impl<'a> Tracer<'a> {
     pub fn new(scene: &'a Scene, accel: &'a dyn Accel) -> Self {
-        Tracer { scene, accel, transparent: scene.has_transparency() }
+        let scale = max_abs(scene.bounds().min).max(max_abs(scene.bounds().max));
+        Tracer {
+            scene,
+            accel,
+            transparent: scene.has_transparency(),
+            scale: if scale.is_finite() { scale } else { 0.0 },
+        }
     }
 
     /// Radiance along a primary ray.
@@ -239,7 +253,7 @@ impl<'a> Tracer<'a> {
         if n.dot(ng) <= 0.0 {
             n = ng;
         }
-        let off = spawn_offset(s.p, ray.o);
+        let off = spawn_offset(s.p, self.scale);
         HitFrame { d, n, ng, off, entering, above: s.p + ng * off, rho_d: scene.diffuse(m, s.uv), s }
     }
 
@@ -364,7 +378,7 @@ impl<'a> Tracer<'a> {
             if ray.d.dot(s.n) < 0.0 || !self.scene.objects[h.object as usize].prim.is_solid() {
                 t *= m.transmit;
             }
-            let step = spawn_offset(p, ray.o);
+            let step = spawn_offset(p, self.scale);
             let remaining = ray.tmax - h.t - step;
             if remaining <= 0.0 {
                 return t;

@@ -275,3 +275,32 @@ fn radiance_along_a_known_tree_equals_the_traced_radiance() {
     }
     assert!(checked > 600, "{checked}");
 }
+
+#[test]
+fn the_radiance_of_a_line_does_not_depend_on_the_ray_origin() {
+    // Interpolants sample a line from the face of a box, the eye traces it
+    // from the camera: both must see one radiance at a shadow edge too, so
+    // spawn offsets depend on the hit point alone. Lines 50 µm apart cross
+    // the edge a blocker casts at x = 0; each is traced from 3 and from 300
+    // units away (an offset growing with the origin's distance would move
+    // the edge by far more than the span).
+    let s = scene(
+        "[[lights]]\nposition = [-6, 10, 0]\n\
+         [[objects]]\nname = \"floor\"\ntype = \"box\"\nmin = [-5, -1, -5]\nmax = [5, 0, 5]\n\
+         [[objects]]\nname = \"blocker\"\ntype = \"box\"\nmin = [0, 4, -5]\nmax = [5, 4.2, 5]\n",
+    );
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let tr = Tracer::new(&s, a.as_ref());
+    let mut c = RayCounts::default();
+    let d = Vec3::new(-0.3, -1.0, 0.4).normalize();
+    let (mut flips, mut lit) = (0, 0);
+    for i in 0..200 {
+        let target = Vec3::new(4.0 + (i as f32 - 100.0) * 5e-5, 0.0, 0.0);
+        let near = tr.radiance(&Ray::new(target - d * 3.0, d), &mut c);
+        let far = tr.radiance(&Ray::new(target - d * 300.0, d), &mut c);
+        flips += ((near - far).abs().max_element() > 1e-3) as u32;
+        lit += (near.max_element() > 0.1) as u32;
+    }
+    assert!((50..150).contains(&lit), "the span crosses the edge: {lit} of 200 lit");
+    assert!(flips <= 1, "{flips} lines see the edge elsewhere from afar");
+}
