@@ -148,8 +148,11 @@ impl Tiles {
     pub fn new(bounds: Aabb, pad: impl Fn(Aabb) -> Aabb) -> Self {
         let e = bounds.extent();
         let side = (e.min_element() * Self::ASPECT).max(e.max_element() / Self::MAX_PER_AXIS as f32);
+        // Flat shapes (polygons, disks) stay whole: cut into tiles, the
+        // Cornell box's walls lost more to sparse cells than they gained.
+        let flat = e.min_element() <= 0.0;
         let n: [u32; 3] = std::array::from_fn(|i| {
-            if side > 0.0 { ((e[i] / side).ceil() as u32).clamp(1, Self::MAX_PER_AXIS) } else { 1 }
+            if side > 0.0 && !flat { ((e[i] / side).ceil() as u32).clamp(1, Self::MAX_PER_AXIS) } else { 1 }
         });
         let step = e / Vec3::new(n[0] as f32, n[1] as f32, n[2] as f32);
         let mut spaces = Vec::with_capacity((n[0] * n[1] * n[2]) as usize);
@@ -215,12 +218,13 @@ mod tests {
             let b = t.space(t.tile_of(p)).bounds;
             assert!(b.padded(0.0, 1e-4).contains(p), "{p} not in {b:?}");
         }
-        // A ball is one tile; a flat disk is cut along its two long axes.
+        // A ball is one tile, and so is a flat disk; a long thin bar is cut.
         assert_eq!(Tiles::new(Aabb::new(Vec3::ZERO, Vec3::ONE), |b| b).len(), 1);
         let disk = Tiles::new(Aabb::new(Vec3::ZERO, Vec3::new(4.0, 0.0, 4.0)), |b| b);
-        // Side max(16 · 0, 4 / 16).
-        assert_eq!(disk.len(), 16 * 16);
+        assert_eq!(disk.len(), 1);
         assert!(disk.space(disk.tile_of(Vec3::new(4.0, 0.0, 4.0))).bounds.contains(Vec3::new(4.0, 0.0, 4.0)));
+        let bar = Tiles::new(Aabb::new(Vec3::ZERO, Vec3::new(100.0, 0.1, 0.1)), |b| b);
+        assert_eq!(bar.len(), 16);
     }
 
     #[test]
