@@ -281,6 +281,8 @@ fn cmd_render(
             let extra = serde_json::json!({
                 "epsilon": s.epsilon,
                 "interpolated_fraction": s.interpolated_fraction,
+                "interpolated_proven": s.interpolated_proven,
+                "cells_proven": s.cells_proven,
                 "interpolants": s.interpolants,
                 "memory_bytes": {"interpolants": s.interpolant_bytes, "linetrees": s.linetree_bytes, "samples": s.sample_bytes},
                 "pixels_by_class": s.classes,

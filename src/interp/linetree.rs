@@ -94,11 +94,13 @@ pub struct Interpolant {
     /// Frame counter of the last use (LRU eviction): atomic, so that the
     /// parallel image pass stamps it through a shared reference.
     last_used: AtomicU64,
+    /// Accepted by the interval bound rather than by test rays.
+    pub proven: bool,
 }
 
 impl Clone for Interpolant {
     fn clone(&self) -> Self {
-        Interpolant::new(self.diffuse, self.rest, self.last_used())
+        Interpolant { proven: self.proven, ..Interpolant::new(self.diffuse, self.rest, self.last_used()) }
     }
 }
 
@@ -110,7 +112,7 @@ impl PartialEq for Interpolant {
 
 impl Interpolant {
     pub fn new(diffuse: [Vec3; 16], rest: [Vec3; 16], frame: u64) -> Self {
-        Interpolant { diffuse, rest, last_used: AtomicU64::new(frame) }
+        Interpolant { diffuse, rest, last_used: AtomicU64::new(frame), proven: false }
     }
 
     pub fn last_used(&self) -> u64 {

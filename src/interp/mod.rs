@@ -10,6 +10,7 @@
 //! has an interpolant, a failed cell, or a cell too small to pay. A cell's
 //! verdict depends on the cell alone, never on the thread count or order.
 
+pub mod bound;
 pub mod line_space;
 pub mod linetree;
 pub mod predicate;
@@ -52,6 +53,10 @@ struct Group {
 struct Descent {
     groups: Vec<(u32, Jobs)>,
 }
+
+/// What the image pass yields per row: pixels waiting for a build, the
+/// first hits, rays cast, pixels interpolated from proven cells.
+type Row = (Vec<Waiting>, Vec<Option<Hit>>, RayCounts, usize);
 
 /// A pixel whose leaf needs a build: linetree, pixel, grid point.
 struct Waiting {
@@ -268,6 +273,11 @@ pub struct InterpStats {
     pub pixels: usize,
     pub interpolated: usize,
     pub interpolated_fraction: f64,
+    /// Interpolated pixels whose cell the interval bound accepted (the
+    /// rest passed the sampled test).
+    pub interpolated_proven: usize,
+    /// Cells accepted this frame by the interval bound.
+    pub cells_proven: usize,
     /// Pixels by class.
     pub classes: BTreeMap<String, usize>,
     /// Cells that failed the predicate this frame, by reason (split or
@@ -416,7 +426,7 @@ impl Interpolator {
         // eye ray is interpolated if an interpolant holds its line, traced if
         // its object has none or its cell failed or is too sparse in this
         // view, and otherwise waits for a build.
-        let waiting: Vec<(Vec<Waiting>, Vec<Option<Hit>>, RayCounts)> = {
+        let waiting: Vec<Row> = {
             let (spaces, trees) = (&self.spaces, &self.trees);
             let (camera, tracer) = (&camera, &tracer);
             rgb.par_chunks_mut(w as usize)
@@ -430,6 +440,7 @@ impl Interpolator {
                     }
                     let mut wait = Vec::new();
                     let mut c = RayCounts::default();
+                    let mut proven = 0usize;
                     // Neighbouring pixels mostly share a linetree and often a
                     // leaf: try the last ones before a lookup and a descent.
                     let mut last: Option<(TreeKey, Option<&Tree>, u32)> = None;
@@ -459,6 +470,7 @@ impl Interpolator {
                                 State::Leaf(it) => {
                                     it.touch(frame_no);
                                     c.primary += 1;
+                                    proven += it.proven as usize;
                                     let h = hit.expect("located rays hit");
                                     rgb_row[x] = it.eval(node.cell.local(q), rho_d(scene, ray, h));
                                     class_row[x] = PixelClass::Interpolated;
@@ -477,14 +489,15 @@ impl Interpolator {
                             }
                         }
                     }
-                    (wait, hits, c)
+                    (wait, hits, c, proven)
                 })
                 .collect()
         };
         let mut hits_of: Vec<Option<Hit>> = Vec::with_capacity(n);
         let mut all: Vec<(TreeKey, u32, [f32; 4])> = Vec::new();
-        for (row, hits, c) in waiting {
+        for (row, hits, c, proven) in waiting {
             fs.rays += c;
+            stats.interpolated_proven += proven;
             hits_of.extend(hits);
             all.extend(row.into_iter().map(|wt| (wt.key, wt.px, wt.q)));
         }
@@ -570,8 +583,9 @@ impl Interpolator {
                 .map(|(g, outcome)| {
                     let cell = trees[&g.key].lines.nodes[g.leaf as usize].cell;
                     match outcome {
-                        Ok((diffuse, rest)) => {
-                            let it = Interpolant::new(diffuse, rest, frame_no);
+                        Ok(a) => {
+                            let mut it = Interpolant::new(a.diffuse, a.rest, frame_no);
+                            it.proven = a.proven;
                             let px: Vec<(u32, PixelClass, Vec3)> = g
                                 .jobs
                                 .iter()
@@ -590,6 +604,8 @@ impl Interpolator {
             for v in verdicts {
                 match v {
                     Verdict::Accepted(key, leaf, it, px) => {
+                        stats.interpolated_proven += if it.proven { px.len() } else { 0 };
+                        stats.cells_proven += it.proven as usize;
                         self.trees.get_mut(&key).expect("tree").lines.nodes[leaf as usize].state = State::Leaf(it);
                         done.extend(px);
                     }
@@ -747,6 +763,27 @@ fn build_cells(
                 let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
                 let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
                 let (space, fp) = tile_space(spaces, o, f);
+                // Where the bound applies it decides, and no test ray is cast.
+                let node = ctx.interner.get(pi);
+                if bound::applies(ctx.scene, o, &node) {
+                    let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
+                    let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
+                    let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
+                    let ok = bound::flat_matte_within(
+                        ctx.scene,
+                        space,
+                        fp,
+                        cell,
+                        &node,
+                        &trees,
+                        offset,
+                        ctx.epsilon,
+                        ctx.tau,
+                    );
+                    let verdict =
+                        if ok { Ok(predicate::corner_values(&corners, true)) } else { Err(Reason::Nonlinear) };
+                    return (verdict, fresh, c);
+                }
                 let tests: [Option<Along>; predicate::TESTS.len()] = std::array::from_fn(|t| {
                     let k = cell.point(predicate::TESTS[t]);
                     if let Some(v) = tree.tests.get(&(k, pi)) {

@@ -53,8 +53,23 @@ pub const TESTS: [[u32; 4]; 25] = {
 /// Fraction of ε the test rays must meet.
 pub const TEST_MARGIN: f32 = 0.5;
 
-/// An accepted cell: per corner the diffusely reflected light D and the rest.
-pub type Accepted = ([Vec3; 16], [Vec3; 16]);
+/// An accepted cell: per corner the diffusely reflected light D and the
+/// rest; `proven` if the interval bound (not test rays) accepted it.
+pub struct Accepted {
+    pub diffuse: [Vec3; 16],
+    pub rest: [Vec3; 16],
+    pub proven: bool,
+}
+
+/// The values an interpolant keeps at its corners.
+pub fn corner_values(corners: &[&Sample; 16], proven: bool) -> Accepted {
+    let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("corners hit"));
+    Accepted {
+        diffuse: std::array::from_fn(|i| trees[i].diffuse_light),
+        rest: std::array::from_fn(|i| corners[i].radiance - trees[i].rho_d * trees[i].diffuse_light),
+        proven,
+    }
+}
 
 pub struct Context<'a> {
     pub scene: &'a Scene,
@@ -97,13 +112,12 @@ pub fn linearity(
     corners: &[&Sample; 16],
     tests: &[Option<Along>; TESTS.len()],
 ) -> Result<Accepted, Reason> {
-    let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("tests 1-3 passed"));
-    let diffuse: [Vec3; 16] = std::array::from_fn(|i| trees[i].diffuse_light);
-    let rest: [Vec3; 16] = std::array::from_fn(|i| corners[i].radiance - trees[i].rho_d * trees[i].diffuse_light);
+    let accepted = corner_values(corners, false);
+    let (diffuse, rest) = (&accepted.diffuse, &accepted.rest);
     for (s, q) in tests.iter().zip(TESTS) {
         let Some(t) = s else { return Err(Reason::RayTree) };
         let at = q.map(|x| x as f32 / 4.0);
-        let interp = t.rho_d * quadrilinear(&diffuse, at) + quadrilinear(&rest, at);
+        let interp = t.rho_d * quadrilinear(diffuse, at) + quadrilinear(rest, at);
         let err = (interp - t.radiance).abs();
         // A fraction of ε at the tests leaves room for the error between them.
         let bound = t.radiance.max(Vec3::splat(ctx.tau)) * (ctx.epsilon * TEST_MARGIN);
@@ -111,7 +125,7 @@ pub fn linearity(
             return Err(Reason::Nonlinear);
         }
     }
-    Ok((diffuse, rest))
+    Ok(accepted)
 }
 
 /// A box holding every hit point of the cell's rays, and every point its

@@ -1,6 +1,8 @@
 use super::*;
 use crate::accel::{self, Backend};
 use crate::render::{RenderOptions, render};
+use crate::trace::ray_tree::RayTree;
+use linetree::key_coords;
 use std::path::Path;
 
 fn load(name: &str) -> Scene {
@@ -171,4 +173,90 @@ fn sparse_marks_last_one_view() {
     let (_, _, again, _) = warm.render(&s, a.as_ref(), 160, 120, 2);
     assert_eq!(again.cells_built, 0);
     assert_eq!(again.interpolated, big.interpolated);
+}
+
+#[test]
+fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
+    // Random cells of a matte plane lit by a light 1.2 above it (inverse
+    // square falloff: D curves hard): on no sampled ray of any cell does
+    // interpolated D err by more than the interval bound says, and the
+    // bound both accepts and rejects cells at ε = 0.01.
+    let s = Scene::from_toml(
+        "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\n[settings]\nambient = 0.05\n\
+         [[lights]]\nposition = [0.5, 1.2, 0.3]\nattenuation = [0, 0, 1]\n\
+         [[lights]]\nposition = [-3, 6, 2]\n\
+         [materials.matte]\ndiffuse = [0.7, 0.5, 0.3]\n\
+         [[objects]]\nname = \"plane\"\ntype = \"box\"\nmin = [-4, -0.1, -4]\nmax = [4, 0, 4]\nmaterial = \"matte\"\n",
+        Path::new("plane.toml"),
+    )
+    .unwrap();
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let tr = Tracer::new(&s, a.as_ref());
+    let it = Interner::new();
+    let space = LineSpace::new(s.objects[0].prim.bounds().padded(0.05, 1e-6));
+    let fp = FacePair { axis: 1, negative: true };
+    let (eps, tau) = (0.01f32, 0.02f32);
+    let mut seed = 99u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let (mut accepted, mut rejected, mut c) = (0, 0, RayCounts::default());
+    let mut worst = 0.0f64;
+    for _ in 0..600 {
+        let depth = 3 + (rnd() * 6.0) as u8;
+        let cells = 1u32 << depth;
+        let size = GRID >> depth;
+        let lo: [u16; 4] = std::array::from_fn(|_| ((rnd() * cells as f32) as u32).min(cells - 1) as u16 * size as u16);
+        let cell = Cell { lo, depth };
+        let ray_at = |q: [f32; 4]| space.ray(fp, q);
+        let corners: Vec<Sample> = (0..16)
+            .map(|k| {
+                let r = ray_at(key_coords(cell.corner(k)));
+                match s.objects[0].prim.intersect(&r) {
+                    Some(_) => {
+                        let (radiance, tree) = tr.radiance_on(&r, 0, &it, &mut c);
+                        Sample { radiance, tree: Some(tree) }
+                    }
+                    None => Sample { radiance: Vec3::ZERO, tree: None },
+                }
+            })
+            .collect();
+        let Some(trees) = corners.iter().map(|x| x.tree.as_ref()).collect::<Option<Vec<_>>>() else { continue };
+        if trees.iter().any(|t| t.pi != trees[0].pi || t.part != 0 && t.part != trees[0].part) {
+            continue;
+        }
+        let node = it.get(trees[0].pi);
+        if !bound::applies(&s, 0, &node) || node.lights.len() != 2 {
+            continue;
+        }
+        let trees: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
+        let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
+        let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), tr.scale);
+        let Some((err, _)) = bound::flat_matte_error(&s, &space, fp, &cell, &node, &trees, offset) else { continue };
+        if bound::flat_matte_within(&s, &space, fp, &cell, &node, &trees, offset, eps, tau) {
+            accepted += 1;
+        } else {
+            rejected += 1;
+        }
+        // The bound holds on every sampled ray of the cell, accepted or not.
+        let refs: [&Sample; 16] = std::array::from_fn(|i| &corners[i]);
+        let acc = predicate::corner_values(&refs, true);
+        let (clo, chi) = cell.bounds();
+        for _ in 0..100 {
+            let u: [f32; 4] = std::array::from_fn(|_| rnd());
+            let q: [f32; 4] = std::array::from_fn(|i| clo[i] + u[i] * (chi[i] - clo[i]));
+            let (_, t) = tr.radiance_on(&ray_at(q), 0, &it, &mut c);
+            assert_eq!(t.pi, trees[0].pi, "tests 1-3 hold inside");
+            let off = (linetree::quadrilinear(&acc.diffuse, u) - t.diffuse_light).abs();
+            // f32 rounding of the traced D on top of the bound.
+            let slack = 1e-5 * t.diffuse_light.max_element() as f64;
+            for ch in 0..3 {
+                assert!(off[ch] as f64 <= err[ch] + slack, "cell {cell:?}: D off by {} > bound {}", off[ch], err[ch]);
+            }
+            worst = worst.max((0..3).map(|ch| off[ch] as f64 / err[ch].max(1e-30)).fold(0.0, f64::max));
+        }
+    }
+    eprintln!("{accepted} accepted, {rejected} rejected; the worst sampled error is {worst:.4} of the bound");
+    assert!(accepted > 20 && rejected > 20, "{accepted} accepted, {rejected} rejected");
 }
