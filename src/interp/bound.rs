@@ -1,14 +1,15 @@
 //! Test 4 as a bound rather than a sample, where it is done so far: on a
-//! flat part of a matte surface, whose radiance is ρd·D with
-//! D = ambient + Σ_lights colour · falloff(r) · cos θ over the lights the
-//! cell's ray tree sees (tests 1–3 proved the tree holds on every ray).
-//! Quadrilinear interpolation over a cell with local coordinates
-//! u ∈ [0, 1]^4 errs by at most ⅛ Σ_k sup |∂²D/∂u_k²| (each 1D linear
-//! interpolation errs by ⅛ h² sup |f''| and the tensor-product steps do not
-//! amplify errors); the second derivatives are bounded over the whole cell
-//! by interval arithmetic on second-order jets along each axis. With
-//! ρd ≤ 1 per channel, err_D ≤ ε·max(D_lo, τ) gives
-//! |L_interp − L| ≤ ε·max(L, τ) for every ray of the cell.
+//! flat part of a surface that casts no mirror or refracted ray, radiance
+//! is ρd·D + R with D = ambient + Σ colour · falloff(r) · cos θi and R
+//! Ward's specular lobe, over the lights the cell's ray tree sees (tests
+//! 1–3 proved the tree holds on every ray). Quadrilinear interpolation
+//! over a cell with local coordinates u ∈ [0, 1]^4 errs by at most
+//! ⅛ Σ_k sup |∂²f/∂u_k²| (each 1D linear interpolation errs by
+//! ⅛ h² sup |f''| and the tensor-product steps do not amplify errors); the
+//! second derivatives of D and R are bounded over the whole cell by
+//! interval arithmetic on second-order jets along each axis. ρd (a
+//! texture) is exact per pixel, so the check covers every ρd the material
+//! can give ([`CellBound::within`]).
 //!
 //! Intervals are in f64 and widened after every operation far beyond f64
 //! rounding; f32 rounding of the tracer itself and the spawn offset's
@@ -60,7 +61,15 @@ impl Iv {
     }
 
     fn scale(self, k: f64) -> Iv {
-        self.mul(Iv::point(k))
+        self * Iv::point(k)
+    }
+
+    /// x², which unlike x·x knows it is never negative.
+    fn square(self) -> Iv {
+        let (a, b) = (self.lo * self.lo, self.hi * self.hi);
+        let lo = if self.lo <= 0.0 && self.hi >= 0.0 { 0.0 } else { a.min(b) };
+        let w = Iv { lo, hi: a.max(b) }.widen();
+        Iv { lo: w.lo.max(0.0), hi: w.hi }
     }
 
     /// 1/x for an interval that excludes 0 (None otherwise).
@@ -122,10 +131,21 @@ impl Jet {
         Jet { v: self.v.scale(k), d: self.d.scale(k), dd: self.dd.scale(k) }
     }
 
+    /// (f²)' = 2ff', (f²)'' = 2(f'² + ff'').
+    pub fn square(self) -> Jet {
+        Jet { v: self.v.square(), d: (self.v * self.d).scale(2.0), dd: (self.d.square() + self.v * self.dd).scale(2.0) }
+    }
+
+    /// (e^f)' = f'·e^f, (e^f)'' = (f'' + f'²)·e^f.
+    pub fn exp(self) -> Jet {
+        let e = Iv::new(self.v.lo.exp(), self.v.hi.exp());
+        Jet { v: e, d: self.d * e, dd: (self.dd + self.d * self.d) * e }
+    }
+
     /// (1/f)' = −f'/f², (1/f)'' = 2f'²/f³ − f''/f².
     pub fn recip(self) -> Option<Jet> {
         let r = self.v.recip()?;
-        let r2 = r * r;
+        let r2 = r.square();
         Some(Jet { v: r, d: -(self.d * r2), dd: (self.d * self.d * r2 * r).scale(2.0) - self.dd * r2 })
     }
 
@@ -193,7 +213,7 @@ impl Jet3 {
         (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i].scale(n[i] as f64))
     }
     fn length_squared(self) -> Jet {
-        (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i] * self.0[i])
+        (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i].square())
     }
     fn constant(p: Vec3) -> Jet3 {
         Jet3(std::array::from_fn(|i| Jet::constant(p[i] as f64)))
@@ -201,23 +221,59 @@ impl Jet3 {
 }
 
 /// Whether the bound applies to a cell with this ray tree: a flat part (not
-/// a mesh, whose shading normals are interpolated), a matte opaque
-/// material, no transparent occluder colouring a light.
+/// a mesh, whose shading normals are interpolated) of an opaque surface
+/// that reflects no mirror ray, no transparent occluder colouring a light.
 pub fn applies(scene: &Scene, object: u32, pi: &PiNode) -> bool {
     let o = &scene.objects[object as usize];
     let m = &scene.materials[o.material];
-    let matte = m.specular.max_element() <= 0.0 && !m.is_reflective() && !m.is_transparent();
+    let local = !m.is_reflective() && !m.is_transparent();
     let flat =
         o.prim.min_curvature_radius(pi.part).is_none() && !matches!(o.prim.shape, crate::geometry::Shape::Mesh(_));
     let clear = pi.occluders.iter().all(|(l, _)| !pi.lights.contains(l));
-    matte && flat && clear && pi.reflected.is_none() && pi.refracted.is_none()
+    local && flat && clear && pi.reflected.is_none() && pi.refracted.is_none()
 }
 
-/// Proves (true) or cannot prove (false) that interpolating D over the cell
-/// errs by at most ε·max(D, τ) per channel. `corners` are the cell's corner
-/// trees; `offset` is the spawn offset at the cell (see the module note).
-#[allow(clippy::too_many_arguments)]
-pub fn flat_matte_within(
+/// What the bound finds over a cell, per channel: the interpolation error
+/// of D and of the rest R (the specular lobe), and lower bounds of both.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellBound {
+    pub err_d: [f64; 3],
+    pub d_lo: [f64; 3],
+    pub err_r: [f64; 3],
+    pub r_lo: [f64; 3],
+}
+
+impl CellBound {
+    /// Whether |ρd·ΔD + ΔR| ≤ ε·max(ρd·D + R, τ) for every ρd in
+    /// [0, ρd_max]. Both sides are piecewise linear in ρd (the right with a
+    /// kink where ρd·D_lo + R_lo = τ), so the ends and the kink suffice.
+    pub fn within(&self, rho_max: Vec3, epsilon: f32, tau: f32) -> bool {
+        let (eps, tau) = (RESERVE * epsilon as f64, tau as f64);
+        (0..3).all(|ch| {
+            let (ed, dl, er, rl, rm) =
+                (self.err_d[ch], self.d_lo[ch], self.err_r[ch], self.r_lo[ch], rho_max[ch] as f64);
+            let ok = |rho: f64| rho * ed + er <= eps * (rho * dl + rl).max(tau);
+            let kink = if dl > 0.0 { (tau - rl) / dl } else { -1.0 };
+            ok(0.0) && ok(rm) && (!(0.0..rm).contains(&kink) || ok(kink))
+        })
+    }
+}
+
+/// The largest diffuse reflectance a material's texture can give.
+pub fn rho_max(scene: &Scene, object: u32) -> Vec3 {
+    let m = &scene.materials[scene.objects[object as usize].material];
+    match m.texture {
+        Some(t) => m.diffuse * scene.textures[t].max(),
+        None => m.diffuse,
+    }
+}
+
+/// Bounds the interpolation error over the cell, or None where the
+/// intervals cannot tell (a denominator that may vanish, a light or the
+/// viewer that may cross the horizon, a half vector that may turn away).
+/// `corners` are the cell's corner trees; `offset` is the spawn offset at
+/// the cell (see the module note).
+pub fn flat_error(
     scene: &Scene,
     space: &LineSpace,
     fp: FacePair,
@@ -225,32 +281,21 @@ pub fn flat_matte_within(
     pi: &PiNode,
     corners: &[&RayTree; 16],
     offset: f32,
-    epsilon: f32,
-    tau: f32,
-) -> bool {
-    flat_matte_error(scene, space, fp, cell, pi, corners, offset)
-        .is_some_and(|(err, d_lo)| (0..3).all(|ch| err[ch] <= RESERVE * epsilon as f64 * d_lo[ch].max(tau as f64)))
-}
-
-/// Per channel, a bound on the interpolation error of D over the cell and a
-/// lower bound on D there; None where the intervals cannot tell (a
-/// denominator that may vanish, a light that may turn away).
-pub fn flat_matte_error(
-    scene: &Scene,
-    space: &LineSpace,
-    fp: FacePair,
-    cell: &Cell,
-    pi: &PiNode,
-    corners: &[&RayTree; 16],
-    offset: f32,
-) -> Option<([f64; 3], [f64; 3])> {
+) -> Option<CellBound> {
+    let m = &scene.materials[scene.objects[pi.object as usize].material];
     // The part's plane n·x = k, from the corner hits (all on it).
     let n = corners[0].normal;
     let k = corners.iter().map(|t| n.dot(t.point) as f64).sum::<f64>() / 16.0;
     let (lo, hi) = cell.bounds();
     let ambient = scene.settings.ambient;
-    let mut err = [0.0f64; 3];
-    let mut d_lo = [ambient.x as f64, ambient.y as f64, ambient.z as f64];
+    let glossy = m.specular.max_element() > 0.0;
+    let a2 = (m.roughness as f64).powi(2);
+    let mut out = CellBound {
+        err_d: [0.0; 3],
+        d_lo: [ambient.x as f64, ambient.y as f64, ambient.z as f64],
+        err_r: [0.0; 3],
+        r_lo: [0.0; 3],
+    };
     for axis in 0..4 {
         // Line coordinates over the cell, as jets along `axis`.
         let q: [Jet; 4] = std::array::from_fn(|i| Jet {
@@ -280,36 +325,80 @@ pub fn flat_matte_error(
         let inv = w.dot(n).recip()?;
         let t = (Jet::constant(k) - front.dot(n)) * inv;
         let x = front + w.times(t) + Jet3::constant(n * offset);
-        let mut dd = [0.0f64; 3];
+        // Toward the viewer (for the lobe): v = −w/|w|, cos θo = n·v.
+        let view = if glossy {
+            let v = w.times(w.length_squared().sqrt()?.recip()?.scale(-1.0));
+            Some((v, v.dot(n)))
+        } else {
+            None
+        };
+        let (mut dd_d, mut dd_r) = ([0.0f64; 3], [0.0f64; 3]);
         for &l in &pi.lights {
             let light = &scene.lights[l as usize];
             let to = Jet3::constant(light.position) - x;
             let r = to.length_squared().sqrt()?;
             let [c0, c1, c2] = light.attenuation.map(|c| c as f64);
-            let denom = Jet::constant(c0) + r.scale(c1) + (r * r).scale(c2);
+            let denom = Jet::constant(c0) + r.scale(c1) + r.square().scale(c2);
             let cos_r = to.dot(n);
             if !cos_r.v.positive() {
                 return None;
             }
+            // D gains colour · falloff · cos θi, = colour · (n·to)/(r·denom):
+            // one quotient keeps the intervals tighter than a product of
+            // three.
             let g = cos_r * (r * denom).recip()?;
-            for ch in 0..3 {
-                let c = light.color[ch] as f64;
-                dd[ch] += c * g.dd.mag();
-                if axis == 0 {
-                    d_lo[ch] += c * g.v.lo.max(0.0);
-                }
+            let colour = light.color.to_array().map(f64::from);
+            accumulate(&mut dd_d, &mut out.d_lo, colour, g, axis == 0);
+            let Some((v, cos_o)) = view else { continue };
+            // Ward's lobe: ρs · colour · falloff · √(cos θi / cos θo) ·
+            // exp(−tan²δ/α²) / (4α²), δ the half vector's angle.
+            if !cos_o.v.positive() {
+                return None;
             }
+            let inv_r = r.recip()?;
+            let l_dir = to.times(inv_r);
+            let h = l_dir + v;
+            let cos_d = h.dot(n) * h.length_squared().sqrt()?.recip()?;
+            if !cos_d.v.positive() {
+                return None;
+            }
+            let cos2 = cos_d.square();
+            let tan2 = (Jet::constant(1.0) - cos2) * cos2.recip()?;
+            let lobe = tan2.scale(-1.0 / a2).exp() * (cos_r * inv_r * cos_o.recip()?).sqrt()? * denom.recip()?;
+            let weight = (light.color * m.specular).to_array().map(|c| c as f64 / (4.0 * a2));
+            accumulate(&mut dd_r, &mut out.r_lo, weight, lobe, axis == 0);
         }
         for ch in 0..3 {
-            err[ch] += dd[ch] / 8.0;
+            out.err_d[ch] += dd_d[ch] / 8.0;
+            out.err_r[ch] += dd_r[ch] / 8.0;
         }
     }
-    Some((err, d_lo))
+    Some(out)
+}
+
+/// Adds a term weight·f per channel: |f''| to the second-derivative
+/// bound, and (once, on the first axis) f's lower bound to the value's.
+fn accumulate(dd: &mut [f64; 3], lo: &mut [f64; 3], weight: [f64; 3], f: Jet, first: bool) {
+    for ((d, l), w) in dd.iter_mut().zip(lo.iter_mut()).zip(weight) {
+        *d += w * f.dd.mag();
+        if first {
+            *l += w * f.v.lo.max(0.0);
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn squares_are_never_negative() {
+        let x = Iv::new(-0.5, 0.3);
+        assert!(x.square().lo >= 0.0 && x.square().hi >= 0.25);
+        assert!((x * x).lo < 0.0, "a product does not know");
+        let j = Jet { v: x, d: Iv::point(1.0), dd: Iv::point(0.0) }.square();
+        assert!(j.dd.lo <= 2.0 && 2.0 <= j.dd.hi);
+    }
 
     #[test]
     fn jets_bound_the_derivatives_of_sampled_functions() {

@@ -763,26 +763,24 @@ fn build_cells(
                 let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
                 let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
                 let (space, fp) = tile_space(spaces, o, f);
-                // Where the bound applies it decides, and no test ray is cast.
+                // Where the interval bound proves the cell, no test ray is cast.
+                // On matte parts it also rejects; on glossy ones, where it is
+                // looser (the lobe's exponential), test rays decide what it
+                // cannot prove.
                 let node = ctx.interner.get(pi);
                 if bound::applies(ctx.scene, o, &node) {
                     let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
                     let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
                     let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
-                    let ok = bound::flat_matte_within(
-                        ctx.scene,
-                        space,
-                        fp,
-                        cell,
-                        &node,
-                        &trees,
-                        offset,
-                        ctx.epsilon,
-                        ctx.tau,
-                    );
-                    let verdict =
-                        if ok { Ok(predicate::corner_values(&corners, true)) } else { Err(Reason::Nonlinear) };
-                    return (verdict, fresh, c);
+                    let ok = bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset)
+                        .is_some_and(|b| b.within(bound::rho_max(ctx.scene, o), ctx.epsilon, ctx.tau));
+                    let glossy =
+                        ctx.scene.materials[ctx.scene.objects[o as usize].material].specular.max_element() > 0.0;
+                    if ok || !glossy {
+                        let verdict =
+                            if ok { Ok(predicate::corner_values(&corners, true)) } else { Err(Reason::Nonlinear) };
+                        return (verdict, fresh, c);
+                    }
                 }
                 let tests: [Option<Along>; predicate::TESTS.len()] = std::array::from_fn(|t| {
                     let k = cell.point(predicate::TESTS[t]);

@@ -177,15 +177,15 @@ fn sparse_marks_last_one_view() {
 
 #[test]
 fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
-    // Random cells of a matte plane lit by a light 1.2 above it (inverse
-    // square falloff: D curves hard): on no sampled ray of any cell does
-    // interpolated D err by more than the interval bound says, and the
-    // bound both accepts and rejects cells at ε = 0.01.
+    // Random cells of a glossy plane lit by a light 1.2 above it (inverse
+    // square falloff: D curves hard, and a highlight): on no sampled ray
+    // of any cell do interpolated D and R err by more than the interval
+    // bound says, and the bound both accepts and rejects cells at ε = 0.01.
     let s = Scene::from_toml(
         "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\n[settings]\nambient = 0.05\n\
          [[lights]]\nposition = [0.5, 1.2, 0.3]\nattenuation = [0, 0, 1]\n\
          [[lights]]\nposition = [-3, 6, 2]\n\
-         [materials.matte]\ndiffuse = [0.7, 0.5, 0.3]\n\
+         [materials.matte]\ndiffuse = [0.5, 0.4, 0.3]\nspecular = [0.4, 0.4, 0.2]\nroughness = 0.15\n\
          [[objects]]\nname = \"plane\"\ntype = \"box\"\nmin = [-4, -0.1, -4]\nmax = [4, 0, 4]\nmaterial = \"matte\"\n",
         Path::new("plane.toml"),
     )
@@ -202,7 +202,7 @@ fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
         (seed >> 40) as f32 / (1u64 << 24) as f32
     };
     let (mut accepted, mut rejected, mut c) = (0, 0, RayCounts::default());
-    let mut worst = 0.0f64;
+    let (mut worst_d, mut worst_r) = (0.0f64, 0.0f64);
     for _ in 0..600 {
         let depth = 3 + (rnd() * 6.0) as u8;
         let cells = 1u32 << depth;
@@ -233,8 +233,8 @@ fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
         let trees: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
         let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
         let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), tr.scale);
-        let Some((err, _)) = bound::flat_matte_error(&s, &space, fp, &cell, &node, &trees, offset) else { continue };
-        if bound::flat_matte_within(&s, &space, fp, &cell, &node, &trees, offset, eps, tau) {
+        let Some(b) = bound::flat_error(&s, &space, fp, &cell, &node, &trees, offset) else { continue };
+        if b.within(bound::rho_max(&s, 0), eps, tau) {
             accepted += 1;
         } else {
             rejected += 1;
@@ -246,17 +246,24 @@ fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
         for _ in 0..100 {
             let u: [f32; 4] = std::array::from_fn(|_| rnd());
             let q: [f32; 4] = std::array::from_fn(|i| clo[i] + u[i] * (chi[i] - clo[i]));
-            let (_, t) = tr.radiance_on(&ray_at(q), 0, &it, &mut c);
+            let (l, t) = tr.radiance_on(&ray_at(q), 0, &it, &mut c);
             assert_eq!(t.pi, trees[0].pi, "tests 1-3 hold inside");
-            let off = (linetree::quadrilinear(&acc.diffuse, u) - t.diffuse_light).abs();
-            // f32 rounding of the traced D on top of the bound.
-            let slack = 1e-5 * t.diffuse_light.max_element() as f64;
+            let off_d = (linetree::quadrilinear(&acc.diffuse, u) - t.diffuse_light).abs();
+            let rest = l - t.rho_d * t.diffuse_light;
+            let off_r = (linetree::quadrilinear(&acc.rest, u) - rest).abs();
+            // f32 rounding of the traced values on top of the bound.
+            let slack = 1e-5 * l.max_element().max(t.diffuse_light.max_element()) as f64;
             for ch in 0..3 {
-                assert!(off[ch] as f64 <= err[ch] + slack, "cell {cell:?}: D off by {} > bound {}", off[ch], err[ch]);
+                assert!(off_d[ch] as f64 <= b.err_d[ch] + slack, "{cell:?}: D off by {} > {}", off_d[ch], b.err_d[ch]);
+                assert!(off_r[ch] as f64 <= b.err_r[ch] + slack, "{cell:?}: R off by {} > {}", off_r[ch], b.err_r[ch]);
             }
-            worst = worst.max((0..3).map(|ch| off[ch] as f64 / err[ch].max(1e-30)).fold(0.0, f64::max));
+            let ratio = |off: f32, err: f64| if err > 1e-4 { off as f64 / err } else { 0.0 };
+            worst_d = worst_d.max((0..3).map(|ch| ratio(off_d[ch], b.err_d[ch])).fold(0.0, f64::max));
+            worst_r = worst_r.max((0..3).map(|ch| ratio(off_r[ch], b.err_r[ch])).fold(0.0, f64::max));
         }
     }
-    eprintln!("{accepted} accepted, {rejected} rejected; the worst sampled error is {worst:.4} of the bound");
+    eprintln!(
+        "{accepted} accepted, {rejected} rejected; worst sampled error of D {worst_d:.3}, of R {worst_r:.3} of the bound"
+    );
     assert!(accepted > 20 && rejected > 20, "{accepted} accepted, {rejected} rejected");
 }

@@ -14,6 +14,15 @@ pub enum Texture {
 }
 
 impl Texture {
+    /// The largest value `eval` can return, per channel (bilinear
+    /// filtering stays within the texels).
+    pub fn max(&self) -> Vec3 {
+        match self {
+            Texture::Checker { a, b, .. } | Texture::Stripes { a, b, .. } => a.max(*b),
+            Texture::Image { texels, .. } => texels.iter().fold(Vec3::ZERO, |m, t| m.max(*t)),
+        }
+    }
+
     pub fn eval(&self, uv: Vec2) -> Vec3 {
         match self {
             Texture::Checker { a, b, scale } => {
