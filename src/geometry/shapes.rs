@@ -172,6 +172,10 @@ impl Frustum {
     pub fn top(&self) -> Vec3 {
         self.base + self.w * self.h
     }
+    /// The unit axis, from base to top.
+    pub fn axis(&self) -> Vec3 {
+        self.w
+    }
     #[inline]
     fn local(&self, ray: &Ray) -> (Vec3, Vec3) {
         let f = ray.o - self.base;

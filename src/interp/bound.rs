@@ -1,5 +1,6 @@
 //! Test 4 as a bound rather than a sample, where it is done so far: on a
-//! flat part of a surface that casts no mirror or refracted ray, radiance
+//! flat part, a sphere or a cylinder's side of a surface that casts no
+//! mirror or refracted ray, radiance
 //! is ρd·D + R with D = ambient + Σ colour · falloff(r) · cos θi and R
 //! Ward's specular lobe, over the lights the cell's ray tree sees (tests
 //! 1–3 proved the tree holds on every ray). Quadrilinear interpolation
@@ -212,6 +213,9 @@ impl Jet3 {
     fn dot(self, n: Vec3) -> Jet {
         (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i].scale(n[i] as f64))
     }
+    fn dot_j(self, o: Jet3) -> Jet {
+        (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i] * o.0[i])
+    }
     fn length_squared(self) -> Jet {
         (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i].square())
     }
@@ -227,10 +231,42 @@ pub fn applies(scene: &Scene, object: u32, pi: &PiNode) -> bool {
     let o = &scene.objects[object as usize];
     let m = &scene.materials[o.material];
     let local = !m.is_reflective() && !m.is_transparent();
-    let flat =
-        o.prim.min_curvature_radius(pi.part).is_none() && !matches!(o.prim.shape, crate::geometry::Shape::Mesh(_));
     let clear = pi.occluders.iter().all(|(l, _)| !pi.lights.contains(l));
-    local && flat && clear && pi.reflected.is_none() && pi.refracted.is_none()
+    local && clear && pi.reflected.is_none() && pi.refracted.is_none() && curved(scene, object, pi.part).is_some()
+}
+
+/// The surface of a part, as the bound knows it.
+#[derive(Clone, Copy, Debug)]
+enum Part {
+    /// A flat part: its plane is taken from the corner hits.
+    Flat,
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
+    /// The side of a cylinder: a point of its axis, the unit axis.
+    Cylinder {
+        base: Vec3,
+        axis: Vec3,
+        radius: f32,
+    },
+}
+
+/// The part's surface, if the bound handles it: flat parts (not meshes,
+/// whose shading normals are interpolated), untransformed spheres and
+/// cylinder sides.
+fn curved(scene: &Scene, object: u32, part: u32) -> Option<Part> {
+    use crate::geometry::Shape;
+    let prim = &scene.objects[object as usize].prim;
+    match &prim.shape {
+        Shape::Mesh(_) => None,
+        _ if prim.min_curvature_radius(part).is_none() => Some(Part::Flat),
+        Shape::Sphere(s) if prim.xform.is_none() => Some(Part::Sphere { center: s.center, radius: s.radius }),
+        Shape::Frustum(f) if prim.xform.is_none() && part == 0 && f.r0 == f.r1 => {
+            Some(Part::Cylinder { base: f.base, axis: f.axis(), radius: f.r0 })
+        }
+        _ => None,
+    }
 }
 
 /// What the bound finds over a cell, per channel: the interpolation error
@@ -283,9 +319,10 @@ pub fn flat_error(
     offset: f32,
 ) -> Option<CellBound> {
     let m = &scene.materials[scene.objects[pi.object as usize].material];
-    // The part's plane n·x = k, from the corner hits (all on it).
-    let n = corners[0].normal;
-    let k = corners.iter().map(|t| n.dot(t.point) as f64).sum::<f64>() / 16.0;
+    let part = curved(scene, pi.object, pi.part)?;
+    // A flat part's plane n·x = k, from the corner hits (all on it).
+    let n0 = corners[0].normal;
+    let k = corners.iter().map(|t| n0.dot(t.point) as f64).sum::<f64>() / 16.0;
     let (lo, hi) = cell.bounds();
     let ambient = scene.settings.ambient;
     let glossy = m.specular.max_element() > 0.0;
@@ -320,15 +357,35 @@ pub fn flat_error(
             back = back + Jet3(std::array::from_fn(|j| qi.scale(db[j] as f64)));
         }
         let w = back - front;
-        // t = (k − n·o)/(n·w), the hit o + t·w; shadow and shading rays
-        // leave from it lifted along n by the spawn offset.
-        let inv = w.dot(n).recip()?;
-        let t = (Jet::constant(k) - front.dot(n)) * inv;
-        let x = front + w.times(t) + Jet3::constant(n * offset);
+        // The hit o + t·w and the normal there (facing the ray, as the
+        // corners' trees record it); shadow and shading rays leave from
+        // the hit lifted along n by the spawn offset.
+        let (hit, n) = match part {
+            Part::Flat => {
+                // t = (k − n·o)/(n·w).
+                let t = (Jet::constant(k) - front.dot(n0)) * w.dot(n0).recip()?;
+                (front + w.times(t), Jet3::constant(n0))
+            }
+            Part::Sphere { center, radius } => {
+                let p = front - Jet3::constant(center);
+                let t = first_root(w.length_squared(), p.dot_j(w), p.length_squared(), radius)?;
+                let x = front + w.times(t);
+                (x, (x - Jet3::constant(center)).times(Jet::constant(1.0 / radius as f64)))
+            }
+            Part::Cylinder { base, axis, radius } => {
+                // Components across the axis.
+                let across = |v: Jet3| v - Jet3::constant(axis).times(v.dot(axis));
+                let (p, wp) = (across(front - Jet3::constant(base)), across(w));
+                let t = first_root(wp.length_squared(), p.dot_j(wp), p.length_squared(), radius)?;
+                let x = front + w.times(t);
+                (x, across(x - Jet3::constant(base)).times(Jet::constant(1.0 / radius as f64)))
+            }
+        };
+        let x = hit + n.times(Jet::constant(offset as f64));
         // Toward the viewer (for the lobe): v = −w/|w|, cos θo = n·v.
         let view = if glossy {
             let v = w.times(w.length_squared().sqrt()?.recip()?.scale(-1.0));
-            Some((v, v.dot(n)))
+            Some((v, v.dot_j(n)))
         } else {
             None
         };
@@ -339,7 +396,7 @@ pub fn flat_error(
             let r = to.length_squared().sqrt()?;
             let [c0, c1, c2] = light.attenuation.map(|c| c as f64);
             let denom = Jet::constant(c0) + r.scale(c1) + r.square().scale(c2);
-            let cos_r = to.dot(n);
+            let cos_r = to.dot_j(n);
             if !cos_r.v.positive() {
                 return None;
             }
@@ -358,7 +415,7 @@ pub fn flat_error(
             let inv_r = r.recip()?;
             let l_dir = to.times(inv_r);
             let h = l_dir + v;
-            let cos_d = h.dot(n) * h.length_squared().sqrt()?.recip()?;
+            let cos_d = h.dot_j(n) * h.length_squared().sqrt()?.recip()?;
             if !cos_d.v.positive() {
                 return None;
             }
@@ -374,6 +431,15 @@ pub fn flat_error(
         }
     }
     Some(out)
+}
+
+/// The nearer root t of A t² + 2B t + (C − R²) = 0 (the ray enters from
+/// outside: t = (−B − √(B² − A(C − R²)))/A), None if the discriminant or A
+/// may vanish over the cell.
+fn first_root(a: Jet, b: Jet, c: Jet, radius: f32) -> Option<Jet> {
+    let c = c - Jet::constant((radius as f64).powi(2));
+    let disc = (b.square() - a * c).sqrt()?;
+    Some((Jet::constant(0.0) - b - disc) * a.recip()?)
 }
 
 /// Adds a term weight·f per channel: |f''| to the second-derivative

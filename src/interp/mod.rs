@@ -763,10 +763,9 @@ fn build_cells(
                 let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
                 let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
                 let (space, fp) = tile_space(spaces, o, f);
-                // Where the interval bound proves the cell, no test ray is cast.
-                // On matte parts it also rejects; on glossy ones, where it is
-                // looser (the lobe's exponential), test rays decide what it
-                // cannot prove.
+                // Where the interval bound proves the cell, no test ray is cast;
+                // what it cannot prove (its intervals overestimate, by far near
+                // a light or a highlight), test rays decide.
                 let node = ctx.interner.get(pi);
                 if bound::applies(ctx.scene, o, &node) {
                     let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
@@ -774,12 +773,8 @@ fn build_cells(
                     let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
                     let ok = bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset)
                         .is_some_and(|b| b.within(bound::rho_max(ctx.scene, o), ctx.epsilon, ctx.tau));
-                    let glossy =
-                        ctx.scene.materials[ctx.scene.objects[o as usize].material].specular.max_element() > 0.0;
-                    if ok || !glossy {
-                        let verdict =
-                            if ok { Ok(predicate::corner_values(&corners, true)) } else { Err(Reason::Nonlinear) };
-                        return (verdict, fresh, c);
+                    if ok {
+                        return (Ok(predicate::corner_values(&corners, true)), fresh, c);
                     }
                 }
                 let tests: [Option<Along>; predicate::TESTS.len()] = std::array::from_fn(|t| {

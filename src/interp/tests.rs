@@ -176,25 +176,37 @@ fn sparse_marks_last_one_view() {
 }
 
 #[test]
-fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
-    // Random cells of a glossy plane lit by a light 1.2 above it (inverse
-    // square falloff: D curves hard, and a highlight): on no sampled ray
-    // of any cell do interpolated D and R err by more than the interval
-    // bound says, and the bound both accepts and rejects cells at ε = 0.01.
-    let s = Scene::from_toml(
-        "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\n[settings]\nambient = 0.05\n\
-         [[lights]]\nposition = [0.5, 1.2, 0.3]\nattenuation = [0, 0, 1]\n\
-         [[lights]]\nposition = [-3, 6, 2]\n\
-         [materials.matte]\ndiffuse = [0.5, 0.4, 0.3]\nspecular = [0.4, 0.4, 0.2]\nroughness = 0.15\n\
-         [[objects]]\nname = \"plane\"\ntype = \"box\"\nmin = [-4, -0.1, -4]\nmax = [4, 0, 4]\nmaterial = \"matte\"\n",
-        Path::new("plane.toml"),
-    )
-    .unwrap();
-    let a = accel::build(&s, Backend::Embree).unwrap();
-    let tr = Tracer::new(&s, a.as_ref());
+fn the_interval_bound_is_sound_by_a_near_light() {
+    // Random cells of a glossy plane, ball and column lit by a light close
+    // to them (inverse square falloff: D curves hard, and a highlight): on
+    // no sampled ray of any cell do interpolated D and R err by more than
+    // the interval bound says, and the bound both accepts and rejects cells
+    // at ε = 0.01.
+    let lights = "[[lights]]\nposition = [0.5, 1.2, 0.3]\nattenuation = [0, 0, 1]\n[[lights]]\nposition = [-3, 6, 2]\n";
+    let shapes = [
+        ("type = \"box\"\nmin = [-4, -0.1, -4]\nmax = [4, 0, 4]", FacePair { axis: 1, negative: true }),
+        ("type = \"sphere\"\ncenter = [0, -1, 0]\nradius = 1.5", FacePair { axis: 1, negative: true }),
+        ("type = \"cylinder\"\nbase = [0, -3, 0]\ntop = [0, 0, 0]\nradius = 1", FacePair { axis: 0, negative: false }),
+    ];
+    for (shape, fp) in shapes {
+        let text = format!(
+            "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\n[settings]\nambient = 0.05\n{lights}\
+             [materials.gloss]\ndiffuse = [0.5, 0.4, 0.3]\nspecular = [0.4, 0.4, 0.2]\nroughness = 0.15\n\
+             [[objects]]\nname = \"it\"\n{shape}\nmaterial = \"gloss\"\n"
+        );
+        let s = Scene::from_toml(&text, Path::new("near.toml")).unwrap();
+        let (accepted, rejected) = bound_holds_on_sampled_rays(&s, fp);
+        assert!(accepted > 10 && rejected > 10, "{shape}: {accepted} accepted, {rejected} rejected");
+    }
+}
+
+/// Checks the bound against 100 sampled rays in each of up to 2000 random
+/// cells of object 0's face pair `fp`; returns (accepted, rejected) cells.
+fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
+    let a = accel::build(s, Backend::Embree).unwrap();
+    let tr = Tracer::new(s, a.as_ref());
     let it = Interner::new();
     let space = LineSpace::new(s.objects[0].prim.bounds().padded(0.05, 1e-6));
-    let fp = FacePair { axis: 1, negative: true };
     let (eps, tau) = (0.01f32, 0.02f32);
     let mut seed = 99u64;
     let mut rnd = || {
@@ -203,8 +215,8 @@ fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
     };
     let (mut accepted, mut rejected, mut c) = (0, 0, RayCounts::default());
     let (mut worst_d, mut worst_r) = (0.0f64, 0.0f64);
-    for _ in 0..600 {
-        let depth = 3 + (rnd() * 6.0) as u8;
+    for _ in 0..2000 {
+        let depth = 3 + (rnd() * 8.0) as u8;
         let cells = 1u32 << depth;
         let size = GRID >> depth;
         let lo: [u16; 4] = std::array::from_fn(|_| ((rnd() * cells as f32) as u32).min(cells - 1) as u16 * size as u16);
@@ -227,14 +239,14 @@ fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
             continue;
         }
         let node = it.get(trees[0].pi);
-        if !bound::applies(&s, 0, &node) || node.lights.len() != 2 {
+        if !bound::applies(s, 0, &node) || node.lights.len() != 2 {
             continue;
         }
         let trees: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
         let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
         let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), tr.scale);
-        let Some(b) = bound::flat_error(&s, &space, fp, &cell, &node, &trees, offset) else { continue };
-        if b.within(bound::rho_max(&s, 0), eps, tau) {
+        let Some(b) = bound::flat_error(s, &space, fp, &cell, &node, &trees, offset) else { continue };
+        if b.within(bound::rho_max(s, 0), eps, tau) {
             accepted += 1;
         } else {
             rejected += 1;
@@ -265,5 +277,5 @@ fn the_interval_bound_is_sound_on_a_plane_by_a_near_light() {
     eprintln!(
         "{accepted} accepted, {rejected} rejected; worst sampled error of D {worst_d:.3}, of R {worst_r:.3} of the bound"
     );
-    assert!(accepted > 20 && rejected > 20, "{accepted} accepted, {rejected} rejected");
+    (accepted, rejected)
 }
