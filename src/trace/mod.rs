@@ -155,9 +155,7 @@ impl<'a> Tracer<'a> {
         let obj = &scene.objects[hit.object as usize];
         let m = &scene.materials[obj.material];
         let fr = self.hit_frame(ray, hit);
-        let (d, n, ng, off) = (fr.d, fr.n, fr.ng, fr.off);
-        let (entering, above, s) = (fr.entering, fr.above, fr.s);
-        let rho_d = fr.rho_d;
+        let (n, above, s, rho_d) = (fr.n, fr.above, fr.s, fr.rho_d);
 
         let mut color = scene.settings.ambient * rho_d;
         // D: what ρd multiplies (ambient and the diffuse lobe's E·cos/π).
@@ -178,37 +176,20 @@ impl<'a> Tracer<'a> {
             fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
         }
 
-        let mut reflected = None;
-        let mut refracted = None;
-        if depth < scene.settings.max_depth {
-            let mut kr = m.reflect;
-            if m.is_transparent() {
-                let eta = if entering { 1.0 / m.ior } else { m.ior };
-                match refract(d, n, eta) {
-                    // Total internal reflection: the transmitted part reflects.
-                    None => kr += m.transmit,
-                    Some(t_dir) => {
-                        let w = weight * m.transmit;
-                        if w.max_element() > scene.settings.min_weight {
-                            counts.refracted += 1;
-                            let r = Ray::new(s.p - ng * off, t_dir);
-                            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it);
-                            color += m.transmit * c;
-                            refracted = tree;
-                        }
-                    }
-                }
-            }
-            // No reflection ray off a surface that does not reflect.
-            let w = weight * kr;
-            if kr.max_element() > 0.0 && w.max_element() > scene.settings.min_weight {
-                counts.reflected += 1;
-                let r = Ray::new(above, reflect(d, n));
-                let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it);
-                color += kr * c;
-                reflected = tree;
-            }
-        }
+        let (refr, refl) = fr.secondary(m, depth, weight, &scene.settings);
+        let refracted = refr.map(|(r, w, k)| {
+            counts.refracted += 1;
+            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it);
+            color += k * c;
+            tree
+        });
+        let reflected = refl.map(|(r, w, k)| {
+            counts.reflected += 1;
+            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it);
+            color += k * c;
+            tree
+        });
+        let (refracted, reflected) = (refracted.flatten(), reflected.flatten());
         debug_assert!(color.is_finite(), "non-finite radiance at {:?} on {}", s.p, obj.name);
         let tree = REC.then(|| {
             occluders.sort_unstable();
@@ -316,31 +297,13 @@ impl<'a> Tracer<'a> {
                 fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
             }
         }
-        let mut reflected = false;
-        let mut refracted = false;
-        if depth < scene.settings.max_depth {
-            let mut kr = m.reflect;
-            if m.is_transparent() {
-                let eta = if fr.entering { 1.0 / m.ior } else { m.ior };
-                match refract(fr.d, fr.n, eta) {
-                    None => kr += m.transmit,
-                    Some(t_dir) => {
-                        let w = weight * m.transmit;
-                        if w.max_element() > scene.settings.min_weight {
-                            let r = Ray::new(fr.s.p - fr.ng * fr.off, t_dir);
-                            let c = self.radiance_along(&r, node.refracted?, interner, depth + 1, w, counts)?.radiance;
-                            color += m.transmit * c;
-                            refracted = true;
-                        }
-                    }
-                }
-            }
-            let w = weight * kr;
-            if kr.max_element() > 0.0 && w.max_element() > scene.settings.min_weight {
-                let r = Ray::new(fr.above, reflect(fr.d, fr.n));
-                let c = self.radiance_along(&r, node.reflected?, interner, depth + 1, w, counts)?.radiance;
-                color += kr * c;
-                reflected = true;
+        // The same secondary rays the traced path casts, along the tree's
+        // children (a child the tree lacks, or has extra, leaves it).
+        let (refr, refl) = fr.secondary(m, depth, weight, &scene.settings);
+        let (refracted, reflected) = (refr.is_some(), refl.is_some());
+        for (ray, child) in [(refr, node.refracted), (refl, node.reflected)] {
+            if let Some((r, w, k)) = ray {
+                color += k * self.radiance_along(&r, child?, interner, depth + 1, w, counts)?.radiance;
             }
         }
         (reflected == node.reflected.is_some() && refracted == node.refracted.is_some()).then_some(Along {
@@ -412,7 +375,45 @@ struct HitFrame {
     rho_d: Vec3,
 }
 
+/// A secondary ray to cast: the ray, its weight in the pixel, and the
+/// factor its radiance enters this hit's with.
+type Secondary = Option<(Ray, Vec3, Vec3)>;
+
 impl HitFrame {
+    /// The refracted and the reflected ray of this hit, if any: none past
+    /// the depth limit or below the weight cut-off, no reflection off a
+    /// surface that does not reflect, and under total internal reflection
+    /// the transmitted part reflects.
+    fn secondary(
+        &self,
+        m: &Material,
+        depth: u32,
+        weight: Vec3,
+        settings: &crate::scene::Settings,
+    ) -> (Secondary, Secondary) {
+        if depth >= settings.max_depth {
+            return (None, None);
+        }
+        let mut kr = m.reflect;
+        let mut refracted = None;
+        if m.is_transparent() {
+            let eta = if self.entering { 1.0 / m.ior } else { m.ior };
+            match refract(self.d, self.n, eta) {
+                None => kr += m.transmit,
+                Some(t_dir) => {
+                    let w = weight * m.transmit;
+                    if w.max_element() > settings.min_weight {
+                        refracted = Some((Ray::new(self.s.p - self.ng * self.off, t_dir), w, m.transmit));
+                    }
+                }
+            }
+        }
+        let w = weight * kr;
+        let reflected = (kr.max_element() > 0.0 && w.max_element() > settings.min_weight)
+            .then(|| (Ray::new(self.above, reflect(self.d, self.n)), w, kr));
+        (refracted, reflected)
+    }
+
     /// Direction and distance to a light that can light this hit at all:
     /// in front of the surface, seen from the front, by a material that
     /// reflects some light (not a black texel: D must not depend on it).
