@@ -8,7 +8,7 @@
 //! ⅛ Σ_k sup |∂²f/∂u_k²| (each 1D linear interpolation errs by
 //! ⅛ h² sup |f''| and the tensor-product steps do not amplify errors); the
 //! second derivatives of D and R are bounded over the whole cell by
-//! interval arithmetic on second-order jets along the four axes. ρd (a
+//! interval arithmetic on second-order jets along each axis. ρd (a
 //! texture) is exact per pixel, so the check covers every ρd the material
 //! can give ([`CellBound::within`]).
 //!
@@ -114,100 +114,76 @@ impl Mul for Iv {
     }
 }
 
-/// Directions a jet carries derivatives along: the four line coordinates.
-pub const DIRS: usize = 4;
-
-/// A value with its first and pure second derivatives along each of the
-/// four line coordinates, each an interval over the cell.
+/// A value with its first and second derivative along one direction, each
+/// an interval over the cell.
 #[derive(Clone, Copy, Debug)]
 pub struct Jet {
     pub v: Iv,
-    pub d: [Iv; DIRS],
-    pub dd: [Iv; DIRS],
+    pub d: Iv,
+    pub dd: Iv,
 }
-
-const ZERO: Iv = Iv { lo: 0.0, hi: 0.0 };
 
 impl Jet {
     pub fn constant(x: f64) -> Self {
-        Jet { v: Iv::point(x), d: [ZERO; DIRS], dd: [ZERO; DIRS] }
-    }
-
-    /// A variable over `range` with derivative `slope` along direction `k`.
-    pub fn variable(range: Iv, k: usize, slope: f64) -> Self {
-        let mut d = [ZERO; DIRS];
-        d[k] = Iv::point(slope);
-        Jet { v: range, d, dd: [ZERO; DIRS] }
-    }
-
-    /// Applies f with f(v), f'(v), f''(v) given: (f∘g)' = f'g',
-    /// (f∘g)'' = f''g'² + f'g''.
-    fn chain(self, f: Iv, f1: Iv, f2: Iv) -> Jet {
-        Jet { v: f, d: self.d.map(|d| f1 * d), dd: std::array::from_fn(|k| f2 * self.d[k].square() + f1 * self.dd[k]) }
+        Jet { v: Iv::point(x), d: Iv::point(0.0), dd: Iv::point(0.0) }
     }
 
     pub fn scale(self, k: f64) -> Jet {
-        Jet { v: self.v.scale(k), d: self.d.map(|d| d.scale(k)), dd: self.dd.map(|d| d.scale(k)) }
+        Jet { v: self.v.scale(k), d: self.d.scale(k), dd: self.dd.scale(k) }
     }
 
     /// (f²)' = 2ff', (f²)'' = 2(f'² + ff'').
     pub fn square(self) -> Jet {
-        Jet {
-            v: self.v.square(),
-            d: self.d.map(|d| (self.v * d).scale(2.0)),
-            dd: std::array::from_fn(|k| (self.d[k].square() + self.v * self.dd[k]).scale(2.0)),
-        }
+        Jet { v: self.v.square(), d: (self.v * self.d).scale(2.0), dd: (self.d.square() + self.v * self.dd).scale(2.0) }
     }
 
-    /// exp: f' = f'' = e^v.
+    /// (e^f)' = f'·e^f, (e^f)'' = (f'' + f'²)·e^f.
     pub fn exp(self) -> Jet {
         let e = Iv::new(self.v.lo.exp(), self.v.hi.exp());
-        self.chain(e, e, e)
+        Jet { v: e, d: self.d * e, dd: (self.dd + self.d * self.d) * e }
     }
 
-    /// 1/v: f' = −1/v², f'' = 2/v³.
+    /// (1/f)' = −f'/f², (1/f)'' = 2f'²/f³ − f''/f².
     pub fn recip(self) -> Option<Jet> {
         let r = self.v.recip()?;
         let r2 = r.square();
-        Some(self.chain(r, -r2, (r2 * r).scale(2.0)))
+        Some(Jet { v: r, d: -(self.d * r2), dd: (self.d * self.d * r2 * r).scale(2.0) - self.dd * r2 })
     }
 
-    /// √v: f' = 1/(2√v), f'' = −1/(4 v√v).
+    /// (√f)' = f'/(2√f), (√f)'' = f''/(2√f) − f'²/(4 f√f).
     pub fn sqrt(self) -> Option<Jet> {
         let s = self.v.sqrt()?;
         let is = s.recip()?;
-        Some(self.chain(s, is.scale(0.5), (is * self.v.recip()?).scale(-0.25)))
+        Some(Jet {
+            v: s,
+            d: (self.d * is).scale(0.5),
+            dd: (self.dd * is).scale(0.5) - (self.d * self.d * is * self.v.recip()?).scale(0.25),
+        })
     }
 }
 
 impl Add for Jet {
     type Output = Jet;
     fn add(self, o: Jet) -> Jet {
-        Jet {
-            v: self.v + o.v,
-            d: std::array::from_fn(|k| self.d[k] + o.d[k]),
-            dd: std::array::from_fn(|k| self.dd[k] + o.dd[k]),
-        }
+        Jet { v: self.v + o.v, d: self.d + o.d, dd: self.dd + o.dd }
     }
 }
 
 impl Sub for Jet {
     type Output = Jet;
     fn sub(self, o: Jet) -> Jet {
-        self + o.scale(-1.0)
+        Jet { v: self.v - o.v, d: self.d - o.d, dd: self.dd - o.dd }
     }
 }
 
 /// (fg)'' = f''g + 2f'g' + fg''.
 impl Mul for Jet {
     type Output = Jet;
-    // The product rule adds.
-    #[allow(clippy::suspicious_arithmetic_impl)]
     fn mul(self, o: Jet) -> Jet {
         Jet {
             v: self.v * o.v,
-            d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]),
-            dd: std::array::from_fn(|k| self.dd[k] * o.v + (self.d[k] * o.d[k]).scale(2.0) + self.v * o.dd[k]),
+            d: self.d * o.v + self.v * o.d,
+            dd: self.dd * o.v + (self.d * o.d).scale(2.0) + self.v * o.dd,
         }
     }
 }
@@ -357,10 +333,13 @@ pub fn flat_error(
         err_r: [0.0; 3],
         r_lo: [0.0; 3],
     };
-    {
-        // Line coordinates over the cell, as jets along all four.
-        let q: [Jet; 4] =
-            std::array::from_fn(|i| Jet::variable(Iv::new(lo[i] as f64, hi[i] as f64), i, (hi[i] - lo[i]) as f64));
+    for axis in 0..4 {
+        // Line coordinates over the cell, as jets along `axis`.
+        let q: [Jet; 4] = std::array::from_fn(|i| Jet {
+            v: Iv::new(lo[i] as f64, hi[i] as f64),
+            d: Iv::point(if i == axis { (hi[i] - lo[i]) as f64 } else { 0.0 }),
+            dd: Iv::point(0.0),
+        });
         // The endpoints are affine in (a, b, c, d): read the map off the
         // line space at the unit points.
         let (f0, b0) = space.endpoints(fp, [0.0; 4]);
@@ -426,7 +405,7 @@ pub fn flat_error(
             // three.
             let g = cos_r * (r * denom).recip()?;
             let colour = light.color.to_array().map(f64::from);
-            accumulate(&mut dd_d, &mut out.d_lo, colour, g);
+            accumulate(&mut dd_d, &mut out.d_lo, colour, g, axis == 0);
             let Some((v, cos_o)) = view else { continue };
             // Ward's lobe: ρs · colour · falloff · √(cos θi / cos θo) ·
             // exp(−tan²δ/α²) / (4α²), δ the half vector's angle.
@@ -444,7 +423,7 @@ pub fn flat_error(
             let tan2 = (Jet::constant(1.0) - cos2) * cos2.recip()?;
             let lobe = tan2.scale(-1.0 / a2).exp() * (cos_r * inv_r * cos_o.recip()?).sqrt()? * denom.recip()?;
             let weight = (light.color * m.specular).to_array().map(|c| c as f64 / (4.0 * a2));
-            accumulate(&mut dd_r, &mut out.r_lo, weight, lobe);
+            accumulate(&mut dd_r, &mut out.r_lo, weight, lobe, axis == 0);
         }
         for ch in 0..3 {
             out.err_d[ch] += dd_d[ch] / 8.0;
@@ -463,13 +442,14 @@ fn first_root(a: Jet, b: Jet, c: Jet, radius: f32) -> Option<Jet> {
     Some((Jet::constant(0.0) - b - disc) * a.recip()?)
 }
 
-/// Adds a term weight·f per channel: Σ_k |∂²f/∂u_k²| to the
-/// second-derivative sum, and f's lower bound to the value's.
-fn accumulate(dd: &mut [f64; 3], lo: &mut [f64; 3], weight: [f64; 3], f: Jet) {
-    let curvature: f64 = f.dd.iter().map(|d| d.mag()).sum();
+/// Adds a term weight·f per channel: |f''| to the second-derivative
+/// bound, and (once, on the first axis) f's lower bound to the value's.
+fn accumulate(dd: &mut [f64; 3], lo: &mut [f64; 3], weight: [f64; 3], f: Jet, first: bool) {
     for ((d, l), w) in dd.iter_mut().zip(lo.iter_mut()).zip(weight) {
-        *d += w * curvature;
-        *l += w * f.v.lo.max(0.0);
+        *d += w * f.dd.mag();
+        if first {
+            *l += w * f.v.lo.max(0.0);
+        }
     }
 }
 
@@ -482,16 +462,15 @@ mod tests {
         let x = Iv::new(-0.5, 0.3);
         assert!(x.square().lo >= 0.0 && x.square().hi >= 0.25);
         assert!((x * x).lo < 0.0, "a product does not know");
-        let j = Jet::variable(x, 2, 1.0).square();
-        assert!(j.dd[2].lo <= 2.0 && 2.0 <= j.dd[2].hi);
-        assert!(j.dd[0].mag() < 1e-300, "no derivative along the other directions");
+        let j = Jet { v: x, d: Iv::point(1.0), dd: Iv::point(0.0) }.square();
+        assert!(j.dd.lo <= 2.0 && 2.0 <= j.dd.hi);
     }
 
     #[test]
     fn jets_bound_the_derivatives_of_sampled_functions() {
         // f(s) = sqrt(1 + s²) / (2 + s) over s ∈ [0.2, 0.9]: its value,
         // first and second derivatives at sampled s lie in the jet's bounds.
-        let s = Jet::variable(Iv::new(0.2, 0.9), 1, 1.0);
+        let s = Jet { v: Iv::new(0.2, 0.9), d: Iv::point(1.0), dd: Iv::point(0.0) };
         let f =
             |s: Jet| s.mul(s).add(Jet::constant(1.0)).sqrt().unwrap().mul(s.add(Jet::constant(2.0)).recip().unwrap());
         let j = f(s);
@@ -502,10 +481,10 @@ mod tests {
             let d = (g(x + h) - g(x - h)) / (2.0 * h);
             let dd = (g(x + h) - 2.0 * g(x) + g(x - h)) / (h * h);
             assert!(j.v.lo <= g(x) && g(x) <= j.v.hi);
-            assert!(j.d[1].lo - 1e-6 <= d && d <= j.d[1].hi + 1e-6, "{d} not in {:?}", j.d[1]);
-            assert!(j.dd[1].lo - 1e-4 <= dd && dd <= j.dd[1].hi + 1e-4, "{dd} not in {:?}", j.dd[1]);
+            assert!(j.d.lo - 1e-6 <= d && d <= j.d.hi + 1e-6, "{d} not in {:?}", j.d);
+            assert!(j.dd.lo - 1e-4 <= dd && dd <= j.dd.hi + 1e-4, "{dd} not in {:?}", j.dd);
         }
         // Division by an interval holding 0 is refused.
-        assert!(Jet::variable(Iv::new(-1.0, 1.0), 0, 1.0).recip().is_none());
+        assert!(Jet { v: Iv::new(-1.0, 1.0), d: Iv::point(1.0), dd: Iv::point(0.0) }.recip().is_none());
     }
 }
