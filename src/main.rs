@@ -129,26 +129,34 @@ enum Command {
 /// How far linetrees subdivide and which cells are worth building.
 #[derive(clap::Args, Clone, Copy, Debug)]
 struct Cells {
-    /// Build a cell only if at least this many eye rays land in it.
-    #[arg(long, default_value_t = Params::default().min_pixels)]
-    min_pixels: usize,
-    /// Depth limit of linetree cells (at most 10).
-    #[arg(long, default_value_t = Params::default().max_depth)]
-    max_depth: u8,
+    /// Build a cell only if at least this many eye rays land in it [default: 12].
+    #[arg(long)]
+    min_pixels: Option<usize>,
+    /// Depth limit of linetree cells, 2 to 10 [default: 9].
+    #[arg(long)]
+    max_depth: Option<u8>,
 }
 
 impl Cells {
+    fn given(self) -> bool {
+        self.min_pixels.is_some() || self.max_depth.is_some()
+    }
+
     fn params(self, epsilon: f32) -> Res<Params> {
-        if self.max_depth > Params::MAX_DEPTH || self.max_depth < Params::default().min_depth {
-            let (lo, hi) = (Params::default().min_depth, Params::MAX_DEPTH);
-            return Err(format!("--max-depth must be in {lo}..={hi}, got {}", self.max_depth).into());
-        }
-        if self.min_pixels == 0 {
-            return Err("--min-pixels must be at least 1".into());
-        }
         let mut p = Params::new(epsilon);
-        p.min_pixels = self.min_pixels;
-        p.max_depth = self.max_depth;
+        let (lo, hi) = (p.min_depth, Params::MAX_DEPTH);
+        if let Some(d) = self.max_depth {
+            if !(lo..=hi).contains(&d) {
+                return Err(format!("--max-depth must be in {lo}..={hi}, got {d}").into());
+            }
+            p.max_depth = d;
+        }
+        if let Some(n) = self.min_pixels {
+            if n == 0 {
+                return Err("--min-pixels must be at least 1".into());
+            }
+            p.min_pixels = n;
+        }
         Ok(p)
     }
 }
@@ -222,9 +230,11 @@ fn cmd_render(
     if interp.memory_limit.is_some_and(|m| !(m > 0.0 && m.is_finite())) {
         return Err("--memory-limit must be a positive number of MB".into());
     }
-    if !interp.enabled && (interp.error_image.is_some() || interp.memory_limit.is_some()) {
-        return Err("--error-image and --memory-limit need --interpolate".into());
+    if !interp.enabled && (interp.error_image.is_some() || interp.memory_limit.is_some() || interp.cells.given()) {
+        return Err("--error-image, --memory-limit, --min-pixels and --max-depth need --interpolate".into());
     }
+    // Bad cell options fail before the render, not after.
+    interp.cells.params(interp.epsilon)?;
     // Check the output before spending time on the render.
     ensure_parent(output)?;
     let build_start = std::time::Instant::now();

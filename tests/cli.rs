@@ -166,6 +166,12 @@ fn interpolated_render_writes_the_error_image_and_stats() {
     // Interpolation needs a sane ε and is needed by its options.
     assert_eq!(retrace(&["render", "-o", &img, "--interpolate", "--epsilon", "2"]).status.code(), Some(2));
     assert_eq!(retrace(&["render", "-o", &img, "--error-image", &err]).status.code(), Some(2));
+    assert_eq!(retrace(&["render", "-o", &img, "--min-pixels", "4"]).status.code(), Some(2));
+    for (flag, value) in [("--max-depth", "11"), ("--max-depth", "1"), ("--min-pixels", "0")] {
+        let o = retrace(&["render", "-o", &img, "--interpolate", flag, value]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}");
+        assert!(text(&o).contains(flag), "the error names {flag}: {}", text(&o));
+    }
 }
 
 #[test]
