@@ -49,10 +49,7 @@ struct Group {
 
 /// What descending one linetree yields: the leaves reached, with their
 /// pixels.
-#[derive(Default)]
-struct Descent {
-    groups: Vec<(u32, Jobs)>,
-}
+type Descent = Vec<(u32, Jobs)>;
 
 /// What the image pass yields per row: pixels waiting for a build, the
 /// first hits, rays cast, pixels interpolated from proven cells.
@@ -104,18 +101,18 @@ fn descend(lines: &Linetree, node: u32, jobs: Jobs, view: u64) -> Descent {
             let parts = partition(&n.cell, jobs);
             let big = parts.iter().map(Vec::len).sum::<usize>() >= PARALLEL_DESCENT;
             let run = |(c, p): (usize, Jobs)| {
-                if p.is_empty() { Descent::default() } else { descend(lines, first + c as u32, p, view) }
+                if p.is_empty() { Descent::new() } else { descend(lines, first + c as u32, p, view) }
             };
             let kids: Vec<Descent> = if big {
                 parts.into_par_iter().enumerate().map(run).collect()
             } else {
                 parts.into_iter().enumerate().map(run).collect()
             };
-            Descent { groups: kids.into_iter().flat_map(|k| k.groups).collect() }
+            kids.into_iter().flatten().collect()
         }
         state => {
             debug_assert!(waits(state, view), "the image pass resolved {state:?}");
-            Descent { groups: vec![(node, jobs)] }
+            vec![(node, jobs)]
         }
     }
 }
@@ -522,13 +519,13 @@ impl Interpolator {
                 .map(|(key, jobs)| {
                     let d = match trees.get(&key) {
                         Some(t) => descend(&t.lines, 0, jobs, view),
-                        None => Descent { groups: vec![(0, jobs)] },
+                        None => vec![(0, jobs)],
                     };
                     (key, d)
                 })
                 .collect();
             for (key, d) in descents {
-                groups.extend(d.groups.into_iter().map(|(leaf, jobs)| {
+                groups.extend(d.into_iter().map(|(leaf, jobs)| {
                     let failed = match self.trees.get(&key).map(|t| &t.lines.nodes[leaf as usize].state) {
                         Some(State::Sparse(_, r)) => *r,
                         _ => None,
@@ -717,8 +714,9 @@ impl Interpolator {
     }
 }
 
-/// Traces the missing vertex and test samples of the cells, then runs
-/// the predicate on each: both in parallel.
+/// Traces the missing vertex samples of the cells, then runs the predicate
+/// on each (tests 1–3 on the corners; test 4 by the interval bound or by
+/// test rays along the proven tree): all in parallel.
 fn build_cells(
     trees: &mut HashMap<TreeKey, Tree>,
     spaces: &[Option<Tiles>],
