@@ -14,6 +14,12 @@
 //! - [`trace`]: the base Whitted tracer with Ward shading and ray trees.
 //! - [`render`]: frames across all cores; [`compare`]: image error.
 //! - [`io`]: images through OpenImageIO or the `image` crate.
+//! - [`interp`]: radiance interpolants — line space and its tiles,
+//!   linetrees, the error predicate (shafts in `interp::shaft`, the
+//!   interval bound in `interp::bound`) and the interpolating renderer;
+//!   [`bench`]: time against error.
+//! - [`session`]: a scene with its settings and interpolants, as the C API
+//!   ([`capi`]) holds it; edits will land there.
 //!
 //! ```
 //! use retrace::{accel, render, scene::Scene};
