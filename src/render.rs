@@ -42,6 +42,7 @@ pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame,
     let mut camera = scene.camera.clone();
     camera.width = w;
     camera.height = h;
+    let eye_rays = camera.rays();
     let tracer = Tracer::new(scene, accel);
     let tiles: Vec<(u32, u32)> =
         (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
@@ -59,7 +60,7 @@ pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame,
                 let mut hits = vec![None; TILE as usize];
                 for y in y0..y1 {
                     rays.clear();
-                    rays.extend((x0..x1).map(|x| camera.ray(x as f32 + 0.5, y as f32 + 0.5)));
+                    rays.extend((x0..x1).map(|x| eye_rays.ray(x as f32 + 0.5, y as f32 + 0.5)));
                     let hits = &mut hits[..rays.len()];
                     accel.intersect_many(&rays, hits, true);
                     for (r, hit) in rays.iter().zip(hits.iter()) {

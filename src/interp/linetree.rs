@@ -186,6 +186,9 @@ pub struct Node {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Linetree {
     pub nodes: Vec<Node>,
+    /// How many nodes are `Leaf`s, kept as they are set: counting them by
+    /// a scan touched every node of every tree each frame.
+    leaves: usize,
 }
 
 impl Default for Linetree {
@@ -196,7 +199,7 @@ impl Default for Linetree {
 
 impl Linetree {
     pub fn new() -> Self {
-        Linetree { nodes: vec![Node { cell: Cell::ROOT, state: State::Empty }] }
+        Linetree { nodes: vec![Node { cell: Cell::ROOT, state: State::Empty }], leaves: 0 }
     }
 
     /// The leaf (Empty, Leaf or Failed node) holding grid point q.
@@ -211,6 +214,26 @@ impl Linetree {
         }
     }
 
+    /// Like `find`, but starting from the deepest node of `path` (the last
+    /// descent, root first) that holds q, and leaving q's own path there.
+    /// Neighbouring pixels share most of their path, so a lookup costs a
+    /// node or two instead of a cache miss per level.
+    pub fn find_from(&self, path: &mut Vec<u32>, q: [f32; 4]) -> u32 {
+        // The root holds every point `find` takes, its top faces included.
+        while path.len() > 1 && !self.nodes[*path.last().expect("non-empty") as usize].cell.holds(q) {
+            path.pop();
+        }
+        if path.is_empty() {
+            path.push(0);
+        }
+        let mut i = *path.last().expect("non-empty");
+        while let State::Split(first) = self.nodes[i as usize].state {
+            i = first + self.nodes[i as usize].cell.child_of(q) as u32;
+            path.push(i);
+        }
+        i
+    }
+
     /// Splits a leaf; returns the index of its first child.
     pub fn split(&mut self, node: u32) -> u32 {
         let first = self.nodes.len() as u32;
@@ -220,8 +243,16 @@ impl Linetree {
         first
     }
 
+    /// Gives a leaf that has none its interpolant.
+    pub fn set_leaf(&mut self, node: u32, it: Box<Interpolant>) {
+        let n = &mut self.nodes[node as usize];
+        debug_assert!(!matches!(n.state, State::Leaf(_) | State::Split(_)), "node {node} is {:?}", n.state);
+        n.state = State::Leaf(it);
+        self.leaves += 1;
+    }
+
     pub fn interpolants(&self) -> usize {
-        self.nodes.iter().filter(|n| matches!(n.state, State::Leaf(_))).count()
+        self.leaves
     }
 
     /// Bytes held: nodes plus interpolants.
@@ -249,6 +280,10 @@ impl Linetree {
         }
         if let Some(j) = (1..self.nodes.len()).find(|&j| parents[j] != 1) {
             return Err(format!("node {j} has {} parents", parents[j]));
+        }
+        let leaves = self.nodes.iter().filter(|n| matches!(n.state, State::Leaf(_))).count();
+        if leaves != self.leaves {
+            return Err(format!("{leaves} leaves, {} counted", self.leaves));
         }
         Ok(())
     }
@@ -295,12 +330,17 @@ mod tests {
         }
         assert_eq!(Cell::ROOT.corner(15), [GRID as u16; 4]);
         assert_eq!(Cell::ROOT.child(3).lo, [GRID as u16 / 2, GRID as u16 / 2, 0, 0]);
-        // holds() agrees with find() on every leaf, faces and corners included.
+        // holds() agrees with find() on every leaf, faces and corners
+        // included, and so does a descent from the previous point's path.
+        t.split(5 + 16);
+        t.split(t.nodes.len() as u32 - 3);
+        let mut path = Vec::new();
         for i in 0..4000u32 {
             let q: [f32; 4] =
                 std::array::from_fn(|a| ((i as u64 * (7 + 2 * a as u64) * 2654435761) % (GRID as u64 + 1)) as f32);
             let q = if i % 3 == 0 { q.map(|x| (x / 256.0).round() * 256.0) } else { q };
             let leaf = t.find(q);
+            assert_eq!(t.find_from(&mut path, q), leaf, "{q:?}");
             for (j, n) in t.nodes.iter().enumerate() {
                 if !matches!(n.state, State::Split(_)) && n.cell.holds(q) {
                     assert_eq!(j as u32, leaf, "{q:?}");

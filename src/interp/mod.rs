@@ -425,12 +425,12 @@ impl Interpolator {
         // view, and otherwise waits for a build.
         let waiting: Vec<Row> = {
             let (spaces, trees) = (&self.spaces, &self.trees);
-            let (camera, tracer) = (&camera, &tracer);
+            let (eye_rays, tracer) = (camera.rays(), &tracer);
             rgb.par_chunks_mut(w as usize)
                 .zip(class.par_chunks_mut(w as usize))
                 .enumerate()
                 .map(|(y, (rgb_row, class_row))| {
-                    let rays: Vec<Ray> = (0..w).map(|x| camera.ray(x as f32 + 0.5, y as f32 + 0.5)).collect();
+                    let rays: Vec<Ray> = (0..w).map(|x| eye_rays.ray(x as f32 + 0.5, y as f32 + 0.5)).collect();
                     let mut hits: Vec<Option<Hit>> = vec![None; w as usize];
                     for (r, h) in rays.chunks(16).zip(hits.chunks_mut(16)) {
                         accel.intersect_many(r, h, true);
@@ -438,25 +438,26 @@ impl Interpolator {
                     let mut wait = Vec::new();
                     let mut c = RayCounts::default();
                     let mut proven = 0usize;
-                    // Neighbouring pixels mostly share a linetree and often a
-                    // leaf: try the last ones before a lookup and a descent.
-                    let mut last: Option<(TreeKey, Option<&Tree>, u32)> = None;
+                    // Neighbouring pixels mostly share a linetree and most of
+                    // the path down it: keep the last ones.
+                    let mut last: Option<(TreeKey, Option<&Tree>)> = None;
+                    let mut path: Vec<u32> = Vec::new();
                     for (x, (ray, &hit)) in rays.iter().zip(&hits).enumerate() {
                         let px = (y * w as usize + x) as u32;
                         let located = hit.and_then(|h| locate(spaces, ray, h));
                         let found = located.map(|(key, q)| {
                             let tree = match last {
-                                Some((k, t, _)) if k == key => t,
-                                _ => trees.get(&key),
+                                Some((k, t)) if k == key => t,
+                                _ => {
+                                    path.clear();
+                                    trees.get(&key)
+                                }
                             };
+                            last = Some((key, tree));
                             let leaf = tree.map(|t| {
-                                let leaf = match last {
-                                    Some((k, _, l)) if k == key && t.lines.nodes[l as usize].cell.holds(q) => l,
-                                    _ => t.lines.find(q),
-                                };
+                                let leaf = t.lines.find_from(&mut path, q);
                                 (&t.lines.nodes[leaf as usize], leaf)
                             });
-                            last = Some((key, tree, leaf.map_or(0, |l| l.1)));
                             (key, q, leaf)
                         });
                         match found {
@@ -504,7 +505,8 @@ impl Interpolator {
             all.chunk_by(|a, b| a.0 == b.0).map(|run| (run[0].0, run.iter().map(|j| (j.1, j.2)).collect())).collect();
         drop(all);
         let mut done: Vec<(u32, PixelClass, Vec3)> = Vec::new();
-        let eye = |px: u32| camera.ray((px % w) as f32 + 0.5, (px / w) as f32 + 0.5);
+        let eye_rays = camera.rays();
+        let eye = |px: u32| eye_rays.ray((px % w) as f32 + 0.5, (px / w) as f32 + 0.5);
         let hit_of = |px: u32| hits_of[px as usize].expect("waiting pixels have hits");
         let pixel_rho_d = |px: u32| rho_d(scene, &eye(px), hit_of(px));
         stats.seconds.image_pass = start.elapsed().as_secs_f64();
@@ -603,7 +605,7 @@ impl Interpolator {
                     Verdict::Accepted(key, leaf, it, px) => {
                         stats.interpolated_proven += if it.proven { px.len() } else { 0 };
                         stats.cells_proven += it.proven as usize;
-                        self.trees.get_mut(&key).expect("tree").lines.nodes[leaf as usize].state = State::Leaf(it);
+                        self.trees.get_mut(&key).expect("tree").lines.set_leaf(leaf, it);
                         done.extend(px);
                     }
                     Verdict::Split(key, leaf, reason, parts) => {

@@ -61,14 +61,45 @@ impl Camera {
     /// The eye ray through pixel coordinates (x, y), y down, pixel centres at
     /// half-integers. The direction is unit length.
     pub fn ray(&self, x: f32, y: f32) -> Ray {
+        self.rays().ray(x, y)
+    }
+
+    /// The camera's frame, computed once for many eye rays.
+    pub fn rays(&self) -> EyeRays {
         let w = (self.look_at - self.eye).normalize();
         let u = w.cross(self.up).normalize();
-        let v = u.cross(w);
-        let half = (self.fov.to_radians() * 0.5).tan();
-        let aspect = self.width as f32 / self.height as f32;
-        let sx = (2.0 * x / self.width as f32 - 1.0) * half * aspect;
-        let sy = (1.0 - 2.0 * y / self.height as f32) * half;
-        Ray::new(self.eye, (w + u * sx + v * sy).normalize())
+        EyeRays {
+            eye: self.eye,
+            w,
+            u,
+            v: u.cross(w),
+            half: (self.fov.to_radians() * 0.5).tan(),
+            aspect: self.width as f32 / self.height as f32,
+            width: self.width as f32,
+            height: self.height as f32,
+        }
+    }
+}
+
+/// Eye rays of one camera (`Camera::rays`).
+#[derive(Clone, Copy, Debug)]
+pub struct EyeRays {
+    eye: Vec3,
+    w: Vec3,
+    u: Vec3,
+    v: Vec3,
+    half: f32,
+    aspect: f32,
+    width: f32,
+    height: f32,
+}
+
+impl EyeRays {
+    /// The ray through image point (x, y), in pixels from the top left.
+    pub fn ray(&self, x: f32, y: f32) -> Ray {
+        let sx = (2.0 * x / self.width - 1.0) * self.half * self.aspect;
+        let sy = (1.0 - 2.0 * y / self.height) * self.half;
+        Ray::new(self.eye, (self.w + self.u * sx + self.v * sy).normalize())
     }
 }
 
