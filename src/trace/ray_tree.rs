@@ -6,7 +6,7 @@
 
 use glam::{Vec2, Vec3};
 use rustc_hash::FxHashMap as HashMap;
-use std::sync::{Mutex, RwLock};
+use std::sync::{Arc, RwLock};
 
 /// Interned position-independent ray tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -52,12 +52,13 @@ pub struct RayTree {
     pub refracted: Option<Box<RayTree>>,
 }
 
-/// Shared store of position-independent nodes. Lookups of existing nodes
-/// take a read lock only.
+/// Shared store of position-independent nodes. Nodes never change once
+/// interned, so readers share them; the common case, a node already
+/// there, takes read locks only.
 #[derive(Default)]
 pub struct Interner {
-    ids: Mutex<HashMap<PiNode, PiId>>,
-    nodes: RwLock<Vec<PiNode>>,
+    ids: RwLock<HashMap<PiNode, PiId>>,
+    nodes: RwLock<Vec<Arc<PiNode>>>,
 }
 
 impl Interner {
@@ -66,19 +67,23 @@ impl Interner {
     }
 
     pub fn intern(&self, node: PiNode) -> PiId {
-        let mut ids = self.ids.lock().expect("interner lock");
+        if let Some(&id) = self.ids.read().expect("interner lock").get(&node) {
+            return id;
+        }
+        let mut ids = self.ids.write().expect("interner lock");
+        // Another thread may have added it between the two locks.
         if let Some(&id) = ids.get(&node) {
             return id;
         }
         let mut nodes = self.nodes.write().expect("interner lock");
         let id = PiId(nodes.len() as u32);
-        nodes.push(node.clone());
+        nodes.push(Arc::new(node.clone()));
         ids.insert(node, id);
         id
     }
 
-    pub fn get(&self, id: PiId) -> PiNode {
-        self.nodes.read().expect("interner lock")[id.0 as usize].clone()
+    pub fn get(&self, id: PiId) -> Arc<PiNode> {
+        Arc::clone(&self.nodes.read().expect("interner lock")[id.0 as usize])
     }
 
     pub fn len(&self) -> usize {
