@@ -253,11 +253,32 @@ pub struct Sample {
     pub tree: Option<RayTree>,
 }
 
+/// The vertex samples of one linetree, by grid point: kept in a list so
+/// that the map moves small entries (a sample with its ray tree is large).
+#[derive(Default)]
+struct Samples {
+    index: HashMap<Key, u32>,
+    list: Vec<Sample>,
+}
+
+impl Samples {
+    fn get(&self, k: Key) -> &Sample {
+        &self.list[self.index[&k] as usize]
+    }
+
+    /// Adds the sample of a grid point not sampled yet.
+    fn insert(&mut self, k: Key, s: Sample) {
+        let old = self.index.insert(k, self.list.len() as u32);
+        debug_assert!(old.is_none(), "grid point {k:?} sampled twice");
+        self.list.push(s);
+    }
+}
+
 /// One linetree with its vertex sample cache.
 #[derive(Default)]
 struct Tree {
     lines: Linetree,
-    samples: HashMap<Key, Sample>,
+    samples: Samples,
     /// Test rays evaluated along a ray tree, by grid point and tree: shared
     /// between a cell and its children, which test at its quarter points.
     tests: HashMap<(Key, PiId), Option<Along>>,
@@ -351,9 +372,11 @@ impl Interpolator {
             let (nodes, interps) = t.lines.bytes();
             n += nodes;
             i += interps;
-            s += t.samples.len() * (std::mem::size_of::<(Key, Sample)>() + 8)
+            s += t.samples.list.capacity() * std::mem::size_of::<Sample>()
+                + t.samples.index.capacity() * (std::mem::size_of::<(Key, u32)>() + 1)
                 + t.samples
-                    .values()
+                    .list
+                    .iter()
                     .filter_map(|x| x.tree.as_ref())
                     .map(|r| ray_tree_bytes(r) - std::mem::size_of::<RayTree>())
                     .sum::<usize>();
@@ -655,7 +678,7 @@ impl Interpolator {
         // Samples serve the builds of this frame only (their peak is reported).
         stats.sample_bytes = self.memory().2;
         for t in self.trees.values_mut() {
-            t.samples = HashMap::default();
+            t.samples = Samples::default();
             t.tests = HashMap::default();
         }
         stats.evicted = self.enforce_memory_limit();
@@ -739,7 +762,7 @@ fn build_cells(
             .zip(&cells)
             .map(|(&(o, f, _), cell)| {
                 let tree = &trees[&(o, f)];
-                let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
+                let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
                 predicate::discontinuities(ctx, o, &corners)
             })
             .collect()
@@ -760,7 +783,7 @@ fn build_cells(
                     return (Err(r), fresh, c);
                 }
                 let tree = &trees[&(o, f)];
-                let corners: [&Sample; 16] = std::array::from_fn(|c| &tree.samples[&cell.corner(c)]);
+                let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
                 let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
                 let (space, fp) = tile_space(spaces, o, f);
                 // Where the interval bound proves the cell, no test ray is cast;
@@ -829,7 +852,7 @@ fn trace_missing(
             let mut missing: Vec<Key> = which
                 .iter()
                 .flat_map(|&i| (0..16).map(move |c| cells[i].corner(c)))
-                .filter(|k| !tree.samples.contains_key(k))
+                .filter(|k| !tree.samples.index.contains_key(k))
                 .collect();
             missing.sort_unstable();
             missing.dedup();
@@ -850,7 +873,7 @@ fn trace_missing(
                 })
                 .collect();
             let mut counts = RayCounts::default();
-            tree.samples.reserve(traced.len());
+            tree.samples.index.reserve(traced.len());
             for (k, (s, c)) in missing.into_iter().zip(traced) {
                 counts += c;
                 tree.samples.insert(k, s);
