@@ -7,7 +7,8 @@
 //!    object other than the arc's own ends (Haines–Wallace shafts against
 //!    the scene's box index), so interior rays share the tree; a light
 //!    blocked at every corner must be blocked by one convex occluder whose
-//!    shadow volume holds the cell's whole hit region;
+//!    shadow volume holds the cell's whole hit region (any of those that
+//!    stopped a corner's shadow ray);
 //! 4. interpolated radiance matches traced radiance within ε at interior
 //!    test rays (a sampled non-linearity test: the floor the TOG paper's
 //!    interval bound improves on; it can miss error peaks between tests).
@@ -19,7 +20,7 @@ use crate::accel::BoxIndex;
 use crate::math::Aabb;
 use crate::scene::Scene;
 use crate::trace::Along;
-use crate::trace::ray_tree::{BACKGROUND, Interner, RayTree};
+use crate::trace::ray_tree::{BACKGROUND, Interner, OPAQUE, RayTree};
 use glam::Vec3;
 
 /// Local coordinates of the test rays, in quarters of the cell: the centre,
@@ -188,23 +189,28 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -
             return false;
         }
     }
-    // A light blocked at every corner by one opaque convex occluder b: its
-    // shadow volume (points whose segment to the light meets b) is convex,
-    // so if all eight corners of the start region are in it, every hit is.
+    // A light blocked at every corner: by one opaque convex occluder b, one
+    // of those the corners met first, whose shadow volume (points whose
+    // segment to the light meets b) is convex, so if all eight corners of
+    // the start region are in it, every hit is.
     for &(l, b) in &pi.occluders {
-        if pi.lights.contains(&l) {
+        if b != OPAQUE {
             continue;
         }
-        let occ = &ctx.scene.objects[b as usize];
-        if !occ.prim.is_convex() || ctx.scene.materials[occ.material].is_transparent() {
-            return false;
-        }
+        let mut candidates: Vec<u32> =
+            nodes.iter().flat_map(|n| n.blockers.iter().filter(|o| o.0 == l).map(|o| o.1)).collect();
+        candidates.sort_unstable();
+        candidates.dedup();
         let light = ctx.scene.lights[l as usize].position;
-        let in_shadow = start.corners().iter().all(|&c| {
-            let d = light - c;
-            occ.prim.intersect(&crate::math::Ray::segment(c, d, 1.0)).is_some()
-        });
-        if !in_shadow {
+        let shadows = |b: u32| {
+            let occ = &ctx.scene.objects[b as usize];
+            occ.prim.is_convex()
+                && start.corners().iter().all(|&c| {
+                    let d = light - c;
+                    occ.prim.intersect(&crate::math::Ray::segment(c, d, 1.0)).is_some()
+                })
+        };
+        if !candidates.into_iter().any(shadows) {
             return false;
         }
     }

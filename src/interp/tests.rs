@@ -279,3 +279,65 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
     );
     (accepted, rejected)
 }
+
+/// Discontinuity tests on 16 rays from the camera to a 4 × 4 grid of
+/// floor points x ∈ [0.5, 2], z ∈ [-0.5, 0.5], under a light at (0, 8, 0),
+/// with boxes (x0, x1, height) of z ∈ [-1, 1] over it. Also says how many
+/// objects stop the corners' shadow rays first.
+fn floor_cell(boxes: &[(f32, f32, f32)]) -> (Result<(), Reason>, usize) {
+    let mut t = String::from(
+        "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\n[[lights]]\nposition = [0, 8, 0]\n\
+         [[objects]]\nname = \"plane\"\ntype = \"box\"\nmin = [-4, -0.1, -4]\nmax = [4, 0, 4]\n",
+    );
+    for (i, (x0, x1, y)) in boxes.iter().enumerate() {
+        t += &format!(
+            "[[objects]]\nname = \"b{i}\"\ntype = \"box\"\nmin = [{x0}, {y}, -1]\nmax = [{x1}, {}, 1]\n",
+            y + 0.2
+        );
+    }
+    let s = Scene::from_toml(&t, Path::new("floor.toml")).unwrap();
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let tracer = Tracer::new(&s, a.as_ref());
+    let interner = Interner::new();
+    let index = BoxIndex::new(&s);
+    let ctx = predicate::Context {
+        scene: &s,
+        index: &index,
+        interner: &interner,
+        world: s.bounds().padded(0.01, 1e-6),
+        epsilon: 0.05,
+        tau: 0.02,
+        scale: tracer.scale,
+    };
+    let mut c = RayCounts::default();
+    let samples: Vec<Sample> = (0..16)
+        .map(|i| {
+            let p = Vec3::new(0.5 + 0.5 * (i % 4) as f32, 0.0, -0.5 + (i / 4) as f32 / 3.0);
+            let eye = s.camera.eye;
+            let (radiance, tree) = tracer.radiance_on(&Ray::new(eye, (p - eye).normalize()), 0, &interner, &mut c);
+            Sample { radiance, tree: Some(tree) }
+        })
+        .collect();
+    let corners: [&Sample; 16] = std::array::from_fn(|i| &samples[i]);
+    let mut blockers: Vec<(u32, u32)> =
+        samples.iter().flat_map(|x| x.tree.as_ref().unwrap().blockers.iter().copied()).collect();
+    blockers.sort_unstable();
+    blockers.dedup();
+    (predicate::discontinuities(&ctx, 0, &corners), blockers.len())
+}
+
+#[test]
+fn a_shadow_is_one_whichever_occluder_stops_each_corner() {
+    // The slab over x > 0 shadows the whole cell; the box below it stops
+    // the shadow rays of the corners with x ≥ 1.5 first, but the slab's
+    // shadow still holds the cell.
+    assert_eq!(floor_cell(&[(0.0, 10.0, 3.0), (1.0, 3.0, 1.0)]), (Ok(()), 2));
+    // Two boxes with a slit between them: every corner is in one's shadow,
+    // but light reaches the floor through the slit, and no one box
+    // shadows the whole cell.
+    assert_eq!(floor_cell(&[(-3.0, 1.0, 1.0), (1.05, 3.0, 1.0)]), (Err(Reason::Shaft), 2));
+    // One box alone: accepted, by its own shadow.
+    assert_eq!(floor_cell(&[(-3.0, 3.0, 1.0)]), (Ok(()), 1));
+    // Nothing over the cell: lit everywhere.
+    assert_eq!(floor_cell(&[]), (Ok(()), 0));
+}

@@ -14,7 +14,7 @@ use crate::accel::{Accel, Hit};
 use crate::math::{Ray, max_abs};
 use crate::scene::{Material, Scene};
 use glam::Vec3;
-use ray_tree::{BACKGROUND, Interner, PiId, PiNode, RayTree};
+use ray_tree::{BACKGROUND, Interner, OPAQUE, PiId, PiNode, RayTree};
 use shading::{reflect, refract, ward};
 use std::f32::consts::PI;
 
@@ -146,6 +146,7 @@ impl<'a> Tracer<'a> {
                     part: 0,
                     rho_d: Vec3::ZERO,
                     diffuse_light: Vec3::ZERO,
+                    blockers: vec![],
                     reflected: None,
                     refracted: None,
                 }
@@ -192,6 +193,16 @@ impl<'a> Tracer<'a> {
         let (refracted, reflected) = (refracted.flatten(), reflected.flatten());
         debug_assert!(color.is_finite(), "non-finite radiance at {:?} on {}", s.p, obj.name);
         let tree = REC.then(|| {
+            // A shadow ray's last occluder stops it if opaque: the node says
+            // only that, the ray which object it was.
+            let mut blockers = Vec::new();
+            for o in occluders.iter_mut() {
+                if !scene.materials[scene.objects[o.1 as usize].material].is_transparent() {
+                    blockers.push(*o);
+                    o.1 = OPAQUE;
+                }
+            }
+            blockers.sort_unstable();
             occluders.sort_unstable();
             occluders.dedup();
             let pi = it.expect("interner").intern(PiNode {
@@ -211,6 +222,7 @@ impl<'a> Tracer<'a> {
                 part: hit.part,
                 rho_d,
                 diffuse_light,
+                blockers,
                 reflected: reflected.map(Box::new),
                 refracted: refracted.map(Box::new),
             }

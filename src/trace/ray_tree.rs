@@ -15,6 +15,11 @@ pub struct PiId(pub u32);
 /// Object id of a ray that left the scene.
 pub const BACKGROUND: u32 = u32::MAX;
 
+/// Occluder id, in a position-independent node, of the opaque object that
+/// stops a shadow ray: which object it is varies from ray to ray across one
+/// shadow (the parts of a column), so the ray keeps it (`RayTree::blockers`).
+pub const OPAQUE: u32 = u32::MAX;
+
 /// Position-independent node: equal for rays that see "the same things".
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct PiNode {
@@ -26,7 +31,8 @@ pub struct PiNode {
     /// Lights that reach the hit point (fully or through transparent
     /// occluders), sorted.
     pub lights: Vec<u32>,
-    /// (light, occluder) for every occluder met by a shadow ray, sorted.
+    /// (light, occluder) for every occluder met by a shadow ray, sorted;
+    /// the opaque one that stops it as OPAQUE.
     pub occluders: Vec<(u32, u32)>,
     pub reflected: Option<PiId>,
     pub refracted: Option<PiId>,
@@ -48,6 +54,8 @@ pub struct RayTree {
     /// the rest apart, so textures are looked up per pixel, not blurred.
     pub rho_d: Vec3,
     pub diffuse_light: Vec3,
+    /// (light, the nearest opaque object stopping its shadow ray), sorted.
+    pub blockers: Vec<(u32, u32)>,
     pub reflected: Option<Box<RayTree>>,
     pub refracted: Option<Box<RayTree>>,
 }

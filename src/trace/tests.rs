@@ -144,7 +144,9 @@ fn ray_trees_share_ids_when_they_see_the_same_things() {
         .find(|tree| it.get(tree.pi).object == floor && !it.get(tree.pi).occluders.is_empty())
         .expect("some floor point in the red ball's shadow is visible");
     assert_ne!(shadowed.pi, f1.pi, "an occluder changes the tree");
-    assert_eq!(it.get(shadowed.pi).occluders, vec![(0, s.object_id("red_ball").unwrap() as u32)]);
+    // The node says the light is stopped; the ray says by what.
+    assert_eq!(it.get(shadowed.pi).occluders, vec![(0, OPAQUE)]);
+    assert_eq!(shadowed.blockers, vec![(0, s.object_id("red_ball").unwrap() as u32)]);
     // Two points of the mirror ball reflecting different things.
     let m = Vec3::new(0.0, 1.0, 0.6);
     let up = at(m + Vec3::new(0.0, 0.9, -0.4));
