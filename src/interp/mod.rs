@@ -477,17 +477,14 @@ impl Interpolator {
                                 }
                             };
                             last = Some((key, tree));
-                            let leaf = tree.map(|t| {
-                                let leaf = t.lines.find_from(&mut path, q);
-                                (&t.lines.nodes[leaf as usize], leaf)
-                            });
+                            let leaf = tree.map(|t| &t.lines.nodes[t.lines.find_from(&mut path, q) as usize]);
                             (key, q, leaf)
                         });
                         match found {
                             None => {
                                 rgb_row[x] = tracer.radiance_hit(ray, hit, &mut c);
                             }
-                            Some((key, q, Some((node, _)))) if !waits(&node.state, view) => match &node.state {
+                            Some((_, q, Some(node))) if !waits(&node.state, view) => match &node.state {
                                 State::Leaf(it) => {
                                     it.touch(frame_no);
                                     c.primary += 1;
@@ -495,7 +492,6 @@ impl Interpolator {
                                     let h = hit.expect("located rays hit");
                                     rgb_row[x] = it.eval(node.cell.local(q), rho_d(scene, ray, h));
                                     class_row[x] = PixelClass::Interpolated;
-                                    let _ = key;
                                 }
                                 other => {
                                     class_row[x] = match other {
