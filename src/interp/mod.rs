@@ -647,24 +647,32 @@ impl Interpolator {
             stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
         }
 
-        // The pixels that waited: interpolated by the new cells, or traced.
+        // The pixels that waited: interpolated by the new cells, or traced
+        // (in chunks, each with its own ray counts).
         let trace_start = Instant::now();
-        let traced: Vec<(u32, PixelClass, Vec3, RayCounts)> = done
-            .into_par_iter()
-            .map(|(px, c, v)| {
-                let mut counts = RayCounts::default();
-                if c == PixelClass::Interpolated {
-                    counts.primary = 1;
-                    (px, c, v, counts)
-                } else {
-                    let v = tracer.radiance_hit(&eye(px), Some(hit_of(px)), &mut counts);
-                    (px, c, v, counts)
-                }
-            })
-            .collect();
-        for (px, c, v, counts) in traced {
+        let mut to_trace: Vec<u32> = Vec::new();
+        for &(px, c, v) in &done {
             class[px as usize] = c;
             rgb[px as usize] = v;
+            if c == PixelClass::Interpolated {
+                fs.rays.primary += 1;
+            } else {
+                to_trace.push(px);
+            }
+        }
+        drop(done);
+        let traced: Vec<(Vec<Vec3>, RayCounts)> = to_trace
+            .par_chunks(256)
+            .map(|chunk| {
+                let mut counts = RayCounts::default();
+                let v = chunk.iter().map(|&px| tracer.radiance_hit(&eye(px), Some(hit_of(px)), &mut counts)).collect();
+                (v, counts)
+            })
+            .collect();
+        for (chunk, (v, counts)) in to_trace.chunks(256).zip(traced) {
+            for (&px, v) in chunk.iter().zip(v) {
+                rgb[px as usize] = v;
+            }
             fs.rays += counts;
         }
         fs.rays += sample_counts;
