@@ -1,7 +1,9 @@
 //! Time against error (`retrace bench`): the base frame and, per ε, an
-//! interpolated first frame and a second frame of the same view (every
-//! interpolant reused), side by side in one run; speed-ups as ratios to the
-//! base frame, errors measured against it.
+//! interpolated first frame, a second frame of the same view (every
+//! interpolant reused) and a frame after a small camera step (interpolants
+//! reused where the new eye rays fall in them), side by side in one run;
+//! speed-ups as ratios to the base frame of the same view, errors measured
+//! against it.
 
 use crate::accel::Accel;
 use crate::compare::error_stats;
@@ -21,6 +23,14 @@ pub struct Row {
     pub speedup_first: f64,
     /// base / second frame of the same view.
     pub speedup_reuse: f64,
+    /// The frame after the camera step, its base frame, and their ratio.
+    pub step_seconds: f64,
+    pub step_base_seconds: f64,
+    pub speedup_step: f64,
+    /// Pixels of the step frame over the bound, against its base frame.
+    pub step_fraction_over_bound: f64,
+    pub step_interpolated_fraction: f64,
+    pub step_p999_error: f32,
     pub max_error: f32,
     pub mean_error: f32,
     pub p999_error: f32,
@@ -29,6 +39,31 @@ pub struct Row {
     pub interpolated_fraction: f64,
     pub interpolants: usize,
     pub memory_bytes: usize,
+}
+
+/// The camera step: eye and target move forward by this fraction of the
+/// scene's diagonal (a walk through the scene at a few frames a second).
+pub const STEP: f32 = 0.002;
+
+/// The scene seen after one camera step forward.
+pub fn stepped(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    let c = &mut s.camera;
+    let d = (c.look_at - c.eye).normalize_or_zero() * (STEP * scene.bounds().extent().length());
+    c.eye += d;
+    c.look_at += d;
+    s
+}
+
+/// Pixels whose error exceeds ε·max(L, τ), the guarantee's own bound, as a
+/// fraction of all.
+fn over_bound(base: &[glam::Vec3], frame: &[glam::Vec3], eps: f32, tau: f32) -> f64 {
+    let over = base
+        .iter()
+        .zip(frame)
+        .filter(|(b, f)| (**f - **b).abs().cmpgt(b.max(glam::Vec3::splat(tau)) * eps).any())
+        .count();
+    over as f64 / base.len().max(1) as f64
 }
 
 pub fn run(
@@ -41,9 +76,11 @@ pub fn run(
     params: Params,
 ) -> Vec<Row> {
     let opts = RenderOptions { width: w, height: h, threads, progress: false };
-    // Warm up once, then time the base frame.
+    // Warm up once, then time the base frames of both views.
     let _ = render(scene, accel, &opts);
     let (base, bs) = render(scene, accel, &opts);
+    let step = stepped(scene);
+    let (step_base, ss) = render(&step, accel, &opts);
     epsilons
         .iter()
         .map(|&eps| {
@@ -51,15 +88,10 @@ pub fn run(
             let mut ip = Interpolator::new(scene, params);
             let (frame, fs, st, _) = ip.render(scene, accel, w, h, threads);
             let (_, rs, _, _) = ip.render(scene, accel, w, h, threads);
+            let (mi, mn, ms) = ip.memory();
+            let (step_frame, sf, sst, _) = ip.render(&step, accel, w, h, threads);
             let e = error_stats(&base.rgb, &frame.rgb, eps);
             let tau = ip.params.tau;
-            let over = base
-                .rgb
-                .iter()
-                .zip(&frame.rgb)
-                .filter(|(b, f)| (**f - **b).abs().cmpgt(b.max(glam::Vec3::splat(tau)) * eps).any())
-                .count();
-            let (mi, mn, ms) = ip.memory();
             Row {
                 epsilon: eps,
                 base_seconds: bs.seconds,
@@ -67,10 +99,16 @@ pub fn run(
                 reuse_seconds: rs.seconds,
                 speedup_first: bs.seconds / fs.seconds,
                 speedup_reuse: bs.seconds / rs.seconds,
+                step_seconds: sf.seconds,
+                step_base_seconds: ss.seconds,
+                speedup_step: ss.seconds / sf.seconds,
+                step_fraction_over_bound: over_bound(&step_base.rgb, &step_frame.rgb, eps, tau),
+                step_interpolated_fraction: sst.interpolated_fraction,
+                step_p999_error: error_stats(&step_base.rgb, &step_frame.rgb, eps).p999,
                 max_error: e.max,
                 mean_error: e.mean,
                 p999_error: e.p999,
-                fraction_over_bound: over as f64 / base.rgb.len() as f64,
+                fraction_over_bound: over_bound(&base.rgb, &frame.rgb, eps, tau),
                 interpolated_fraction: st.interpolated_fraction,
                 interpolants: st.interpolants,
                 memory_bytes: mi + mn + ms,
@@ -81,12 +119,12 @@ pub fn run(
 
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "epsilon,base_s,first_s,reuse_s,speedup_first,speedup_reuse,max_error,mean_error,p999_error,fraction_over_bound,interpolated_fraction,interpolants,memory_bytes\n",
+        "epsilon,base_s,first_s,reuse_s,speedup_first,speedup_reuse,max_error,mean_error,p999_error,fraction_over_bound,interpolated_fraction,interpolants,memory_bytes,step_base_s,step_s,speedup_step,step_fraction_over_bound,step_interpolated_fraction,step_p999_error\n",
     );
     for r in rows {
         writeln!(
             s,
-            "{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.6},{:.5},{:.6},{:.4},{},{}",
+            "{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.6},{:.5},{:.6},{:.4},{},{},{:.4},{:.4},{:.3},{:.6},{:.4},{:.5}",
             r.epsilon,
             r.base_seconds,
             r.first_seconds,
@@ -99,7 +137,13 @@ pub fn csv(rows: &[Row]) -> String {
             r.fraction_over_bound,
             r.interpolated_fraction,
             r.interpolants,
-            r.memory_bytes
+            r.memory_bytes,
+            r.step_base_seconds,
+            r.step_seconds,
+            r.speedup_step,
+            r.step_fraction_over_bound,
+            r.step_interpolated_fraction,
+            r.step_p999_error
         )
         .expect("writing to a String");
     }
@@ -111,8 +155,8 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<(), String> {
     use plotters::prelude::*;
     let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let xmax = rows.iter().map(|r| r.p999_error as f64).fold(1e-4, f64::max) * 1.2;
-    let ymax = rows.iter().map(|r| r.speedup_reuse.max(r.speedup_first)).fold(1.0, f64::max) * 1.2;
+    let xmax = rows.iter().map(|r| r.p999_error.max(r.step_p999_error) as f64).fold(1e-4, f64::max) * 1.2;
+    let ymax = rows.iter().map(|r| r.speedup_reuse.max(r.speedup_first).max(r.speedup_step)).fold(1.0, f64::max) * 1.2;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(12)
@@ -126,11 +170,15 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<(), String> {
         .y_desc("speed-up over the base frame")
         .draw()
         .map_err(|e| e.to_string())?;
+    // Each series at its own frame's error (the same view shares the first
+    // frame's image).
+    type Point = fn(&Row) -> (f64, f64);
     for (label, color, f) in [
-        ("first frame", RED, (|r: &Row| r.speedup_first) as fn(&Row) -> f64),
-        ("same view again", BLUE, |r: &Row| r.speedup_reuse),
+        ("first frame", RED, (|r: &Row| (r.p999_error as f64, r.speedup_first)) as Point),
+        ("same view again", BLUE, |r: &Row| (r.p999_error as f64, r.speedup_reuse)),
+        ("after a camera step", GREEN, |r: &Row| (r.step_p999_error as f64, r.speedup_step)),
     ] {
-        let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.p999_error as f64, f(r))).collect();
+        let pts: Vec<(f64, f64)> = rows.iter().map(f).collect();
         chart
             .draw_series(LineSeries::new(pts.clone(), color))
             .map_err(|e| e.to_string())?

@@ -194,6 +194,15 @@ fn bench_writes_csv_and_plot() {
     let csv = std::fs::read_to_string(out.join("bench.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "{csv}");
     assert!(csv.starts_with("epsilon,"));
+    // The bound holds on the first frame and after the camera step.
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for row in csv.lines().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        for col in ["fraction_over_bound", "step_fraction_over_bound"] {
+            let i = head.iter().position(|h| *h == col).unwrap_or_else(|| panic!("no {col} in {csv}"));
+            assert_eq!(cells[i].parse::<f64>().unwrap(), 0.0, "{col} in {row}");
+        }
+    }
     let svg = std::fs::read_to_string(out.join("bench.svg")).unwrap();
     assert!(svg.contains("<svg"));
     assert_eq!(retrace(&["bench", "--epsilons", "0,0.1"]).status.code(), Some(2));
