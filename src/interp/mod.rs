@@ -4,8 +4,8 @@
 //! is interpolated from 16 samples instead of traced.
 //!
 //! A frame runs in rounds so that it is parallel and yet deterministic:
-//! every pending eye ray descends its linetree; the empty leaves reached
-//! are built together (their missing vertex samples traced in parallel,
+//! the eye rays wait by the empty leaf of their linetree they reached; the
+//! leaves are built together (their missing vertex samples traced in parallel,
 //! then the error predicate per cell in parallel); repeat until each ray
 //! has an interpolant, a failed cell, or a cell too small to pay. A cell's
 //! verdict depends on the cell alone, never on the thread count or order.
@@ -47,17 +47,14 @@ struct Group {
     failed: Option<Reason>,
 }
 
-/// What descending one linetree yields: the leaves reached, with their
-/// pixels.
-type Descent = Vec<(u32, Jobs)>;
-
 /// What the image pass yields per row: pixels waiting for a build, the
 /// first hits, rays cast, pixels interpolated from proven cells.
 type Row = (Vec<Waiting>, Vec<Option<Hit>>, RayCounts, usize);
 
-/// A pixel whose leaf needs a build: linetree, pixel, grid point.
+/// A pixel whose leaf needs a build: linetree, leaf, pixel, grid point.
 struct Waiting {
     key: TreeKey,
+    leaf: u32,
     px: u32,
     q: [f32; 4],
 }
@@ -87,34 +84,6 @@ fn partition(cell: &Cell, jobs: Jobs) -> [Jobs; 16] {
 fn tile_space(spaces: &[Option<Tiles>], object: u32, f: u32) -> (&LineSpace, FacePair) {
     let tiles = spaces[object as usize].as_ref().expect("interpolatable");
     (tiles.space(f / 6), FacePair::ALL[(f % 6) as usize])
-}
-
-/// Below this many pixels a subtree is descended on one thread.
-const PARALLEL_DESCENT: usize = 4096;
-
-/// Sends each waiting job down from `node` to its leaf and groups the jobs
-/// by leaf. (The image pass resolved every job whose leaf could.)
-fn descend(lines: &Linetree, node: u32, jobs: Jobs, view: u64) -> Descent {
-    let n = &lines.nodes[node as usize];
-    match &n.state {
-        State::Split(first) => {
-            let parts = partition(&n.cell, jobs);
-            let big = parts.iter().map(Vec::len).sum::<usize>() >= PARALLEL_DESCENT;
-            let run = |(c, p): (usize, Jobs)| {
-                if p.is_empty() { Descent::new() } else { descend(lines, first + c as u32, p, view) }
-            };
-            let kids: Vec<Descent> = if big {
-                parts.into_par_iter().enumerate().map(run).collect()
-            } else {
-                parts.into_iter().enumerate().map(run).collect()
-            };
-            kids.into_iter().flatten().collect()
-        }
-        state => {
-            debug_assert!(waits(state, view), "the image pass resolved {state:?}");
-            vec![(node, jobs)]
-        }
-    }
 }
 
 /// Whether a pixel reaching a leaf in this state waits for a build.
@@ -477,14 +446,17 @@ impl Interpolator {
                                 }
                             };
                             last = Some((key, tree));
-                            let leaf = tree.map(|t| &t.lines.nodes[t.lines.find_from(&mut path, q) as usize]);
+                            let leaf = tree.map(|t| {
+                                let i = t.lines.find_from(&mut path, q);
+                                (i, &t.lines.nodes[i as usize])
+                            });
                             (key, q, leaf)
                         });
                         match found {
                             None => {
                                 rgb_row[x] = tracer.radiance_hit(ray, hit, &mut c);
                             }
-                            Some((_, q, Some(node))) if !waits(&node.state, view) => match &node.state {
+                            Some((_, q, Some((_, node)))) if !waits(&node.state, view) => match &node.state {
                                 State::Leaf(it) => {
                                     it.touch(frame_no);
                                     c.primary += 1;
@@ -501,8 +473,9 @@ impl Interpolator {
                                     rgb_row[x] = tracer.radiance_hit(ray, hit, &mut c);
                                 }
                             },
-                            Some((key, q, _)) => {
-                                wait.push(Waiting { key, px, q });
+                            Some((key, q, leaf)) => {
+                                // No tree yet: its root.
+                                wait.push(Waiting { key, leaf: leaf.map_or(0, |l| l.0), px, q });
                             }
                         }
                     }
@@ -511,18 +484,15 @@ impl Interpolator {
                 .collect()
         };
         let mut hits_of: Vec<Option<Hit>> = Vec::with_capacity(n);
-        let mut all: Vec<(TreeKey, u32, [f32; 4])> = Vec::new();
+        let mut all: Vec<Waiting> = Vec::new();
         for (row, hits, c, proven) in waiting {
             fs.rays += c;
             stats.interpolated_proven += proven;
             hits_of.extend(hits);
-            all.extend(row.into_iter().map(|wt| (wt.key, wt.px, wt.q)));
+            all.extend(row);
         }
-        // By linetree, pixels in order within each.
-        all.par_sort_unstable_by_key(|j| (j.0, j.1));
-        let by_tree: Vec<(TreeKey, Jobs)> =
-            all.chunk_by(|a, b| a.0 == b.0).map(|run| (run[0].0, run.iter().map(|j| (j.1, j.2)).collect())).collect();
-        drop(all);
+        // By linetree and leaf, pixels in order within each.
+        all.par_sort_unstable_by_key(|j| (j.key, j.leaf, j.px));
         let mut done: Vec<(u32, PixelClass, Vec3)> = Vec::new();
         let eye_rays = camera.rays();
         let eye = |px: u32| eye_rays.ray((px % w) as f32 + 0.5, (px / w) as f32 + 0.5);
@@ -530,31 +500,20 @@ impl Interpolator {
         let pixel_rho_d = |px: u32| rho_d(scene, &eye(px), hit_of(px));
         stats.seconds.image_pass = start.elapsed().as_secs_f64();
 
-        // The waiting pixels descend their linetree and wait by leaf.
+        // The waiting pixels wait by leaf.
         let lookup_start = Instant::now();
-        let mut groups: Vec<Group> = Vec::new();
-        {
-            let trees = &self.trees;
-            let descents: Vec<(TreeKey, Descent)> = by_tree
-                .into_par_iter()
-                .map(|(key, jobs)| {
-                    let d = match trees.get(&key) {
-                        Some(t) => descend(&t.lines, 0, jobs, view),
-                        None => vec![(0, jobs)],
-                    };
-                    (key, d)
-                })
-                .collect();
-            for (key, d) in descents {
-                groups.extend(d.into_iter().map(|(leaf, jobs)| {
-                    let failed = match self.trees.get(&key).map(|t| &t.lines.nodes[leaf as usize].state) {
-                        Some(State::Sparse(_, r)) => *r,
-                        _ => None,
-                    };
-                    Group { key, leaf, jobs, failed }
-                }));
-            }
-        }
+        let mut groups: Vec<Group> = all
+            .chunk_by(|a, b| (a.key, a.leaf) == (b.key, b.leaf))
+            .map(|run| {
+                let (key, leaf) = (run[0].key, run[0].leaf);
+                let failed = match self.trees.get(&key).map(|t| &t.lines.nodes[leaf as usize].state) {
+                    Some(State::Sparse(_, r)) => *r,
+                    _ => None,
+                };
+                Group { key, leaf, jobs: run.iter().map(|j| (j.px, j.q)).collect(), failed }
+            })
+            .collect();
+        drop(all);
         stats.seconds.lookup += lookup_start.elapsed().as_secs_f64();
 
         // Rounds: settle each waiting group (split cells above the minimum
