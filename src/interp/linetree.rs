@@ -161,34 +161,32 @@ pub fn quadrilinear(v: &[Vec3; 16], t: [f32; 4]) -> Vec3 {
     v.iter().zip(w).fold(Vec3::ZERO, |acc, (vc, wc)| acc + *vc * wc)
 }
 
-#[derive(Clone, Debug, PartialEq)]
+/// What a node is. Eight bytes: a descent reads nothing else of the
+/// nodes it passes, and sixteen siblings fill two cache lines.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum State {
     /// Not built yet.
     Empty,
-    Leaf(Box<Interpolant>),
+    /// Index of its interpolant (`Linetree::interpolant`).
+    Leaf(u32),
     /// The predicate failed at the depth limit: rays here are traced.
     Failed(Reason),
     /// Too few eye rays of the view named land here to pay for a build:
     /// they are traced while that view lasts. The reason is the parent's
     /// failure, if the cell came from one.
-    Sparse(u64, Option<Reason>),
+    Sparse(u32, Option<Reason>),
     /// Index of the first of 16 consecutive children.
     Split(u32),
 }
 
-#[derive(Clone, Debug, PartialEq)]
-pub struct Node {
-    pub cell: Cell,
-    pub state: State,
-}
-
-/// One linetree: a face pair of one object.
+/// One linetree: a face pair of one object. Node i has state `states[i]`
+/// and cell `cells[i]`; interpolants live in one list, in the order they
+/// were accepted.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Linetree {
-    pub nodes: Vec<Node>,
-    /// How many nodes are `Leaf`s, kept as they are set: counting them by
-    /// a scan touched every node of every tree each frame.
-    leaves: usize,
+    states: Vec<State>,
+    cells: Vec<Cell>,
+    interps: Vec<Interpolant>,
 }
 
 impl Default for Linetree {
@@ -197,93 +195,141 @@ impl Default for Linetree {
     }
 }
 
+/// The nodes of a descent, root first, with their cells.
+pub type Path = Vec<(u32, Cell)>;
+
 impl Linetree {
     pub fn new() -> Self {
-        Linetree { nodes: vec![Node { cell: Cell::ROOT, state: State::Empty }], leaves: 0 }
+        Linetree { states: vec![State::Empty], cells: vec![Cell::ROOT], interps: Vec::new() }
+    }
+
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+
+    pub fn state(&self, node: u32) -> State {
+        self.states[node as usize]
+    }
+
+    pub fn cell(&self, node: u32) -> Cell {
+        self.cells[node as usize]
+    }
+
+    /// The interpolant of a `Leaf` state.
+    pub fn interpolant(&self, index: u32) -> &Interpolant {
+        &self.interps[index as usize]
+    }
+
+    /// Every interpolant, in the order accepted.
+    pub fn all_interpolants(&self) -> &[Interpolant] {
+        &self.interps
     }
 
     /// The leaf (Empty, Leaf or Failed node) holding grid point q.
     pub fn find(&self, q: [f32; 4]) -> u32 {
         let mut i = 0u32;
         loop {
-            let n = &self.nodes[i as usize];
-            match n.state {
-                State::Split(first) => i = first + n.cell.child_of(q) as u32,
+            match self.states[i as usize] {
+                State::Split(first) => i = first + self.cells[i as usize].child_of(q) as u32,
                 _ => return i,
             }
         }
     }
 
     /// Like `find`, but starting from the deepest node of `path` (the last
-    /// descent, root first) that holds q, and leaving q's own path there.
-    /// Neighbouring pixels share most of their path, so a lookup costs a
-    /// node or two instead of a cache miss per level.
-    pub fn find_from(&self, path: &mut Vec<u32>, q: [f32; 4]) -> u32 {
+    /// descent) that holds q, and leaving q's own path there. Neighbouring
+    /// pixels share most of their path, so a lookup costs a node or two
+    /// instead of a cache miss per level; the path carries the cells, so
+    /// the descent reads node states alone.
+    pub fn find_from(&self, path: &mut Path, q: [f32; 4]) -> u32 {
         // The root holds every point `find` takes, its top faces included.
-        while path.len() > 1 && !self.nodes[*path.last().expect("non-empty") as usize].cell.holds(q) {
+        while path.len() > 1 && !path.last().expect("non-empty").1.holds(q) {
             path.pop();
         }
         if path.is_empty() {
-            path.push(0);
+            path.push((0, Cell::ROOT));
         }
-        let mut i = *path.last().expect("non-empty");
-        while let State::Split(first) = self.nodes[i as usize].state {
-            i = first + self.nodes[i as usize].cell.child_of(q) as u32;
-            path.push(i);
+        let (mut i, mut cell) = *path.last().expect("non-empty");
+        while let State::Split(first) = self.states[i as usize] {
+            let c = cell.child_of(q);
+            (i, cell) = (first + c as u32, cell.child(c));
+            path.push((i, cell));
         }
         i
     }
 
     /// Splits a leaf; returns the index of its first child.
     pub fn split(&mut self, node: u32) -> u32 {
-        let first = self.nodes.len() as u32;
-        let cell = self.nodes[node as usize].cell;
-        self.nodes.extend((0..16).map(|c| Node { cell: cell.child(c), state: State::Empty }));
-        self.nodes[node as usize].state = State::Split(first);
+        let first = self.states.len() as u32;
+        let cell = self.cells[node as usize];
+        debug_assert!(!matches!(self.states[node as usize], State::Leaf(_) | State::Split(_)));
+        self.states.extend([State::Empty; 16]);
+        self.cells.extend((0..16).map(|c| cell.child(c)));
+        self.states[node as usize] = State::Split(first);
         first
     }
 
     /// Gives a leaf that has none its interpolant.
-    pub fn set_leaf(&mut self, node: u32, it: Box<Interpolant>) {
-        let n = &mut self.nodes[node as usize];
-        debug_assert!(!matches!(n.state, State::Leaf(_) | State::Split(_)), "node {node} is {:?}", n.state);
-        n.state = State::Leaf(it);
-        self.leaves += 1;
+    pub fn set_leaf(&mut self, node: u32, it: Interpolant) {
+        self.mark(node, State::Leaf(self.interps.len() as u32));
+        self.interps.push(it);
+    }
+
+    /// Marks a node that is not built (Empty, Sparse) failed or sparse.
+    pub fn mark(&mut self, node: u32, state: State) {
+        let s = &mut self.states[node as usize];
+        debug_assert!(!matches!(*s, State::Leaf(_) | State::Split(_)), "node {node} is {s:?}");
+        *s = state;
     }
 
     pub fn interpolants(&self) -> usize {
-        self.leaves
+        self.interps.len()
     }
 
     /// Bytes held: nodes plus interpolants.
     pub fn bytes(&self) -> (usize, usize) {
-        let nodes = self.nodes.capacity() * std::mem::size_of::<Node>();
-        let interps = self.interpolants() * std::mem::size_of::<Interpolant>();
+        let nodes =
+            self.states.capacity() * std::mem::size_of::<State>() + self.cells.capacity() * std::mem::size_of::<Cell>();
+        let interps = self.interps.capacity() * std::mem::size_of::<Interpolant>();
         (nodes, interps)
     }
 
     /// Structural invariants: children tile their parent exactly, one
-    /// level down; every node but the root has exactly one parent.
+    /// level down; every node but the root has exactly one parent; every
+    /// interpolant belongs to exactly one leaf.
     pub fn validate(&self) -> Result<(), String> {
-        let mut parents = vec![0u32; self.nodes.len()];
-        for (i, n) in self.nodes.iter().enumerate() {
-            if let State::Split(first) = n.state {
-                for c in 0..16 {
-                    let j = first as usize + c;
-                    let child = self.nodes.get(j).ok_or(format!("node {i}: child {j} out of range"))?;
-                    if child.cell != n.cell.child(c) {
-                        return Err(format!("node {i}: child {c} has cell {:?}", child.cell));
+        if self.cells.len() != self.states.len() {
+            return Err(format!("{} cells for {} nodes", self.cells.len(), self.states.len()));
+        }
+        let mut parents = vec![0u32; self.states.len()];
+        let mut owners = vec![0u32; self.interps.len()];
+        for (i, s) in self.states.iter().enumerate() {
+            match *s {
+                State::Split(first) => {
+                    for c in 0..16 {
+                        let j = first as usize + c;
+                        let child = self.cells.get(j).ok_or(format!("node {i}: child {j} out of range"))?;
+                        if *child != self.cells[i].child(c) {
+                            return Err(format!("node {i}: child {c} has cell {child:?}"));
+                        }
+                        parents[j] += 1;
                     }
-                    parents[j] += 1;
                 }
+                State::Leaf(k) => {
+                    *owners.get_mut(k as usize).ok_or(format!("node {i}: interpolant {k} out of range"))? += 1;
+                }
+                _ => {}
             }
         }
-        if let Some(j) = (1..self.nodes.len()).find(|&j| parents[j] != 1) {
+        if let Some(j) = (1..self.states.len()).find(|&j| parents[j] != 1) {
             return Err(format!("node {j} has {} parents", parents[j]));
         }
-        let leaves = self.nodes.iter().filter(|n| matches!(n.state, State::Leaf(_))).count();
-        if leaves != self.leaves {
-            return Err(format!("{leaves} leaves, {} counted", self.leaves));
+        if let Some(k) = owners.iter().position(|&o| o != 1) {
+            return Err(format!("interpolant {k} has {} leaves", owners[k]));
         }
         Ok(())
     }
@@ -322,7 +368,7 @@ mod tests {
         t.validate().unwrap();
         let q = [GRID as f32 * 0.6, GRID as f32 * 0.1, GRID as f32 * 0.2, GRID as f32 * 0.9];
         let leaf = t.find(q);
-        let c = t.nodes[leaf as usize].cell;
+        let c = t.cell(leaf);
         let (lo, hi) = c.bounds();
         for i in 0..4 {
             let x = q[i] / GRID as f32;
@@ -333,7 +379,7 @@ mod tests {
         // holds() agrees with find() on every leaf, faces and corners
         // included, and so does a descent from the previous point's path.
         t.split(5 + 16);
-        t.split(t.nodes.len() as u32 - 3);
+        t.split(t.len() as u32 - 3);
         let mut path = Vec::new();
         for i in 0..4000u32 {
             let q: [f32; 4] =
@@ -341,14 +387,14 @@ mod tests {
             let q = if i % 3 == 0 { q.map(|x| (x / 256.0).round() * 256.0) } else { q };
             let leaf = t.find(q);
             assert_eq!(t.find_from(&mut path, q), leaf, "{q:?}");
-            for (j, n) in t.nodes.iter().enumerate() {
-                if !matches!(n.state, State::Split(_)) && n.cell.holds(q) {
-                    assert_eq!(j as u32, leaf, "{q:?}");
+            for j in 0..t.len() as u32 {
+                if !matches!(t.state(j), State::Split(_)) && t.cell(j).holds(q) {
+                    assert_eq!(j, leaf, "{q:?}");
                 }
             }
         }
         // A broken tree is caught.
-        t.nodes[17].cell.depth = 5;
+        t.cells[17].depth = 5;
         assert!(t.validate().is_err());
     }
 }

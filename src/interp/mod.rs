@@ -87,7 +87,7 @@ fn tile_space(spaces: &[Option<Tiles>], object: u32, f: u32) -> (&LineSpace, Fac
 }
 
 /// Whether a pixel reaching a leaf in this state waits for a build.
-fn waits(state: &State, view: u64) -> bool {
+fn waits(state: &State, view: u32) -> bool {
     match state {
         State::Empty => true,
         State::Sparse(v, _) => *v != view,
@@ -294,7 +294,7 @@ pub struct Interpolator {
     /// The camera of the last frame, and a counter of views (camera and
     /// resolution) that names the one sparse marks are valid for.
     last_camera: Option<crate::scene::Camera>,
-    view: u64,
+    view: u32,
 }
 
 fn ray_tree_bytes(t: &RayTree) -> usize {
@@ -391,7 +391,8 @@ impl Interpolator {
         // Cells too sparse to build are marked for one view: a new camera
         // (or resolution) clears the marks.
         if self.last_camera.as_ref() != Some(&camera) {
-            self.view += 1;
+            // Wraps after 2^32 views; a mark that old is long overwritten.
+            self.view = self.view.wrapping_add(1);
             self.last_camera = Some(camera.clone());
         }
         let view = self.view;
@@ -433,7 +434,7 @@ impl Interpolator {
                     // Neighbouring pixels mostly share a linetree and most of
                     // the path down it: keep the last ones.
                     let mut last: Option<(TreeKey, Option<&Tree>)> = None;
-                    let mut path: Vec<u32> = Vec::new();
+                    let mut path = linetree::Path::new();
                     for (x, (ray, &hit)) in rays.iter().zip(&hits).enumerate() {
                         let px = (y * w as usize + x) as u32;
                         let located = hit.and_then(|h| locate(spaces, ray, h));
@@ -448,7 +449,7 @@ impl Interpolator {
                             last = Some((key, tree));
                             let leaf = tree.map(|t| {
                                 let i = t.lines.find_from(&mut path, q);
-                                (i, &t.lines.nodes[i as usize])
+                                (i, t.lines.state(i), path.last().expect("found").1, &t.lines)
                             });
                             (key, q, leaf)
                         });
@@ -456,18 +457,19 @@ impl Interpolator {
                             None => {
                                 rgb_row[x] = tracer.radiance_hit(ray, hit, &mut c);
                             }
-                            Some((_, q, Some((_, node)))) if !waits(&node.state, view) => match &node.state {
-                                State::Leaf(it) => {
+                            Some((_, q, Some((_, state, cell, lines)))) if !waits(&state, view) => match state {
+                                State::Leaf(k) => {
+                                    let it = lines.interpolant(k);
                                     it.touch(frame_no);
                                     c.primary += 1;
                                     proven += it.proven as usize;
                                     let h = hit.expect("located rays hit");
-                                    rgb_row[x] = it.eval(node.cell.local(q), rho_d(scene, ray, h));
+                                    rgb_row[x] = it.eval(cell.local(q), rho_d(scene, ray, h));
                                     class_row[x] = PixelClass::Interpolated;
                                 }
                                 other => {
                                     class_row[x] = match other {
-                                        State::Failed(r) | State::Sparse(_, Some(r)) => PixelClass::Failed(*r),
+                                        State::Failed(r) | State::Sparse(_, Some(r)) => PixelClass::Failed(r),
                                         _ => PixelClass::Cheaper,
                                     };
                                     rgb_row[x] = tracer.radiance_hit(ray, hit, &mut c);
@@ -506,8 +508,8 @@ impl Interpolator {
             .chunk_by(|a, b| (a.key, a.leaf) == (b.key, b.leaf))
             .map(|run| {
                 let (key, leaf) = (run[0].key, run[0].leaf);
-                let failed = match self.trees.get(&key).map(|t| &t.lines.nodes[leaf as usize].state) {
-                    Some(State::Sparse(_, r)) => *r,
+                let failed = match self.trees.get(&key).map(|t| t.lines.state(leaf)) {
+                    Some(State::Sparse(_, r)) => r,
                     _ => None,
                 };
                 Group { key, leaf, jobs: run.iter().map(|j| (j.px, j.q)).collect(), failed }
@@ -525,7 +527,7 @@ impl Interpolator {
             let mut waiting: Vec<Group> = Vec::new();
             while let Some(g) = stack.pop() {
                 let tree = self.trees.entry(g.key).or_default();
-                let cell = tree.lines.nodes[g.leaf as usize].cell;
+                let cell = tree.lines.cell(g.leaf);
                 if cell.depth < params.min_depth {
                     let first = tree.lines.split(g.leaf);
                     for (c, jobs) in partition(&cell, g.jobs).into_iter().enumerate() {
@@ -534,7 +536,7 @@ impl Interpolator {
                         }
                     }
                 } else if g.jobs.len() < params.min_pixels {
-                    tree.lines.nodes[g.leaf as usize].state = State::Sparse(view, g.failed);
+                    tree.lines.mark(g.leaf, State::Sparse(view, g.failed));
                     let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
                     done.extend(g.jobs.iter().map(|j| (j.0, class, Vec3::ZERO)));
                 } else {
@@ -558,7 +560,7 @@ impl Interpolator {
                 .into_par_iter()
                 .zip(outcomes)
                 .map(|(g, outcome)| {
-                    let cell = trees[&g.key].lines.nodes[g.leaf as usize].cell;
+                    let cell = trees[&g.key].lines.cell(g.leaf);
                     match outcome {
                         Ok(a) => {
                             let mut it = Interpolant::new(a.diffuse, a.rest, frame_no);
@@ -583,7 +585,7 @@ impl Interpolator {
                     Verdict::Accepted(key, leaf, it, px) => {
                         stats.interpolated_proven += if it.proven { px.len() } else { 0 };
                         stats.cells_proven += it.proven as usize;
-                        self.trees.get_mut(&key).expect("tree").lines.set_leaf(leaf, it);
+                        self.trees.get_mut(&key).expect("tree").lines.set_leaf(leaf, *it);
                         done.extend(px);
                     }
                     Verdict::Split(key, leaf, reason, parts) => {
@@ -597,8 +599,7 @@ impl Interpolator {
                     }
                     Verdict::Failed(key, leaf, reason, jobs) => {
                         *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
-                        self.trees.get_mut(&key).expect("tree").lines.nodes[leaf as usize].state =
-                            State::Failed(reason);
+                        self.trees.get_mut(&key).expect("tree").lines.mark(leaf, State::Failed(reason));
                         done.extend(jobs.iter().map(|j| (j.0, PixelClass::Failed(reason), Vec3::ZERO)));
                     }
                 }
@@ -679,12 +680,7 @@ impl Interpolator {
             .trees
             .iter()
             .map(|(k, t)| {
-                let last = t
-                    .lines
-                    .nodes
-                    .iter()
-                    .filter_map(|n| if let State::Leaf(it) = &n.state { Some(it.last_used()) } else { None })
-                    .max();
+                let last = t.lines.all_interpolants().iter().map(Interpolant::last_used).max();
                 (last.unwrap_or(0), *k)
             })
             .collect();
@@ -714,7 +710,7 @@ fn build_cells(
     seconds: &mut PhaseSeconds,
 ) -> (Vec<Result<predicate::Accepted, Reason>>, RayCounts) {
     let t0 = Instant::now();
-    let cells: Vec<Cell> = builds.iter().map(|&(o, f, l)| trees[&(o, f)].lines.nodes[l as usize].cell).collect();
+    let cells: Vec<Cell> = builds.iter().map(|&(o, f, l)| trees[&(o, f)].lines.cell(l)).collect();
     let mut counts = RayCounts::default();
     // Corners first; discontinuous cells stop there.
     counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells);
