@@ -2,8 +2,8 @@
 //! interpolated first frame, a second frame of the same view (every
 //! interpolant reused) and a frame after a small camera step (interpolants
 //! reused where the new eye rays fall in them), side by side in one run;
-//! speed-ups as ratios to the base frame of the same view, errors measured
-//! against it.
+//! speed-ups as ratios to the base frame of the same view, each time the
+//! least of a few runs, errors measured against it.
 
 use crate::accel::Accel;
 use crate::compare::error_stats;
@@ -66,6 +66,17 @@ fn over_bound(base: &[glam::Vec3], frame: &[glam::Vec3], eps: f32, tau: f32) -> 
     over as f64 / base.len().max(1) as f64
 }
 
+/// Every timing is the least of this many runs (a shared machine's other
+/// work only ever adds time); interpolated runs start from no interpolants.
+pub const RUNS: usize = 3;
+
+/// The least time of `RUNS` base renders, and the frame.
+fn base_frame(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (crate::render::Frame, f64) {
+    let (frame, s) = render(scene, accel, opts);
+    let t = (1..RUNS).map(|_| render(scene, accel, opts).1.seconds).fold(s.seconds, f64::min);
+    (frame, t)
+}
+
 pub fn run(
     scene: &Scene,
     accel: &dyn Accel,
@@ -78,30 +89,38 @@ pub fn run(
     let opts = RenderOptions { width: w, height: h, threads, progress: false };
     // Warm up once, then time the base frames of both views.
     let _ = render(scene, accel, &opts);
-    let (base, bs) = render(scene, accel, &opts);
+    let (base, bs) = base_frame(scene, accel, &opts);
     let step = stepped(scene);
-    let (step_base, ss) = render(&step, accel, &opts);
+    let (step_base, ss) = base_frame(&step, accel, &opts);
     epsilons
         .iter()
         .map(|&eps| {
             let params = Params { epsilon: eps, ..params };
-            let mut ip = Interpolator::new(scene, params);
-            let (frame, fs, st, _) = ip.render(scene, accel, w, h, threads);
-            let (_, rs, _, _) = ip.render(scene, accel, w, h, threads);
-            let (mi, mn, ms) = ip.memory();
-            let (step_frame, sf, sst, _) = ip.render(&step, accel, w, h, threads);
+            // Each run: a first frame, the same view again, the step. Frames
+            // do not depend on the run (tested), so the last run's are kept.
+            let (mut fs, mut rs, mut sf) = (f64::MAX, f64::MAX, f64::MAX);
+            let mut last = None;
+            for _ in 0..RUNS {
+                let mut ip = Interpolator::new(scene, params);
+                let (frame, f, st, _) = ip.render(scene, accel, w, h, threads);
+                let (_, r, _, _) = ip.render(scene, accel, w, h, threads);
+                let memory = ip.memory();
+                let (step_frame, s, sst, _) = ip.render(&step, accel, w, h, threads);
+                (fs, rs, sf) = (fs.min(f.seconds), rs.min(r.seconds), sf.min(s.seconds));
+                last = Some((frame, st, memory, step_frame, sst, ip.params.tau));
+            }
+            let (frame, st, (mi, mn, ms), step_frame, sst, tau) = last.expect("RUNS > 0");
             let e = error_stats(&base.rgb, &frame.rgb, eps);
-            let tau = ip.params.tau;
             Row {
                 epsilon: eps,
-                base_seconds: bs.seconds,
-                first_seconds: fs.seconds,
-                reuse_seconds: rs.seconds,
-                speedup_first: bs.seconds / fs.seconds,
-                speedup_reuse: bs.seconds / rs.seconds,
-                step_seconds: sf.seconds,
-                step_base_seconds: ss.seconds,
-                speedup_step: ss.seconds / sf.seconds,
+                base_seconds: bs,
+                first_seconds: fs,
+                reuse_seconds: rs,
+                speedup_first: bs / fs,
+                speedup_reuse: bs / rs,
+                step_seconds: sf,
+                step_base_seconds: ss,
+                speedup_step: ss / sf,
                 step_fraction_over_bound: over_bound(&step_base.rgb, &step_frame.rgb, eps, tau),
                 step_interpolated_fraction: sst.interpolated_fraction,
                 step_p999_error: error_stats(&step_base.rgb, &step_frame.rgb, eps).p999,
