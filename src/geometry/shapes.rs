@@ -186,6 +186,23 @@ impl Frustum {
     }
     /// All surface crossings of the infinite line, at most four.
     fn crossings(&self, ray: &Ray, out: &mut [(f32, u32); 4]) -> usize {
+        // Solved from the point of the line nearest the frustum's middle:
+        // from the ray's own origin, far away, the quadratic's coefficients
+        // lose the digits that place a small frustum's surface (seen from
+        // 40 ft, a hit on a 0.16 ft neck landed 0.6 mm inside it and
+        // shadowed itself). Ray Tracing Gems ch. 7 does this for spheres.
+        let mid = self.base + self.w * (0.5 * self.h);
+        let ts = -(ray.o - mid).dot(ray.d) / ray.d.dot(ray.d);
+        let ts = if ts.is_finite() { ts } else { 0.0 };
+        let near = Ray { o: ray.o + ray.d * ts, ..*ray };
+        let n = self.crossings_from(&near, out);
+        for x in &mut out[..n] {
+            x.0 += ts;
+        }
+        n
+    }
+
+    fn crossings_from(&self, ray: &Ray, out: &mut [(f32, u32); 4]) -> usize {
         let (o, d) = self.local(ray);
         let k = (self.r1 - self.r0) / self.h;
         let mut n = 0;

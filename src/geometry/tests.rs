@@ -98,6 +98,39 @@ fn cylinder_side_caps_and_open_tube() {
 }
 
 #[test]
+fn a_small_cylinder_seen_from_afar_is_hit_on_its_surface() {
+    // The museum's bust neck from the camera, 40 ft away: hit points lie on
+    // the side (they lay up to 0.6 mm inside, 4e-3 of the radius), and a
+    // shadow ray leaving a lit hit does not meet the cylinder again.
+    let (base, r) = (Vec3::new(6.0, 4.2, 2.2), 0.16);
+    let c = prim(Shape::Frustum(Frustum::new(base, r, base + Vec3::new(0.0, 0.25, 0.0), r, true).unwrap()));
+    let eye = Vec3::new(43.385864, 6.492605, 13.011252);
+    let light = Vec3::new(31.0, 12.8, 20.0);
+    let (mut hits, mut worst) = (0, 0.0f32);
+    for i in 0..40 {
+        for j in 0..40 {
+            let aim = base + Vec3::new(-0.2 + 0.01 * i as f32, 0.01 + 0.006 * j as f32, -0.2 + 0.0037 * (i + j) as f32);
+            let ray = Ray::new(eye, (aim - eye).normalize());
+            let Some((t, part)) = c.intersect(&ray) else { continue };
+            let s = c.surface(&ray, t, part);
+            if part != 0 {
+                continue;
+            }
+            hits += 1;
+            let radial = ((s.p.x - base.x).powi(2) + (s.p.z - base.z).powi(2)).sqrt();
+            worst = worst.max((radial - r).abs());
+            let above = s.p + s.n * (1e-4 * s.p.abs().max_element());
+            let l = light - above;
+            if s.n.dot(l) > 0.0 {
+                assert_eq!(c.intersect(&Ray::segment(above, l, 1.0)), None, "a lit point at {} shadows itself", s.p);
+            }
+        }
+    }
+    assert!(hits > 200, "{hits}");
+    assert!(worst < 1e-5, "hits up to {worst} off the surface");
+}
+
+#[test]
 fn cone_hits_the_right_nappe_and_has_a_slanted_normal() {
     // Radius 1 at y = 0 down to a point at y = 1.
     let f = Frustum::new(Vec3::ZERO, 1.0, Vec3::Y, 0.0, true).unwrap();
