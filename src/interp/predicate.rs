@@ -195,6 +195,11 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -
     // the start region are in it, every hit is.
     for &(l, b) in &pi.occluders {
         if b != OPAQUE {
+            // Only transparent occluders met: a light they dim to nothing
+            // has no convex occluder to prove its shadow with.
+            if !pi.lights.contains(&l) && !pi.occluders.contains(&(l, OPAQUE)) {
+                return false;
+            }
             continue;
         }
         let mut candidates: Vec<u32> =
