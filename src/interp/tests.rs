@@ -285,13 +285,22 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
 /// with boxes (x0, x1, height) of z ∈ [-1, 1] over it. Also says how many
 /// objects stop the corners' shadow rays first.
 fn floor_cell(boxes: &[(f32, f32, f32)]) -> (Result<(), Reason>, usize) {
+    let boxes: Vec<_> = boxes.iter().map(|&(x0, x1, y)| (x0, x1, y, "default")).collect();
+    floor_cell_of(&boxes)
+}
+
+/// `floor_cell` with each box's material: "default", or the filters "red"
+/// and "green" (transmitting that channel alone).
+fn floor_cell_of(boxes: &[(f32, f32, f32, &str)]) -> (Result<(), Reason>, usize) {
     let mut t = String::from(
         "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\n[[lights]]\nposition = [0, 8, 0]\n\
+         [materials.red]\ndiffuse = 0.0\ntransmit = [1, 0, 0]\n[materials.green]\ndiffuse = 0.0\ntransmit = [0, 1, 0]\n\
          [[objects]]\nname = \"plane\"\ntype = \"box\"\nmin = [-4, -0.1, -4]\nmax = [4, 0, 4]\n",
     );
-    for (i, (x0, x1, y)) in boxes.iter().enumerate() {
+    for (i, (x0, x1, y, m)) in boxes.iter().enumerate() {
+        let m = if *m == "default" { String::new() } else { format!("material = \"{m}\"\n") };
         t += &format!(
-            "[[objects]]\nname = \"b{i}\"\ntype = \"box\"\nmin = [{x0}, {y}, -1]\nmax = [{x1}, {}, 1]\n",
+            "[[objects]]\nname = \"b{i}\"\n{m}type = \"box\"\nmin = [{x0}, {y}, -1]\nmax = [{x1}, {}, 1]\n",
             y + 0.2
         );
     }
@@ -340,4 +349,9 @@ fn a_shadow_is_one_whichever_occluder_stops_each_corner() {
     assert_eq!(floor_cell(&[(-3.0, 3.0, 1.0)]), (Ok(()), 1));
     // Nothing over the cell: lit everywhere.
     assert_eq!(floor_cell(&[]), (Ok(()), 0));
+    // A red filter over a green one: every corner's light is filtered to
+    // nothing, but no opaque object's shadow volume proves the same for
+    // the rays between the corners, so the cell is not accepted.
+    let filters = [(-3.0, 3.0, 2.0, "red"), (-3.0, 3.0, 1.0, "green")];
+    assert_eq!(floor_cell_of(&filters), (Err(Reason::Shaft), 0));
 }
