@@ -179,6 +179,8 @@ pub enum State {
     Split(u32),
 }
 
+const _: () = assert!(std::mem::size_of::<State>() == 8);
+
 /// One linetree: a face pair of one object. Node i has state `states[i]`
 /// and cell `cells[i]`; interpolants live in one list, in the order they
 /// were accepted.
