@@ -205,14 +205,6 @@ impl Linetree {
         Linetree { states: vec![State::Empty], cells: vec![Cell::ROOT], interps: Vec::new() }
     }
 
-    pub fn len(&self) -> usize {
-        self.states.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.states.is_empty()
-    }
-
     pub fn state(&self, node: u32) -> State {
         self.states[node as usize]
     }
@@ -381,7 +373,7 @@ mod tests {
         // holds() agrees with find() on every leaf, faces and corners
         // included, and so does a descent from the previous point's path.
         t.split(5 + 16);
-        t.split(t.len() as u32 - 3);
+        t.split(t.states.len() as u32 - 3);
         let mut path = Vec::new();
         for i in 0..4000u32 {
             let q: [f32; 4] =
@@ -389,7 +381,7 @@ mod tests {
             let q = if i % 3 == 0 { q.map(|x| (x / 256.0).round() * 256.0) } else { q };
             let leaf = t.find(q);
             assert_eq!(t.find_from(&mut path, q), leaf, "{q:?}");
-            for j in 0..t.len() as u32 {
+            for j in 0..t.states.len() as u32 {
                 if !matches!(t.state(j), State::Split(_)) && t.cell(j).holds(q) {
                     assert_eq!(j, leaf, "{q:?}");
                 }

@@ -388,6 +388,7 @@ impl Interpolator {
         camera.height = h;
         let n = (w * h) as usize;
         let tracer = Tracer::new(scene, accel);
+        let eye_rays = camera.rays();
         // Cells too sparse to build are marked for one view: a new camera
         // (or resolution) clears the marks.
         if self.last_camera.as_ref() != Some(&camera) {
@@ -418,7 +419,7 @@ impl Interpolator {
         // view, and otherwise waits for a build.
         let waiting: Vec<Row> = {
             let (spaces, trees) = (&self.spaces, &self.trees);
-            let (eye_rays, tracer) = (camera.rays(), &tracer);
+            let tracer = &tracer;
             rgb.par_chunks_mut(w as usize)
                 .zip(class.par_chunks_mut(w as usize))
                 .enumerate()
@@ -496,7 +497,6 @@ impl Interpolator {
         // By linetree and leaf, pixels in order within each.
         all.par_sort_unstable_by_key(|j| (j.key, j.leaf, j.px));
         let mut done: Vec<(u32, PixelClass, Vec3)> = Vec::new();
-        let eye_rays = camera.rays();
         let eye = |px: u32| eye_rays.ray((px % w) as f32 + 0.5, (px / w) as f32 + 0.5);
         let hit_of = |px: u32| hits_of[px as usize].expect("waiting pixels have hits");
         let pixel_rho_d = |px: u32| rho_d(scene, &eye(px), hit_of(px));
