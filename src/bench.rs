@@ -5,11 +5,12 @@
 //! speed-ups as ratios to the base frame of the same view, each time the
 //! least of a few runs, errors measured against it.
 
-use crate::accel::Accel;
+use crate::accel::Backend;
 use crate::compare::error_stats;
-use crate::interp::{Interpolator, Params};
-use crate::render::{RenderOptions, render};
+use crate::interp::Params;
+use crate::render::Frame;
 use crate::scene::Scene;
+use crate::session::{Session, SessionError};
 use std::fmt::Write;
 use std::path::Path;
 
@@ -70,28 +71,50 @@ fn over_bound(base: &[glam::Vec3], frame: &[glam::Vec3], eps: f32, tau: f32) -> 
 /// work only ever adds time); interpolated runs start from no interpolants.
 pub const RUNS: usize = 3;
 
-/// The least time of `RUNS` base renders, and the frame.
-fn base_frame(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (crate::render::Frame, f64) {
-    let (frame, s) = render(scene, accel, opts);
-    let t = (1..RUNS).map(|_| render(scene, accel, opts).1.seconds).fold(s.seconds, f64::min);
-    (frame, t)
+/// What a benchmark renders: a scene at a size with a backend.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub scene: Scene,
+    pub backend: Backend,
+    pub width: u32,
+    pub height: u32,
+    pub threads: usize,
 }
 
-pub fn run(
-    scene: &Scene,
-    accel: &dyn Accel,
-    epsilons: &[f32],
-    w: u32,
-    h: u32,
-    threads: usize,
-    params: Params,
-) -> Vec<Row> {
-    let opts = RenderOptions { width: w, height: h, threads, progress: false };
+impl Setup {
+    /// A session of this set-up (interpolating with `params` if given).
+    pub fn session(&self, scene: &Scene, params: Option<Params>) -> Result<Session, SessionError> {
+        let mut s = Session::new(scene.clone());
+        s.set_backend(self.backend);
+        s.set_resolution(self.width, self.height)?;
+        s.set_threads(self.threads)?;
+        if let Some(p) = params {
+            s.set_params(p)?;
+            s.set_interpolate(true);
+        }
+        s.accel()?;
+        Ok(s)
+    }
+}
+
+/// The least time of `RUNS` base renders of a scene, and the frame.
+fn base_frame(setup: &Setup, scene: &Scene) -> Result<(Frame, f64), SessionError> {
+    let mut s = setup.session(scene, None)?;
+    let first = s.render()?;
+    let mut t = first.stats.seconds;
+    for _ in 1..RUNS {
+        t = t.min(s.render()?.stats.seconds);
+    }
+    Ok((first.frame, t))
+}
+
+pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, SessionError> {
+    let scene = &setup.scene;
     // Warm up once, then time the base frames of both views.
-    let _ = render(scene, accel, &opts);
-    let (base, bs) = base_frame(scene, accel, &opts);
+    base_frame(setup, scene)?;
+    let (base, bs) = base_frame(setup, scene)?;
     let step = stepped(scene);
-    let (step_base, ss) = base_frame(&step, accel, &opts);
+    let (step_base, ss) = base_frame(setup, &step)?;
     epsilons
         .iter()
         .map(|&eps| {
@@ -101,17 +124,21 @@ pub fn run(
             let (mut fs, mut rs, mut sf) = (f64::MAX, f64::MAX, f64::MAX);
             let mut last = None;
             for _ in 0..RUNS {
-                let mut ip = Interpolator::new(scene, params);
-                let (frame, f, st, _) = ip.render(scene, accel, w, h, threads);
-                let (_, r, _, _) = ip.render(scene, accel, w, h, threads);
-                let memory = ip.memory();
-                let (step_frame, s, sst, _) = ip.render(&step, accel, w, h, threads);
-                (fs, rs, sf) = (fs.min(f.seconds), rs.min(r.seconds), sf.min(s.seconds));
-                last = Some((frame, st, memory, step_frame, sst, ip.params.tau));
+                let mut s = setup.session(scene, Some(params))?;
+                let first = s.render()?;
+                let again = s.render()?;
+                let memory = s.memory();
+                s.set_camera(step.camera.eye, step.camera.look_at, step.camera.up, step.camera.fov)?;
+                let stepped = s.render()?;
+                (fs, rs, sf) =
+                    (fs.min(first.stats.seconds), rs.min(again.stats.seconds), sf.min(stepped.stats.seconds));
+                last = Some((first, memory, stepped, params.tau));
             }
-            let (frame, st, (mi, mn, ms), step_frame, sst, tau) = last.expect("RUNS > 0");
+            let (first, memory, stepped, tau) = last.expect("RUNS > 0");
+            let (frame, st) = (first.frame, first.interp.expect("interpolated"));
+            let (step_frame, sst) = (stepped.frame, stepped.interp.expect("interpolated"));
             let e = error_stats(&base.rgb, &frame.rgb, eps);
-            Row {
+            Ok(Row {
                 epsilon: eps,
                 base_seconds: bs,
                 first_seconds: fs,
@@ -130,8 +157,8 @@ pub fn run(
                 fraction_over_bound: over_bound(&base.rgb, &frame.rgb, eps, tau),
                 interpolated_fraction: st.interpolated_fraction,
                 interpolants: st.interpolants,
-                memory_bytes: mi + mn + ms,
-            }
+                memory_bytes: memory.total(),
+            })
         })
         .collect()
 }

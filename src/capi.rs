@@ -141,6 +141,8 @@ fn with_session<T>(
 fn session_failure(e: SessionError) -> Failure {
     let code = match &e {
         SessionError::Invalid(_) => RETRACE_INVALID_ARGUMENT,
+        SessionError::Edit(_) => RETRACE_INVALID_ARGUMENT,
+        SessionError::Script(_) => RETRACE_SCENE_ERROR,
         SessionError::Accel(_) => RETRACE_BACKEND_ERROR,
         SessionError::Io(_) => RETRACE_IO_ERROR,
     };
@@ -365,17 +367,18 @@ pub unsafe extern "C" fn retrace_session_render(
             return Err((RETRACE_INVALID_ARGUMENT, format!("channels must be 3 or 4, got {channels}")));
         }
         with_session(session, |s| {
-            let need = s.width as usize * s.height as usize * channels as usize;
+            let (w, h) = s.resolution();
+            let need = w as usize * h as usize * channels as usize;
             if len < need {
                 return Err((
                     RETRACE_BUFFER_TOO_SMALL,
-                    format!("buffer holds {len} floats, a {}×{}×{channels} frame needs {need}", s.width, s.height),
+                    format!("buffer holds {len} floats, a {w}×{h}×{channels} frame needs {need}"),
                 ));
             }
             let frame = s.render().map_err(session_failure)?;
             // Safety: pixels is writable for len ≥ need floats.
             let out = unsafe { std::slice::from_raw_parts_mut(pixels, need) };
-            for (px, c) in out.chunks_exact_mut(channels as usize).zip(&frame.rgb) {
+            for (px, c) in out.chunks_exact_mut(channels as usize).zip(&frame.frame.rgb) {
                 px[..3].copy_from_slice(&c.to_array());
                 if channels == 4 {
                     px[3] = 1.0;
@@ -418,8 +421,8 @@ pub unsafe extern "C" fn retrace_session_stats(
         let st = with_session(session, |s| {
             let last = s.last_stats().ok_or((RETRACE_NO_FRAME, "no frame rendered yet".to_string()))?;
             Ok(retrace_stats {
-                width: s.width,
-                height: s.height,
+                width: s.resolution().0,
+                height: s.resolution().1,
                 seconds: last.seconds,
                 primary_rays: last.rays.primary,
                 shadow_rays: last.rays.shadow,
@@ -457,7 +460,7 @@ pub unsafe extern "C" fn retrace_session_find_object(
             s.scene().object_id(n).ok_or_else(|| (RETRACE_UNKNOWN_OBJECT, format!("no object named {n:?}")))
         })?;
         // Safety: id is non-null and writable per the contract.
-        unsafe { *id = found as u32 };
+        unsafe { *id = found.slot };
         Ok(())
     })
 }
@@ -475,7 +478,7 @@ pub unsafe extern "C" fn retrace_session_object_count(
         if count.is_null() {
             return Err((RETRACE_NULL_POINTER, "count is NULL".into()));
         }
-        let n = with_session(session, |s| Ok(s.scene().objects.len() as u32))?;
+        let n = with_session(session, |s| Ok(s.scene().object_count() as u32))?;
         // Safety: count is non-null and writable per the contract.
         unsafe { *count = n };
         Ok(())

@@ -42,6 +42,8 @@ pub mod interp;
 pub mod io;
 pub mod math;
 pub mod render;
+pub mod rst;
 pub mod scene;
 pub mod session;
+pub mod testing;
 pub mod trace;

@@ -1,13 +1,15 @@
-//! The `retrace` command line: render scenes, compare images.
+//! The `retrace` command line: render scenes, run edit sessions, compare
+//! images, benchmark. Everything renders through `retrace::session::Session`.
 #![forbid(unsafe_code)]
 
 use clap::{Parser, Subcommand};
-use retrace::accel::{self, Backend};
+use retrace::accel::Backend;
 use retrace::compare::error_stats;
-use retrace::interp::{Interpolator, Params};
+use retrace::interp::Params;
 use retrace::io::{self, WriteOptions};
-use retrace::render::{self, RenderOptions};
-use retrace::scene::Scene;
+use retrace::scene::{EditScript, Scene};
+use retrace::session::Session;
+use retrace::session::script::{self, ScriptOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -29,7 +31,7 @@ struct Cli {
     command: Command,
 }
 
-/// What to render and how: shared by `render` and `bench`.
+/// What to render and how: shared by `render`, `session` and `bench`.
 #[derive(clap::Args)]
 struct View {
     /// A TOML or NFF scene (default: the built-in three-sphere scene).
@@ -41,23 +43,78 @@ struct View {
     width: Option<u32>,
     #[arg(long)]
     height: Option<u32>,
-    /// Worker threads (default: all cores). The image does not depend on it.
+    /// Worker threads (default: all cores; at most 256). The image does not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
 }
 
 impl View {
-    /// The scene and the image size, validated.
-    fn load(&self) -> Res<(Scene, u32, u32)> {
-        let scene = match &self.scene {
+    fn load(&self) -> Res<Scene> {
+        Ok(match &self.scene {
             Some(p) => Scene::load(p)?,
             None => Scene::default_scene(),
-        };
+        })
+    }
+
+    /// A session of the view's scene, size, backend and threads, checked.
+    fn session(&self, scene: Scene) -> Res<Session> {
         let (w, h) = (self.width.unwrap_or(scene.camera.width), self.height.unwrap_or(scene.camera.height));
-        if w == 0 || h == 0 || w > 16384 || h > 16384 {
-            return Err(format!("image size {w}×{h} out of range (1..=16384)").into());
+        let mut s = Session::new(scene);
+        s.set_resolution(w, h)?;
+        s.set_threads(self.threads)?;
+        s.set_backend(self.backend);
+        Ok(s)
+    }
+
+    fn scene_path(&self) -> PathBuf {
+        self.scene.clone().unwrap_or_else(|| PathBuf::from("<default>/three_spheres.toml"))
+    }
+}
+
+/// The interpolants' options, shared by `render`, `session` and `bench`.
+#[derive(clap::Args, Clone, Copy, Debug)]
+struct Cells {
+    /// Error bound ε of the interpolants (relative, per channel), in (0, 1).
+    #[arg(long, allow_negative_numbers = true)]
+    epsilon: Option<f32>,
+    /// Build a cell only if at least this many eye rays land in it [default: 12].
+    #[arg(long)]
+    min_pixels: Option<usize>,
+    /// Depth limit of linetree cells, 2 to 10 [default: 9].
+    #[arg(long, allow_negative_numbers = true)]
+    max_depth: Option<i64>,
+    /// Cap the interpolants' memory, in MB.
+    #[arg(long, allow_negative_numbers = true)]
+    memory_limit: Option<f64>,
+}
+
+impl Cells {
+    fn given(self) -> bool {
+        self.epsilon.is_some() || self.min_pixels.is_some() || self.max_depth.is_some() || self.memory_limit.is_some()
+    }
+
+    /// The parameters, checked in one place (`Params::validate`), with the
+    /// flag named in the message.
+    fn params(self) -> Res<Params> {
+        let mut p = Params::new(self.epsilon.unwrap_or(Params::DEFAULT_EPSILON));
+        if let Some(d) = self.max_depth {
+            p.max_depth = u8::try_from(d)
+                .ok()
+                .filter(|d| (p.min_depth..=Params::MAX_DEPTH).contains(d))
+                .ok_or_else(|| format!("--max-depth must be in {}..={}, got {d}", p.min_depth, Params::MAX_DEPTH))?;
         }
-        Ok((scene, w, h))
+        if let Some(n) = self.min_pixels {
+            p.min_pixels = n;
+        }
+        if let Some(m) = self.memory_limit {
+            if !(m > 0.0 && m.is_finite() && m < 1e9) {
+                return Err("--memory-limit must be a positive number of MB".into());
+            }
+            p.memory_limit = (m * 1e6) as usize;
+        }
+        // The message names the parameter; the flag has a dash for its underscore.
+        p.validate().map_err(|e| format!("--{}", e.0.replacen('_', "-", 1)))?;
+        Ok(p)
     }
 }
 
@@ -74,7 +131,7 @@ enum Command {
         #[arg(long)]
         stats: Option<PathBuf>,
         /// Exposure for 8-bit output (default: the scene's).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         exposure: Option<f32>,
         /// EXR with 16-bit half floats.
         #[arg(long)]
@@ -82,16 +139,36 @@ enum Command {
         /// Interpolate radiance where the error predicate allows (radiance interpolants).
         #[arg(long)]
         interpolate: bool,
-        /// Error bound ε of the interpolants (relative, per channel).
-        #[arg(long, default_value_t = retrace::interp::Params::DEFAULT_EPSILON)]
-        epsilon: f32,
         /// Write the error-coded image (blue interpolated, green silhouette, yellow ray tree or
         /// shaft, magenta non-linear, light grey cheaper to trace, grey never).
         #[arg(long)]
         error_image: Option<PathBuf>,
-        /// Cap the interpolants' memory, in MB.
+        #[command(flatten)]
+        cells: Cells,
+    },
+    /// Run an edit session: render the scene, then apply each step of an edit script and
+    /// render again, reusing what the edits left; frames, error-coded images and reports go to
+    /// the output folder.
+    Session {
+        #[command(flatten)]
+        view: View,
+        /// The edit script (TOML: [[steps]] with delete, insert, move, material, light, camera).
         #[arg(long)]
-        memory_limit: Option<f64>,
+        edits: PathBuf,
+        #[arg(long, default_value = "out/session")]
+        out_dir: PathBuf,
+        /// Write each step's edited scene (step-NN.toml), which `retrace render` takes.
+        #[arg(long)]
+        save_scenes: bool,
+        /// Skip the base tracer's frame of each step (no speed-up or error figures).
+        #[arg(long)]
+        no_baseline: bool,
+        /// Trace every frame: no radiance interpolants.
+        #[arg(long)]
+        no_interpolate: bool,
+        /// Extension of the frames.
+        #[arg(long, default_value = "exr")]
+        format: String,
         #[command(flatten)]
         cells: Cells,
     },
@@ -100,13 +177,13 @@ enum Command {
         a: PathBuf,
         b: PathBuf,
         /// Pixels whose largest channel difference exceeds this are counted.
-        #[arg(long, default_value_t = 1e-3)]
+        #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
         epsilon: f32,
         /// Fail (exit 1) if the largest error exceeds this.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         max_error: Option<f32>,
         /// Fail (exit 1) if more than this fraction of pixels is over epsilon.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         max_fraction: Option<f64>,
     },
     /// Time against error: the base frame and interpolated frames per ε, in one run;
@@ -115,7 +192,7 @@ enum Command {
         #[command(flatten)]
         view: View,
         /// Comma-separated error bounds.
-        #[arg(long, value_delimiter = ',', default_values_t = vec![0.01f32, 0.02, 0.05, 0.1, 0.2])]
+        #[arg(long, value_delimiter = ',', default_values_t = vec![0.01f32, 0.02, 0.05, 0.1, 0.2], allow_negative_numbers = true)]
         epsilons: Vec<f32>,
         #[arg(long, default_value = "out/bench")]
         out_dir: PathBuf,
@@ -126,58 +203,15 @@ enum Command {
     LinkFlags,
 }
 
-/// How far linetrees subdivide and which cells are worth building.
-#[derive(clap::Args, Clone, Copy, Debug)]
-struct Cells {
-    /// Build a cell only if at least this many eye rays land in it [default: 12].
-    #[arg(long)]
-    min_pixels: Option<usize>,
-    /// Depth limit of linetree cells, 2 to 10 [default: 9].
-    #[arg(long)]
-    max_depth: Option<u8>,
-}
-
-impl Cells {
-    fn given(self) -> bool {
-        self.min_pixels.is_some() || self.max_depth.is_some()
-    }
-
-    fn params(self, epsilon: f32) -> Res<Params> {
-        let mut p = Params::new(epsilon);
-        let (lo, hi) = (p.min_depth, Params::MAX_DEPTH);
-        if let Some(d) = self.max_depth {
-            if !(lo..=hi).contains(&d) {
-                return Err(format!("--max-depth must be in {lo}..={hi}, got {d}").into());
-            }
-            p.max_depth = d;
-        }
-        if let Some(n) = self.min_pixels {
-            if n == 0 {
-                return Err("--min-pixels must be at least 1".into());
-            }
-            p.min_pixels = n;
-        }
-        Ok(p)
-    }
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render {
-            view,
-            output,
-            stats,
-            exposure,
-            half,
-            interpolate,
-            epsilon,
-            error_image,
-            memory_limit,
-            cells,
-        } => {
-            let interp = Interp { enabled: interpolate, epsilon, error_image, memory_limit, cells };
-            cmd_render(&view, &output, stats.as_deref(), exposure, half, interp)
+        Command::Render { view, output, stats, exposure, half, interpolate, error_image, cells } => {
+            cmd_render(&view, &output, stats.as_deref(), exposure, half, interpolate, error_image.as_deref(), cells)
+        }
+        Command::Session { view, edits, out_dir, save_scenes, no_baseline, no_interpolate, format, cells } => {
+            let opts = ScriptOptions { out_dir, save_scenes, baseline: !no_baseline, format, progress: true };
+            cmd_session(&view, &edits, opts, !no_interpolate, cells)
         }
         Command::Compare { a, b, epsilon, max_error, max_fraction } => {
             cmd_compare(&a, &b, epsilon, max_error, max_fraction)
@@ -196,98 +230,91 @@ fn main() -> ExitCode {
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
+/// Creates the folder an output goes to, and refuses a folder as output.
 fn ensure_parent(path: &Path) -> Res<()> {
+    if path.is_dir() {
+        return Err(format!("{} is a directory, not an image file", path.display()).into());
+    }
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
     Ok(())
 }
 
-struct Interp {
-    enabled: bool,
-    epsilon: f32,
-    error_image: Option<PathBuf>,
-    memory_limit: Option<f64>,
-    cells: Cells,
-}
-
+#[allow(clippy::too_many_arguments)]
 fn cmd_render(
     view: &View,
     output: &Path,
     stats_path: Option<&Path>,
     exposure: Option<f32>,
     half: bool,
-    interp: Interp,
+    interpolate: bool,
+    error_image: Option<&Path>,
+    cells: Cells,
 ) -> Res<ExitCode> {
-    let (scene, w, h) = view.load()?;
-    let (backend, threads) = (view.backend, view.threads);
     if exposure.is_some_and(|e| !(e > 0.0 && e.is_finite())) {
         return Err("--exposure must be a positive number".into());
     }
-    if !(interp.epsilon > 0.0 && interp.epsilon < 1.0) {
-        return Err(format!("--epsilon must be in (0, 1), got {}", interp.epsilon).into());
+    if !interpolate && (error_image.is_some() || cells.given()) {
+        return Err("--error-image, --epsilon, --memory-limit, --min-pixels and --max-depth need --interpolate".into());
     }
-    if interp.memory_limit.is_some_and(|m| !(m > 0.0 && m.is_finite())) {
-        return Err("--memory-limit must be a positive number of MB".into());
-    }
-    if !interp.enabled && (interp.error_image.is_some() || interp.memory_limit.is_some() || interp.cells.given()) {
-        return Err("--error-image, --memory-limit, --min-pixels and --max-depth need --interpolate".into());
-    }
-    // Bad cell options fail before the render, not after.
-    interp.cells.params(interp.epsilon)?;
-    // Check the output before spending time on the render.
+    // Bad options fail before the render, and so does an output that
+    // cannot be written.
+    let params = cells.params()?;
     ensure_parent(output)?;
+    if let Some(p) = error_image {
+        ensure_parent(p)?;
+    }
+    let scene = view.load()?;
+    let mut session = view.session(scene)?;
+    session.set_params(params)?;
+    session.set_interpolate(interpolate);
     let build_start = std::time::Instant::now();
-    let accel = accel::build(&scene, backend)?;
+    session.accel()?;
     let build_seconds = build_start.elapsed().as_secs_f64();
-    let mut interp_stats = None;
-    let (frame, stats) = if interp.enabled {
-        let mut params = interp.cells.params(interp.epsilon)?;
-        params.memory_limit = interp.memory_limit.map_or(0, |m| (m * 1e6) as usize);
-        let mut ip = Interpolator::new(&scene, params);
-        let (frame, stats, istats, classes) = ip.render(&scene, accel.as_ref(), w, h, threads);
-        if let Some(p) = &interp.error_image {
-            ensure_parent(p)?;
-            let coded: Vec<_> = classes.iter().map(|c| c.color()).collect();
-            io::write_rgb(p, w, h, &coded, WriteOptions::default())?;
-            say!("wrote {}", p.display());
-        }
+    let r = session.render()?;
+    let (w, h) = session.resolution();
+    if let (Some(p), Some(classes)) = (error_image, &r.classes) {
+        let coded: Vec<_> = classes.iter().map(|c| c.color()).collect();
+        io::write_rgb(p, w, h, &coded, WriteOptions::default())?;
+        say!("wrote {}", p.display());
+    }
+    if let Some(s) = &r.interp {
         say!(
             "interpolated {:.1}% of pixels with {} interpolants (epsilon {})",
-            100.0 * istats.interpolated_fraction,
-            istats.interpolants,
-            interp.epsilon
+            100.0 * s.interpolated_fraction,
+            s.interpolants,
+            s.epsilon
         );
-        interp_stats = Some(istats);
-        (frame, stats)
-    } else {
-        render::render(&scene, accel.as_ref(), &RenderOptions { width: w, height: h, threads, progress: true })
-    };
+    }
+    let scene = session.scene();
     let wopts = WriteOptions { exposure: exposure.unwrap_or(scene.settings.exposure), half };
-    io::write_rgb(output, w, h, &frame.rgb, wopts)?;
+    io::write_rgb(output, w, h, &r.frame.rgb, wopts)?;
     say!(
-        "wrote {} ({w}×{h}, {} primitives, {backend}, {:.3} s render + {:.3} s build)",
+        "wrote {} ({w}×{h}, {} primitives, {}, {:.3} s render + {:.3} s build)",
         output.display(),
         scene.primitive_count(),
-        stats.seconds,
+        session.backend(),
+        r.stats.seconds,
         build_seconds
     );
     if let Some(p) = stats_path {
         ensure_parent(p)?;
+        let threads = session.threads();
         let mut json = serde_json::json!({
             "scene": scene.source.display().to_string(),
             "width": w,
             "height": h,
-            "seconds": stats.seconds,
+            "seconds": r.stats.seconds,
             "build_seconds": build_seconds,
             "primitives": scene.primitive_count(),
-            "objects": scene.objects.len(),
-            "rays": stats.rays,
-            "backend": backend.to_string(),
+            "objects": scene.object_count(),
+            "rays": r.stats.rays,
+            "backend": session.backend().to_string(),
             "threads": if threads == 0 { rayon::current_num_threads() } else { threads },
             "image_library": io::library(),
         });
-        if let Some(s) = &interp_stats {
+        if let Some(s) = &r.interp {
             let extra = serde_json::json!({
                 "epsilon": s.epsilon,
                 "interpolated_fraction": s.interpolated_fraction,
@@ -313,9 +340,53 @@ fn cmd_render(
     Ok(ExitCode::SUCCESS)
 }
 
+fn cmd_session(view: &View, edits: &Path, opts: ScriptOptions, interpolate: bool, cells: Cells) -> Res<ExitCode> {
+    if !interpolate && cells.given() {
+        return Err("--epsilon, --memory-limit, --min-pixels and --max-depth do not go with --no-interpolate".into());
+    }
+    let params = cells.params()?;
+    let mut scene = view.load()?;
+    // The whole script is read and tried on a copy of the scene before any
+    // frame is rendered: a bad step stops the run before it starts.
+    let script = EditScript::load(edits, &mut scene)?;
+    let mut trial = scene.clone();
+    for i in 0..script.steps.len() {
+        script.apply(i, &mut trial)?;
+    }
+    let mut session = view.session(scene)?;
+    session.set_params(params)?;
+    session.set_interpolate(interpolate);
+    session.set_editable(true)?;
+    let out_dir = opts.out_dir.clone();
+    match script::run(&mut session, &view.scene_path(), &script, &opts) {
+        Ok(steps) => {
+            for s in &steps {
+                say!(
+                    "step {:2}: {:.3} s{}{}",
+                    s.step,
+                    s.render_seconds + s.identify_seconds + s.accel_seconds,
+                    s.base_seconds.map_or(String::new(), |b| format!(" (base {b:.3} s)")),
+                    if s.step == 0 { String::new() } else { format!(" — {}", s.edits) }
+                );
+            }
+            say!("wrote {} and {}", out_dir.join("report.md").display(), out_dir.join("report.json").display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            Err(format!("{} (after {} steps; their files are in {})", e.error, e.done.len(), out_dir.display()).into())
+        }
+    }
+}
+
 fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fraction: Option<f64>) -> Res<ExitCode> {
-    if epsilon.is_nan() || epsilon < 0.0 {
+    if !(epsilon >= 0.0 && epsilon.is_finite()) {
         return Err("--epsilon must be a non-negative number".into());
+    }
+    if max_error.is_some_and(|m| !(m >= 0.0 && m.is_finite())) {
+        return Err("--max-error must be a non-negative number".into());
+    }
+    if max_fraction.is_some_and(|m| !(0.0..=1.0).contains(&m)) {
+        return Err("--max-fraction must be in [0, 1]".into());
     }
     let (ia, ib) = (io::read_image(a)?, io::read_image(b)?);
     if (ia.width, ia.height) != (ib.width, ib.height) {
@@ -338,7 +409,8 @@ fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fra
     say!("psnr        {:.2} dB", s.psnr);
     say!("over        {} ({:.4}% of pixels > {epsilon})", s.over, 100.0 * s.fraction_over);
     let mut ok = true;
-    if let Some(m) = max_error.filter(|&m| s.max > m) {
+    // A NaN maximum (NaN pixels) fails any bound.
+    if let Some(m) = max_error.filter(|&m| s.max.is_nan() || s.max > m) {
         eprintln!("retrace: max error {:.6} exceeds {m}", s.max);
         ok = false;
     }
@@ -359,21 +431,25 @@ fn cmd_link_flags() -> Res<ExitCode> {
 }
 
 fn cmd_bench(view: &View, epsilons: &[f32], out_dir: &Path, cells: Cells) -> Res<ExitCode> {
+    if cells.epsilon.is_some() {
+        return Err("bench takes its error bounds from --epsilons".into());
+    }
     if let Some(e) = epsilons.iter().find(|e| !(**e > 0.0 && **e < 1.0)) {
         return Err(format!("--epsilons: {e} is not in (0, 1)").into());
     }
-    let params = cells.params(Params::DEFAULT_EPSILON)?;
-    let (scene, w, h) = view.load()?;
-    let (backend, threads) = (view.backend, view.threads);
+    let params = cells.params()?;
+    let scene = view.load()?;
+    let probe = view.session(scene.clone())?;
+    let (w, h) = probe.resolution();
     std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
-    let accel = accel::build(&scene, backend)?;
-    let rows = retrace::bench::run(&scene, accel.as_ref(), epsilons, w, h, threads, params);
+    let setup = retrace::bench::Setup { scene, backend: view.backend, width: w, height: h, threads: view.threads };
+    let rows = retrace::bench::run(&setup, epsilons, params)?;
     let csv = retrace::bench::csv(&rows);
     say!("{}", csv.trim_end());
     let csv_path = out_dir.join("bench.csv");
     std::fs::write(&csv_path, &csv).map_err(|e| format!("cannot write {}: {e}", csv_path.display()))?;
     let svg = out_dir.join("bench.svg");
-    let title = format!("{} {w}×{h}, {backend}", scene.source.display());
+    let title = format!("{} {w}×{h}, {}", setup.scene.source.display(), view.backend);
     retrace::bench::plot(&rows, &svg, &title).map_err(|e| format!("cannot plot {}: {e}", svg.display()))?;
     say!("wrote {} and {}", csv_path.display(), svg.display());
     Ok(ExitCode::SUCCESS)

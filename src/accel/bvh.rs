@@ -18,6 +18,7 @@ use std::time::Duration;
 /// One bounded piece: an object, or one triangle of a mesh object.
 #[derive(Clone, Copy)]
 struct Leaf {
+    /// Index into `Geometry::prims`.
     object: u32,
     leaf: u32,
     bounds: OAabb,
@@ -78,7 +79,11 @@ impl Accel for BvhAccel {
             }
             _ => f32::INFINITY,
         });
-        found.then(|| Hit { t: hit.t, object: self.leaves[hit.primitive_id as usize].object, part })
+        found.then(|| Hit {
+            t: hit.t,
+            object: self.geometry.slots[self.leaves[hit.primitive_id as usize].object as usize],
+            part,
+        })
     }
 
     fn occluded(&self, ray: &Ray) -> bool {

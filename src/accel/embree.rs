@@ -8,7 +8,8 @@ use crate::geometry::Shape;
 use crate::math::{Aabb, Ray};
 use std::sync::Arc;
 
-/// The non-mesh objects, as Embree's user primitives.
+/// The non-mesh objects, as Embree's user primitives (`objects` index
+/// `geometry.prims`).
 struct Analytic {
     geometry: Arc<Geometry>,
     objects: Vec<u32>,
@@ -31,8 +32,8 @@ impl UserGeometry for Analytic {
 
 pub struct EmbreeAccel {
     scene: CommittedScene,
-    /// Object of each Embree geometry id; for the user geometry, primitive
-    /// ids index `analytic` instead.
+    /// Object slot of each Embree geometry id; for the user geometry,
+    /// primitive ids index `analytic` instead.
     geom_object: Vec<Option<u32>>,
     analytic_geom: Option<u32>,
     analytic: Arc<Analytic>,
@@ -46,13 +47,14 @@ impl EmbreeAccel {
         let mut geom_object = Vec::new();
         let mut objects = Vec::new();
         for (i, p) in geometry.prims.iter().enumerate() {
+            let slot = geometry.slots[i];
             if let Shape::Mesh(m) = &p.shape {
                 let vertices: Vec<[f32; 3]> = m.triangles.iter().flat_map(|t| t.p.map(|v| v.to_array())).collect();
                 let indices: Vec<[u32; 3]> =
                     (0..m.triangles.len() as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
                 let id = builder.add_triangles(&vertices, &indices)? as usize;
                 geom_object.resize(geom_object.len().max(id + 1), None);
-                geom_object[id] = Some(i as u32);
+                geom_object[id] = Some(slot);
             } else {
                 objects.push(i as u32);
             }
@@ -70,7 +72,7 @@ impl EmbreeAccel {
     #[inline]
     fn to_hit(&self, h: RawHit) -> Hit {
         let object = if Some(h.geom) == self.analytic_geom {
-            self.analytic.objects[h.prim as usize]
+            self.analytic.geometry.slots[self.analytic.objects[h.prim as usize] as usize]
         } else {
             self.geom_object[h.geom as usize].expect("Embree reports only geometry we attached")
         };

@@ -69,14 +69,23 @@ impl FromStr for Backend {
     }
 }
 
-/// The primitives an acceleration structure indexes, shared with it.
+/// The primitives an acceleration structure indexes, shared with it: the
+/// live objects of a scene, densely, with the slot each hit reports.
 pub struct Geometry {
     pub prims: Vec<Primitive>,
+    pub slots: Vec<u32>,
 }
 
 impl Geometry {
+    /// Primitives in slots 0, 1, 2, ... (tests and benchmarks).
+    pub fn dense(prims: Vec<Primitive>) -> Arc<Geometry> {
+        let slots = (0..prims.len() as u32).collect();
+        Arc::new(Geometry { prims, slots })
+    }
+
     pub fn from_scene(scene: &Scene) -> Arc<Geometry> {
-        Arc::new(Geometry { prims: scene.objects.iter().map(|o| o.prim.clone()).collect() })
+        let (slots, prims) = scene.objects().map(|(s, o)| (s, o.prim.clone())).unzip();
+        Arc::new(Geometry { prims, slots })
     }
 }
 
@@ -100,13 +109,13 @@ pub fn build(scene: &Scene, backend: Backend) -> Result<Box<dyn Accel>, AccelErr
 
 /// Closest hit by testing every primitive: the reference the tests hold
 /// both backends to.
-pub fn brute_force(prims: &[Primitive], ray: &Ray) -> Option<Hit> {
+pub fn brute_force(geometry: &Geometry, ray: &Ray) -> Option<Hit> {
     let mut r = *ray;
     let mut best = None;
-    for (i, p) in prims.iter().enumerate() {
+    for (p, &slot) in geometry.prims.iter().zip(&geometry.slots) {
         if let Some((t, part)) = p.intersect(&r) {
             r.tmax = t;
-            best = Some(Hit { t, object: i as u32, part });
+            best = Some(Hit { t, object: slot, part });
         }
     }
     best
@@ -116,10 +125,14 @@ pub fn brute_force(prims: &[Primitive], ray: &Ray) -> Option<Hit> {
 mod tests;
 
 /// Objects by bounding box, for queries by region (shaft culling): a BVH
-/// over object bounds (obvhs), whatever backend casts the rays.
+/// over object bounds (obvhs), whatever backend casts the rays. Built from
+/// the scene's live objects; rebuilt after an edit of the geometry.
 pub struct BoxIndex {
     bvh: Option<obvhs::bvh2::Bvh2>,
+    /// Bounds by slot (empty for free slots).
     bounds: Vec<crate::math::Aabb>,
+    /// Slot of each indexed object.
+    slots: Vec<u32>,
 }
 
 struct Bounded(obvhs::aabb::Aabb);
@@ -131,9 +144,19 @@ impl obvhs::Boundable for Bounded {
 
 impl BoxIndex {
     pub fn new(scene: &Scene) -> Self {
-        let bounds: Vec<crate::math::Aabb> = scene.objects.iter().map(|o| o.prim.bounds()).collect();
-        let prims: Vec<Bounded> =
-            bounds.iter().map(|b| Bounded(obvhs::aabb::Aabb::new(b.min.into(), b.max.into()))).collect();
+        let mut bounds = vec![crate::math::Aabb::EMPTY; scene.slot_count()];
+        let mut slots = Vec::new();
+        for (s, o) in scene.objects() {
+            bounds[s as usize] = o.prim.bounds();
+            slots.push(s);
+        }
+        let prims: Vec<Bounded> = slots
+            .iter()
+            .map(|&s| {
+                let b = bounds[s as usize];
+                Bounded(obvhs::aabb::Aabb::new(b.min.into(), b.max.into()))
+            })
+            .collect();
         let bvh = (!prims.is_empty()).then(|| {
             obvhs::bvh2::builder::build_bvh2(
                 &prims,
@@ -141,7 +164,7 @@ impl BoxIndex {
                 &mut std::time::Duration::default(),
             )
         });
-        BoxIndex { bvh, bounds }
+        BoxIndex { bvh, bounds, slots }
     }
 
     pub fn bounds(&self, object: u32) -> crate::math::Aabb {
@@ -156,7 +179,7 @@ impl BoxIndex {
         bvh.aabb_traverse(q, |bvh, node| {
             let n = &bvh.nodes[node as usize];
             for i in n.first_index..n.first_index + n.prim_count {
-                let id = bvh.primitive_indices[i as usize];
+                let id = self.slots[bvh.primitive_indices[i as usize] as usize];
                 if self.bounds[id as usize].overlaps(b) && !f(id) {
                     return false;
                 }

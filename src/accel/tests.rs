@@ -46,10 +46,10 @@ fn random_scene(seed: u64, n: usize) -> Vec<Primitive> {
 
 fn check_backend(backend: Backend, seed: u64) {
     let prims = random_scene(seed, 300);
-    let geometry = Arc::new(Geometry { prims: prims.clone() });
+    let geometry = Geometry::dense(prims.clone());
     let accel: Box<dyn Accel> = match backend {
-        Backend::Embree => Box::new(EmbreeAccel::new(geometry).unwrap()),
-        Backend::Bvh => Box::new(BvhAccel::new(geometry)),
+        Backend::Embree => Box::new(EmbreeAccel::new(geometry.clone()).unwrap()),
+        Backend::Bvh => Box::new(BvhAccel::new(geometry.clone())),
     };
     let mut r = Rng(seed ^ 0xABCD);
     let mut rays = Vec::new();
@@ -60,7 +60,7 @@ fn check_backend(backend: Backend, seed: u64) {
     }
     let mut hits = 0;
     for ray in &rays {
-        let want = brute_force(&prims, ray);
+        let want = brute_force(&geometry, ray);
         let got = accel.intersect(ray);
         match (want, got) {
             (None, None) => {}
@@ -107,7 +107,7 @@ fn bvh_matches_brute_force() {
 
 #[test]
 fn empty_scene_misses_on_both_backends() {
-    let g = Arc::new(Geometry { prims: vec![] });
+    let g = Geometry::dense(vec![]);
     let r = Ray::new(Vec3::ZERO, Vec3::Z);
     let e = EmbreeAccel::new(g.clone()).unwrap();
     let b = BvhAccel::new(g);
@@ -123,10 +123,10 @@ proptest! {
         let d = Vec3::new(dx, dy, dz);
         prop_assume!(d.length() > 1e-3);
         thread_local! {
-            static ACCELS: (Vec<Primitive>, EmbreeAccel, BvhAccel) = {
+            static ACCELS: (Arc<Geometry>, EmbreeAccel, BvhAccel) = {
                 let prims = random_scene(7, 200);
-                let g = Arc::new(Geometry { prims: prims.clone() });
-                (prims, EmbreeAccel::new(g.clone()).unwrap(), BvhAccel::new(g))
+                let g = Geometry::dense(prims.clone());
+                (g.clone(), EmbreeAccel::new(g.clone()).unwrap(), BvhAccel::new(g))
             };
         }
         let ray = Ray::new(Vec3::new(ox, oy, oz), d.normalize());

@@ -5,11 +5,19 @@
 //! (`intersect`, with a `part` naming the face or CSG leaf), what does the
 //! surface look like there (`surface`: normal, texture coordinates), what
 //! are its bounds, and is it convex (radiance interpolants need convexity).
+//!
+//! Two tools over lines and regions live here too, as both the interpolants
+//! and the ray segment trees use them: line space (`line_space`: a line
+//! through a box as four intercepts on a face pair, paper §2.1) and shafts
+//! (`Shaft`: the convex hull of two boxes, Haines & Wallace).
 
 mod csg;
+pub mod line_space;
+mod shaft;
 mod shapes;
 
 pub use csg::{Csg, CsgOp};
+pub use shaft::Shaft;
 pub use shapes::{Cuboid, Disk, Frustum, Polygon, Sphere, Triangle};
 
 use crate::math::{Aabb, Ray, Xform};
@@ -78,6 +86,31 @@ impl Primitive {
 
     pub fn bounds(&self) -> Aabb {
         self.bounds
+    }
+
+    /// The primitive placed by `m` after its own placement (meshes have
+    /// their vertices moved, as loading bakes transforms in). None when the
+    /// result is singular or not finite.
+    pub fn transformed(&self, m: glam::Affine3A) -> Option<Primitive> {
+        if let Shape::Mesh(mesh) = &self.shape {
+            let x = Xform::new(m)?;
+            let triangles = mesh
+                .triangles
+                .iter()
+                .map(|t| Triangle { p: t.p.map(|p| x.point(p)), n: t.n.map(|n| n.map(|n| x.normal(n))), uv: t.uv })
+                .collect::<Vec<_>>();
+            if triangles.iter().any(|t| !t.p.iter().all(|p| p.is_finite())) {
+                return None;
+            }
+            return Some(Primitive::new(Shape::Mesh(Mesh { triangles }), None));
+        }
+        let to_world = match &self.xform {
+            Some(x) => m * x.to_world,
+            None => m,
+        };
+        let x = Xform::new(to_world)?;
+        let p = Primitive::new(self.shape.clone(), Some(x));
+        (p.bounds.min.is_finite() && p.bounds.max.is_finite()).then_some(p)
     }
 
     /// Number of separately bounded pieces an acceleration structure sees:

@@ -17,8 +17,8 @@
 //! variation over a cell (a relative 1e-4 of the coordinates) are below
 //! what the bound keeps in reserve ([`RESERVE`]).
 
-use super::line_space::{FacePair, LineSpace};
 use super::linetree::Cell;
+use crate::geometry::line_space::{FacePair, LineSpace};
 use crate::scene::Scene;
 use crate::trace::ray_tree::{PiNode, RayTree};
 use glam::Vec3;
@@ -228,7 +228,7 @@ impl Jet3 {
 /// a mesh, whose shading normals are interpolated) of an opaque surface
 /// that reflects no mirror ray, no transparent occluder colouring a light.
 pub fn applies(scene: &Scene, object: u32, pi: &PiNode) -> bool {
-    let o = &scene.objects[object as usize];
+    let o = &scene.object(object);
     let m = &scene.materials[o.material];
     let local = !m.is_reflective() && !m.is_transparent();
     let clear = pi.occluders.iter().all(|(l, _)| !pi.lights.contains(l));
@@ -257,7 +257,7 @@ enum Part {
 /// cylinder sides.
 fn curved(scene: &Scene, object: u32, part: u32) -> Option<Part> {
     use crate::geometry::Shape;
-    let prim = &scene.objects[object as usize].prim;
+    let prim = &scene.object(object).prim;
     match &prim.shape {
         Shape::Mesh(_) => None,
         _ if prim.min_curvature_radius(part).is_none() => Some(Part::Flat),
@@ -293,11 +293,29 @@ impl CellBound {
             ok(0.0) && ok(rm) && (!(0.0..rm).contains(&kink) || ok(kink))
         })
     }
+
+    /// The diffuse reflectance [lo, hi] ⊇ [0, ρd_max] for which the bound
+    /// still holds, per channel (call after `within` said yes).
+    pub fn rho_range(&self, rho_max: Vec3, epsilon: f32, tau: f32) -> (Vec3, Vec3) {
+        let (eps, tau) = (RESERVE * epsilon as f64, tau as f64);
+        let (mut lo, mut hi) = (Vec3::ZERO, Vec3::ZERO);
+        for ch in 0..3 {
+            let (ed, dl, er, rl) = (self.err_d[ch], self.d_lo[ch], self.err_r[ch], self.r_lo[ch]);
+            let g = |rho: f64| rho * ed + er - eps * (rho * dl + rl).max(tau);
+            let kink = if dl > 0.0 { (tau - rl) / dl } else { -1.0 };
+            let cap = super::predicate::RHO_CAP;
+            match super::deps::feasible(g, &[kink], 0.0, (rho_max[ch] as f64).min(cap), cap) {
+                Some((l, h)) => (lo[ch], hi[ch]) = (l as f32, h as f32),
+                None => (lo[ch], hi[ch]) = (f32::INFINITY, f32::NEG_INFINITY),
+            }
+        }
+        (lo, hi)
+    }
 }
 
 /// The largest diffuse reflectance a material's texture can give.
 pub fn rho_max(scene: &Scene, object: u32) -> Vec3 {
-    let m = &scene.materials[scene.objects[object as usize].material];
+    let m = &scene.materials[scene.object(object).material];
     match m.texture {
         Some(t) => m.diffuse * scene.textures[t].max(),
         None => m.diffuse,
@@ -318,7 +336,7 @@ pub fn flat_error(
     corners: &[&RayTree; 16],
     offset: f32,
 ) -> Option<CellBound> {
-    let m = &scene.materials[scene.objects[pi.object as usize].material];
+    let m = &scene.materials[scene.object(pi.object).material];
     let part = curved(scene, pi.object, pi.part)?;
     // A flat part's plane n·x = k, from the corner hits (all on it).
     let n0 = corners[0].normal;
@@ -404,7 +422,7 @@ pub fn flat_error(
             // one quotient keeps the intervals tighter than a product of
             // three.
             let g = cos_r * (r * denom).recip()?;
-            let colour = light.color.to_array().map(f64::from);
+            let colour = light.emission().to_array().map(f64::from);
             accumulate(&mut dd_d, &mut out.d_lo, colour, g, axis == 0);
             let Some((v, cos_o)) = view else { continue };
             // Ward's lobe: ρs · colour · falloff · √(cos θi / cos θo) ·
@@ -422,7 +440,7 @@ pub fn flat_error(
             let cos2 = cos_d.square();
             let tan2 = (Jet::constant(1.0) - cos2) * cos2.recip()?;
             let lobe = tan2.scale(-1.0 / a2).exp() * (cos_r * inv_r * cos_o.recip()?).sqrt()? * denom.recip()?;
-            let weight = (light.color * m.specular).to_array().map(|c| c as f64 / (4.0 * a2));
+            let weight = (light.emission() * m.specular).to_array().map(|c| c as f64 / (4.0 * a2));
             accumulate(&mut dd_r, &mut out.r_lo, weight, lobe, axis == 0);
         }
         for ch in 0..3 {

@@ -96,11 +96,17 @@ pub struct Interpolant {
     last_used: AtomicU64,
     /// Accepted by the interval bound rather than by test rays.
     pub proven: bool,
+    /// Its entry in the dependency store, when edits are tracked.
+    pub deps: Option<u32>,
 }
 
 impl Clone for Interpolant {
     fn clone(&self) -> Self {
-        Interpolant { proven: self.proven, ..Interpolant::new(self.diffuse, self.rest, self.last_used()) }
+        Interpolant {
+            proven: self.proven,
+            deps: self.deps,
+            ..Interpolant::new(self.diffuse, self.rest, self.last_used())
+        }
     }
 }
 
@@ -112,7 +118,7 @@ impl PartialEq for Interpolant {
 
 impl Interpolant {
     pub fn new(diffuse: [Vec3; 16], rest: [Vec3; 16], frame: u64) -> Self {
-        Interpolant { diffuse, rest, last_used: AtomicU64::new(frame), proven: false }
+        Interpolant { diffuse, rest, last_used: AtomicU64::new(frame), proven: false, deps: None }
     }
 
     pub fn last_used(&self) -> u64 {
@@ -129,13 +135,19 @@ impl Interpolant {
 
     /// Radiance at local coordinates t ∈ [0, 1]^4 for the pixel's own ρd.
     pub fn eval(&self, t: [f32; 4], rho_d: Vec3) -> Vec3 {
+        let (d, r) = self.eval_parts(t);
+        rho_d * d + r
+    }
+
+    /// D and R at local coordinates t.
+    pub fn eval_parts(&self, t: [f32; 4]) -> (Vec3, Vec3) {
         let w = weights(t);
         let (mut d, mut r) = (Vec3::ZERO, Vec3::ZERO);
         for ((dc, rc), wc) in self.diffuse.iter().zip(&self.rest).zip(w) {
             d += *dc * wc;
             r += *rc * wc;
         }
-        rho_d * d + r
+        (d, r)
     }
 }
 
@@ -181,14 +193,24 @@ pub enum State {
 
 const _: () = assert!(std::mem::size_of::<State>() == 8);
 
+/// Node index meaning "none" (the root has no parent).
+const NONE: u32 = u32::MAX;
+
 /// One linetree: a face pair of one object. Node i has state `states[i]`
-/// and cell `cells[i]`; interpolants live in one list, in the order they
-/// were accepted.
+/// and cell `cells[i]`; nodes after the root come in blocks of 16 siblings,
+/// and a block freed by compaction is reused by the next split. Interpolants
+/// live in one list whose free entries are reused too.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Linetree {
     states: Vec<State>,
     cells: Vec<Cell>,
-    interps: Vec<Interpolant>,
+    /// Parent node of each block of 16 (NONE: the block is free).
+    parents: Vec<u32>,
+    free_blocks: Vec<u32>,
+    interps: Vec<Option<Interpolant>>,
+    free_interps: Vec<u32>,
+    /// Interpolants held (the list's live entries).
+    live: usize,
 }
 
 impl Default for Linetree {
@@ -200,9 +222,23 @@ impl Default for Linetree {
 /// The nodes of a descent, root first, with their cells.
 pub type Path = Vec<(u32, Cell)>;
 
+/// The block holding node i (i ≥ 1), and its first node.
+fn block_of(i: u32) -> (u32, u32) {
+    let b = (i - 1) / 16;
+    (b, 1 + 16 * b)
+}
+
 impl Linetree {
     pub fn new() -> Self {
-        Linetree { states: vec![State::Empty], cells: vec![Cell::ROOT], interps: Vec::new() }
+        Linetree {
+            states: vec![State::Empty],
+            cells: vec![Cell::ROOT],
+            parents: Vec::new(),
+            free_blocks: Vec::new(),
+            interps: Vec::new(),
+            free_interps: Vec::new(),
+            live: 0,
+        }
     }
 
     pub fn state(&self, node: u32) -> State {
@@ -214,13 +250,14 @@ impl Linetree {
     }
 
     /// The interpolant of a `Leaf` state.
+    #[inline]
     pub fn interpolant(&self, index: u32) -> &Interpolant {
-        &self.interps[index as usize]
+        self.interps[index as usize].as_ref().expect("a leaf's interpolant")
     }
 
-    /// Every interpolant, in the order accepted.
-    pub fn all_interpolants(&self) -> &[Interpolant] {
-        &self.interps
+    /// Every interpolant held, with its index.
+    pub fn all_interpolants(&self) -> impl Iterator<Item = (u32, &Interpolant)> + '_ {
+        self.interps.iter().enumerate().filter_map(|(i, x)| x.as_ref().map(|x| (i as u32, x)))
     }
 
     /// The leaf (Empty, Leaf or Failed node) holding grid point q.
@@ -258,19 +295,45 @@ impl Linetree {
 
     /// Splits a leaf; returns the index of its first child.
     pub fn split(&mut self, node: u32) -> u32 {
-        let first = self.states.len() as u32;
         let cell = self.cells[node as usize];
         debug_assert!(!matches!(self.states[node as usize], State::Leaf(_) | State::Split(_)));
-        self.states.extend([State::Empty; 16]);
-        self.cells.extend((0..16).map(|c| cell.child(c)));
+        let first = match self.free_blocks.pop() {
+            Some(b) => {
+                let first = 1 + 16 * b;
+                for c in 0..16 {
+                    self.states[(first + c) as usize] = State::Empty;
+                    self.cells[(first + c) as usize] = cell.child(c as usize);
+                }
+                self.parents[b as usize] = node;
+                first
+            }
+            None => {
+                let first = self.states.len() as u32;
+                self.states.extend([State::Empty; 16]);
+                self.cells.extend((0..16).map(|c| cell.child(c)));
+                self.parents.push(node);
+                first
+            }
+        };
         self.states[node as usize] = State::Split(first);
         first
     }
 
-    /// Gives a leaf that has none its interpolant.
-    pub fn set_leaf(&mut self, node: u32, it: Interpolant) {
-        self.mark(node, State::Leaf(self.interps.len() as u32));
-        self.interps.push(it);
+    /// Gives a leaf that has none its interpolant; returns its index.
+    pub fn set_leaf(&mut self, node: u32, it: Interpolant) -> u32 {
+        let k = match self.free_interps.pop() {
+            Some(k) => {
+                self.interps[k as usize] = Some(it);
+                k
+            }
+            None => {
+                self.interps.push(Some(it));
+                (self.interps.len() - 1) as u32
+            }
+        };
+        self.mark(node, State::Leaf(k));
+        self.live += 1;
+        k
     }
 
     /// Marks a node that is not built (Empty, Sparse) failed or sparse.
@@ -280,50 +343,113 @@ impl Linetree {
         *s = state;
     }
 
+    /// Takes a leaf's interpolant away (an edit invalidated it) and gives
+    /// back space: a parent whose 16 children hold nothing any more (empty
+    /// or sparse) becomes an empty leaf again, and so on up (paper §5.2).
+    /// Returns the interpolant.
+    pub fn remove(&mut self, node: u32) -> Interpolant {
+        let State::Leaf(k) = self.states[node as usize] else { panic!("node {node} is not a leaf") };
+        let it = self.interps[k as usize].take().expect("a leaf's interpolant");
+        self.free_interps.push(k);
+        self.live -= 1;
+        self.states[node as usize] = State::Empty;
+        let mut n = node;
+        while n != 0 {
+            let (b, first) = block_of(n);
+            let idle = (first..first + 16).all(|i| matches!(self.states[i as usize], State::Empty | State::Sparse(..)));
+            if !idle {
+                break;
+            }
+            let parent = self.parents[b as usize];
+            self.parents[b as usize] = NONE;
+            self.free_blocks.push(b);
+            self.states[parent as usize] = State::Empty;
+            n = parent;
+        }
+        it
+    }
+
+    /// The node a leaf's interpolant sits in: found by descending to the
+    /// cell's centre (cells do not move).
+    pub fn node_of(&self, cell: Cell) -> u32 {
+        let mid = cell.size() as f32 * 0.5;
+        self.find(std::array::from_fn(|i| cell.lo[i] as f32 + mid))
+    }
+
+    /// Interpolants held.
     pub fn interpolants(&self) -> usize {
-        self.interps.len()
+        self.live
     }
 
     /// Bytes held: nodes plus interpolants.
     pub fn bytes(&self) -> (usize, usize) {
-        let nodes =
-            self.states.capacity() * std::mem::size_of::<State>() + self.cells.capacity() * std::mem::size_of::<Cell>();
-        let interps = self.interps.capacity() * std::mem::size_of::<Interpolant>();
+        let nodes = self.states.capacity() * std::mem::size_of::<State>()
+            + self.cells.capacity() * std::mem::size_of::<Cell>()
+            + self.parents.capacity() * 4
+            + self.free_blocks.capacity() * 4;
+        let interps =
+            self.interps.capacity() * std::mem::size_of::<Option<Interpolant>>() + self.free_interps.capacity() * 4;
         (nodes, interps)
     }
 
-    /// Structural invariants: children tile their parent exactly, one
-    /// level down; every node but the root has exactly one parent; every
-    /// interpolant belongs to exactly one leaf.
+    /// Structural invariants: the children of every split node tile it
+    /// exactly, one level down; every block in use has exactly one parent,
+    /// the node that points at it; every interpolant held belongs to
+    /// exactly one leaf; free entries are free.
     pub fn validate(&self) -> Result<(), String> {
-        if self.cells.len() != self.states.len() {
-            return Err(format!("{} cells for {} nodes", self.cells.len(), self.states.len()));
+        if self.cells.len() != self.states.len() || self.states.len() != 1 + 16 * self.parents.len() {
+            return Err(format!(
+                "{} cells, {} states, {} blocks",
+                self.cells.len(),
+                self.states.len(),
+                self.parents.len()
+            ));
         }
-        let mut parents = vec![0u32; self.states.len()];
         let mut owners = vec![0u32; self.interps.len()];
-        for (i, s) in self.states.iter().enumerate() {
-            match *s {
+        let mut reached = vec![false; self.parents.len()];
+        let mut stack = vec![0u32];
+        while let Some(i) = stack.pop() {
+            match self.states[i as usize] {
                 State::Split(first) => {
+                    let (b, f) = block_of(first);
+                    if f != first || b as usize >= self.parents.len() {
+                        return Err(format!("node {i}: child block at {first} is not a block"));
+                    }
+                    if std::mem::replace(&mut reached[b as usize], true) {
+                        return Err(format!("block {b} has two parents"));
+                    }
+                    if self.parents[b as usize] != i {
+                        return Err(format!("block {b} names parent {}, not {i}", self.parents[b as usize]));
+                    }
                     for c in 0..16 {
                         let j = first as usize + c;
-                        let child = self.cells.get(j).ok_or(format!("node {i}: child {j} out of range"))?;
-                        if *child != self.cells[i].child(c) {
-                            return Err(format!("node {i}: child {c} has cell {child:?}"));
+                        if self.cells[j] != self.cells[i as usize].child(c) {
+                            return Err(format!("node {i}: child {c} has cell {:?}", self.cells[j]));
                         }
-                        parents[j] += 1;
+                        stack.push(j as u32);
                     }
                 }
                 State::Leaf(k) => {
-                    *owners.get_mut(k as usize).ok_or(format!("node {i}: interpolant {k} out of range"))? += 1;
+                    let o = owners.get_mut(k as usize).ok_or(format!("node {i}: interpolant {k} out of range"))?;
+                    *o += 1;
+                    if self.interps[k as usize].is_none() {
+                        return Err(format!("node {i}: interpolant {k} is free"));
+                    }
                 }
                 _ => {}
             }
         }
-        if let Some(j) = (1..self.states.len()).find(|&j| parents[j] != 1) {
-            return Err(format!("node {j} has {} parents", parents[j]));
+        for (b, r) in reached.iter().enumerate() {
+            let free = self.parents[b] == NONE;
+            if *r == free {
+                return Err(format!("block {b}: reached {r}, marked free {free}"));
+            }
         }
-        if let Some(k) = owners.iter().position(|&o| o != 1) {
+        if let Some(k) = (0..self.interps.len()).find(|&k| (owners[k] == 1) != self.interps[k].is_some()) {
             return Err(format!("interpolant {k} has {} leaves", owners[k]));
+        }
+        if self.live != owners.iter().filter(|&&o| o == 1).count() {
+            return Err(format!("{} interpolants counted, {} held", self.live, owners.iter().sum::<u32>()));
         }
         Ok(())
     }
@@ -390,5 +516,41 @@ mod tests {
         // A broken tree is caught.
         t.cells[17].depth = 5;
         assert!(t.validate().is_err());
+    }
+
+    #[test]
+    fn removal_compacts_idle_siblings_and_reuses_space() {
+        let it = || Interpolant::new([Vec3::ONE; 16], [Vec3::ZERO; 16], 0);
+        let mut t = Linetree::new();
+        let first = t.split(0);
+        let second = t.split(first + 3);
+        let a = t.set_leaf(second + 5, it());
+        t.set_leaf(first + 7, it());
+        t.mark(second + 6, State::Sparse(1, None));
+        t.validate().unwrap();
+        assert_eq!(t.interpolants(), 2);
+        // Removing the only interpolant of the second block gives it back:
+        // its parent is an empty leaf again; the root stays split.
+        t.remove(second + 5);
+        t.validate().unwrap();
+        assert_eq!(t.state(first + 3), State::Empty);
+        assert!(matches!(t.state(0), State::Split(_)));
+        assert_eq!(t.interpolants(), 1);
+        // The next split and interpolant reuse the freed block and entry.
+        let again = t.split(first + 9);
+        assert_eq!(again, second);
+        assert_eq!(t.set_leaf(again, it()), a);
+        t.validate().unwrap();
+        // A failed sibling keeps its block.
+        t.mark(again + 1, State::Failed(Reason::Shaft));
+        t.remove(again);
+        t.validate().unwrap();
+        assert!(matches!(t.state(first + 9), State::Split(_)));
+        // Removing the last interpolant of the root's block empties the tree
+        // down to what the failure holds.
+        t.remove(t.node_of(t.cell(first + 7)));
+        t.validate().unwrap();
+        assert!(matches!(t.state(0), State::Split(_)), "the failed cell keeps its ancestors");
+        assert_eq!(t.interpolants(), 0);
     }
 }

@@ -13,10 +13,11 @@
 //!    test rays (a sampled non-linearity test: the floor the TOG paper's
 //!    interval bound improves on; it can miss error peaks between tests).
 
+use super::deps::{Deps, Tunnel, feasible};
 use super::linetree::quadrilinear;
-use super::shaft::Shaft;
 use super::{Reason, Sample};
 use crate::accel::BoxIndex;
+use crate::geometry::Shaft;
 use crate::math::Aabb;
 use crate::scene::Scene;
 use crate::trace::Along;
@@ -55,11 +56,14 @@ pub const TESTS: [[u32; 4]; 25] = {
 pub const TEST_MARGIN: f32 = 0.5;
 
 /// An accepted cell: per corner the diffusely reflected light D and the
-/// rest; `proven` if the interval bound (not test rays) accepted it.
+/// rest; `proven` if the interval bound (not test rays) accepted it; the
+/// diffuse reflectance [rho_lo, rho_hi] for which its check holds.
 pub struct Accepted {
     pub diffuse: [Vec3; 16],
     pub rest: [Vec3; 16],
     pub proven: bool,
+    pub rho_lo: Vec3,
+    pub rho_hi: Vec3,
 }
 
 /// The values an interpolant keeps at its corners.
@@ -69,8 +73,13 @@ pub fn corner_values(corners: &[&Sample; 16], proven: bool) -> Accepted {
         diffuse: std::array::from_fn(|i| trees[i].diffuse_light),
         rest: std::array::from_fn(|i| corners[i].radiance - trees[i].rho_d * trees[i].diffuse_light),
         proven,
+        rho_lo: Vec3::INFINITY,
+        rho_hi: Vec3::NEG_INFINITY,
     }
 }
+
+/// The largest diffuse reflectance a validity range looks at.
+pub const RHO_CAP: f64 = 4.0;
 
 pub struct Context<'a> {
     pub scene: &'a Scene,
@@ -86,8 +95,14 @@ pub struct Context<'a> {
 
 /// Accepts the cell (its 16 corner radiances) or says why not.
 /// Tests 1–3, which need the corner samples only: run them first so that a
-/// discontinuous cell costs no test rays.
-pub fn discontinuities(ctx: &Context, object: u32, corners: &[&Sample; 16]) -> Result<(), Reason> {
+/// discontinuous cell costs no test rays. With `deps`, records what the
+/// proof rests on (tunnels, occluders, objects and lights of the tree).
+pub fn discontinuities(
+    ctx: &Context,
+    object: u32,
+    corners: &[&Sample; 16],
+    mut deps: Option<&mut Deps>,
+) -> Result<(), Reason> {
     // 1. Silhouette.
     let trees: Vec<&RayTree> =
         corners.iter().map(|s| s.tree.as_ref()).collect::<Option<_>>().ok_or(Reason::Silhouette)?;
@@ -99,8 +114,11 @@ pub fn discontinuities(ctx: &Context, object: u32, corners: &[&Sample; 16]) -> R
     // 3. Shafts around every arc.
     let Some(start) = start_region(ctx, object, &trees) else { return Err(Reason::Shaft) };
     let nodes: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
-    if !arcs_clear(ctx, &nodes, start, object) {
+    if !arcs_clear(ctx, &nodes, start, object, deps.as_deref_mut()) {
         return Err(Reason::Shaft);
+    }
+    if let Some(d) = deps {
+        d.finish();
     }
     Ok(())
 }
@@ -113,18 +131,39 @@ pub fn linearity(
     corners: &[&Sample; 16],
     tests: &[Option<Along>; TESTS.len()],
 ) -> Result<Accepted, Reason> {
-    let accepted = corner_values(corners, false);
+    let mut accepted = corner_values(corners, false);
     let (diffuse, rest) = (&accepted.diffuse, &accepted.rest);
+    // (D, R) interpolated and traced at each test ray.
+    let mut parts = Vec::with_capacity(TESTS.len());
     for (s, q) in tests.iter().zip(TESTS) {
         let Some(t) = s else { return Err(Reason::RayTree) };
         let at = q.map(|x| x as f32 / 4.0);
-        let interp = t.rho_d * quadrilinear(diffuse, at) + quadrilinear(rest, at);
+        let (di, ri) = (quadrilinear(diffuse, at), quadrilinear(rest, at));
+        let interp = t.rho_d * di + ri;
         let err = (interp - t.radiance).abs();
         // A fraction of ε at the tests leaves room for the error between them.
         let bound = t.radiance.max(Vec3::splat(ctx.tau)) * (ctx.epsilon * TEST_MARGIN);
         if err.cmpgt(bound).any() {
             return Err(Reason::Nonlinear);
         }
+        parts.push((di, ri, t.diffuse_light, t.radiance - t.rho_d * t.diffuse_light, t.rho_d));
+    }
+    // The ρd for which every test would pass as well: an edit of the
+    // object's colour within it keeps the interpolant.
+    let (m, tau) = ((ctx.epsilon * TEST_MARGIN) as f64, ctx.tau as f64);
+    for ch in 0..3 {
+        let seen = parts.iter().map(|p| p.4[ch] as f64);
+        let (now_lo, now_hi) = (seen.clone().fold(f64::INFINITY, f64::min), seen.fold(0.0, f64::max));
+        let (mut lo, mut hi) = (0.0f64, RHO_CAP);
+        for &(di, ri, d, r, _) in &parts {
+            let (a, b, d, r) = ((di[ch] - d[ch]) as f64, (ri[ch] - r[ch]) as f64, d[ch] as f64, r[ch] as f64);
+            let f = |x: f64| (x * a + b).abs() - m * (x * d + r).max(tau);
+            match feasible(f, &[-b / a, (tau - r) / d], now_lo, now_hi, RHO_CAP) {
+                Some((l, h)) => (lo, hi) = (lo.max(l), hi.min(h)),
+                None => (lo, hi) = (f64::INFINITY, f64::NEG_INFINITY),
+            }
+        }
+        (accepted.rho_lo[ch], accepted.rho_hi[ch]) = (lo as f32, hi as f32);
     }
     Ok(accepted)
 }
@@ -136,9 +175,11 @@ pub fn linearity(
 /// line coordinate (a central projection of a line onto a plane), so the
 /// corner hits bound the rest; a curved part can bulge between them by at
 /// most the sagitta of its smallest radius of curvature over the span.
-fn start_region(ctx: &Context, object: u32, trees: &[&RayTree]) -> Option<Aabb> {
+/// The hits of the cell's reflected and refracted rays on the next object
+/// are bounded the same way.
+pub fn start_region(ctx: &Context, object: u32, trees: &[&RayTree]) -> Option<Aabb> {
     let hits = Aabb::from_points(trees.iter().map(|t| t.point));
-    let prim = &ctx.scene.objects[object as usize].prim;
+    let prim = &ctx.scene.object(object).prim;
     let bulge = match prim.min_curvature_radius(trees[0].part) {
         None => 0.0,
         Some(r) => {
@@ -173,8 +214,9 @@ fn clear(ctx: &Context, shaft: &Shaft, allowed: &[u32]) -> bool {
 }
 
 /// Checks the arcs leaving 16 corresponding ray-tree nodes (equal
-/// position-independent parts), whose hit points lie in `start`.
-fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -> bool {
+/// position-independent parts), whose hit points lie in `start`; records
+/// each arc's tunnel and what else the proof rests on in `deps`.
+fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32, mut deps: Option<&mut Deps>) -> bool {
     let pi = ctx.interner.get(nodes[0].pi);
     if pi.object == BACKGROUND {
         return true;
@@ -184,9 +226,15 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -
         // met on the way may overlap the shaft.
         let mut allowed: Vec<u32> = pi.occluders.iter().filter(|o| o.0 == l).map(|o| o.1).collect();
         allowed.push(object);
-        let shaft = Shaft::new(start, point_box(ctx.scene.lights[l as usize].position));
+        let light = point_box(ctx.scene.lights[l as usize].position);
+        let shaft = Shaft::new(start, light);
         if !clear(ctx, &shaft, &allowed) {
             return false;
+        }
+        if let Some(d) = deps.as_deref_mut() {
+            d.tunnels.push(Tunnel { from: start, to: light });
+            d.lit.push(l);
+            d.objects.extend(allowed.iter().filter(|&&o| o != object && o != OPAQUE));
         }
     }
     // A light blocked at every corner: by one opaque convex occluder b, one
@@ -207,16 +255,18 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -
         candidates.sort_unstable();
         candidates.dedup();
         let light = ctx.scene.lights[l as usize].position;
-        let shadows = |b: u32| {
-            let occ = &ctx.scene.objects[b as usize];
+        let shadows = |b: &u32| {
+            let occ = ctx.scene.object(*b);
             occ.prim.is_convex()
                 && start.corners().iter().all(|&c| {
                     let d = light - c;
                     occ.prim.intersect(&crate::math::Ray::segment(c, d, 1.0)).is_some()
                 })
         };
-        if !candidates.into_iter().any(shadows) {
-            return false;
+        let Some(&b) = candidates.iter().find(|b| shadows(b)) else { return false };
+        if let Some(d) = deps.as_deref_mut() {
+            d.occluders.push(b);
+            d.shadowed.push(l);
         }
     }
     for child in [0, 1] {
@@ -234,7 +284,10 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -
                 k.origin + d * t
             }))
         } else {
-            Aabb::from_points(kids.iter().map(|k| k.point))
+            match start_region(ctx, kpi.object, &kids) {
+                Some(b) => b,
+                None => return false,
+            }
         };
         let mut allowed = vec![object];
         if kpi.object != BACKGROUND {
@@ -243,7 +296,13 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32) -
         if !clear(ctx, &Shaft::new(start, ends), &allowed) {
             return false;
         }
-        if kpi.object != BACKGROUND && !arcs_clear(ctx, &kids, ends, kpi.object) {
+        if let Some(d) = deps.as_deref_mut() {
+            d.tunnels.push(Tunnel { from: start, to: ends });
+            if kpi.object != BACKGROUND {
+                d.objects.push(kpi.object);
+            }
+        }
+        if kpi.object != BACKGROUND && !arcs_clear(ctx, &kids, ends, kpi.object, deps.as_deref_mut()) {
             return false;
         }
     }

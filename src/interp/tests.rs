@@ -1,8 +1,11 @@
 use super::*;
 use crate::accel::{self, Backend};
+use crate::geometry::line_space::{FacePair, LineSpace};
+use crate::math::Ray;
 use crate::render::{RenderOptions, render};
 use crate::trace::ray_tree::RayTree;
-use linetree::key_coords;
+use crate::trace::{RayCounts, Tracer};
+use linetree::{Cell, GRID, key_coords};
 use std::path::Path;
 
 fn load(name: &str) -> Scene {
@@ -14,7 +17,7 @@ fn load(name: &str) -> Scene {
 fn check(scene: &Scene, eps: f32, w: u32, h: u32) -> (usize, usize, f64, Interpolator) {
     let a = accel::build(scene, Backend::Embree).unwrap();
     let (base, _) = render(scene, a.as_ref(), &RenderOptions { width: w, height: h, threads: 2, progress: false });
-    let mut ip = Interpolator::new(scene, Params::new(eps));
+    let mut ip = Interpolator::new(scene, Params::new(eps)).unwrap();
     let (frame, _, stats, classes) = ip.render(scene, a.as_ref(), w, h, 2);
     let mut over = 0;
     for (i, c) in classes.iter().enumerate() {
@@ -49,8 +52,8 @@ fn interpolated_pixels_stay_within_epsilon() {
 fn frames_are_deterministic_and_reuse_interpolants() {
     let s = load("three_spheres.toml");
     let a = accel::build(&s, Backend::Embree).unwrap();
-    let mut one = Interpolator::new(&s, Params::default());
-    let mut two = Interpolator::new(&s, Params::default());
+    let mut one = Interpolator::new(&s, Params::default()).unwrap();
+    let mut two = Interpolator::new(&s, Params::default()).unwrap();
     let (f1, _, st1, c1) = one.render(&s, a.as_ref(), 120, 90, 1);
     let (f2, _, st2, c2) = two.render(&s, a.as_ref(), 120, 90, 2);
     assert_eq!(f1, f2, "the image does not depend on the thread count");
@@ -75,21 +78,21 @@ fn frames_are_deterministic_and_reuse_interpolants() {
 fn the_memory_cap_holds() {
     let s = load("cornell.toml");
     let a = accel::build(&s, Backend::Bvh).unwrap();
-    let mut free = Interpolator::new(&s, Params::default());
+    let mut free = Interpolator::new(&s, Params::default()).unwrap();
     let (_, _, st, _) = free.render(&s, a.as_ref(), 160, 160, 2);
-    let (i, n, _) = free.memory();
+    let m = free.memory();
     assert!(st.interpolants > 0);
-    let cap = (i + n) / 3;
+    let cap = (m.interpolants + m.linetrees) / 3;
     let params = Params { memory_limit: cap, ..Params::default() };
-    let mut capped = Interpolator::new(&s, params);
+    let mut capped = Interpolator::new(&s, params).unwrap();
     for _ in 0..2 {
         capped.render(&s, a.as_ref(), 160, 160, 2);
-        let (i, n, c) = capped.memory();
-        assert!(i + n + c <= cap, "{} bytes over a cap of {cap}", i + n + c);
+        let total = capped.memory().total();
+        assert!(total <= cap, "{total} bytes over a cap of {cap}");
         // Linetrees went (those holding only failure marks first).
         assert!(capped.trees.len() < free.trees.len());
     }
-    assert_eq!(capped.memory().2, 0, "samples are freed after a frame");
+    assert_eq!(capped.memory().samples, 0, "samples are freed after a frame");
 }
 
 /// A one-object scene: a big matte square under a light, possibly with a
@@ -109,7 +112,7 @@ fn plane_scene(blocker: bool) -> Scene {
 fn cells_across_shadow_edges_and_silhouettes_are_rejected() {
     let s = plane_scene(true);
     let a = accel::build(&s, Backend::Embree).unwrap();
-    let mut ip = Interpolator::new(&s, Params::default());
+    let mut ip = Interpolator::new(&s, Params::default()).unwrap();
     let (_, _, st, classes) = ip.render(&s, a.as_ref(), 200, 150, 2);
     assert!(
         st.failures.get("RayTree").copied().unwrap_or(0) + st.failures.get("Shaft").copied().unwrap_or(0) > 0,
@@ -128,7 +131,7 @@ fn cells_across_shadow_edges_and_silhouettes_are_rejected() {
     let a = accel::build(&s, Backend::Embree).unwrap();
     // Every cell tried down to the depth limit (none left as too sparse),
     // so a pixel's failure is its own cell's.
-    let mut ip = Interpolator::new(&s, Params { min_pixels: 1, ..Params::default() });
+    let mut ip = Interpolator::new(&s, Params { min_pixels: 1, ..Params::default() }).unwrap();
     let (w, h) = (200, 150);
     let (_, _, st, classes) = ip.render(&s, a.as_ref(), w, h, 2);
     // Nothing can block the light; ray trees differ only across the slab's
@@ -157,11 +160,11 @@ fn sparse_marks_last_one_view() {
     // 160×120 (a new view) they must be built as a fresh interpolator would.
     let s = load("cornell.toml");
     let a = accel::build(&s, Backend::Embree).unwrap();
-    let mut warm = Interpolator::new(&s, Params::default());
+    let mut warm = Interpolator::new(&s, Params::default()).unwrap();
     let (_, _, small, _) = warm.render(&s, a.as_ref(), 40, 30, 2);
     assert!(small.classes.get("cheaper").copied().unwrap_or(0) > 0, "{:?}", small.classes);
     let (_, _, big, _) = warm.render(&s, a.as_ref(), 160, 120, 2);
-    let mut fresh = Interpolator::new(&s, Params::default());
+    let mut fresh = Interpolator::new(&s, Params::default()).unwrap();
     let (_, _, alone, _) = fresh.render(&s, a.as_ref(), 160, 120, 2);
     assert!(
         big.interpolated_fraction >= 0.95 * alone.interpolated_fraction,
@@ -206,7 +209,7 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
     let a = accel::build(s, Backend::Embree).unwrap();
     let tr = Tracer::new(s, a.as_ref());
     let it = Interner::new();
-    let space = LineSpace::new(s.objects[0].prim.bounds().padded(0.05, 1e-6));
+    let space = LineSpace::new(s.object(0).prim.bounds().padded(0.05, 1e-6));
     let (eps, tau) = (0.01f32, 0.02f32);
     let mut seed = 99u64;
     let mut rnd = || {
@@ -225,7 +228,7 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
         let corners: Vec<Sample> = (0..16)
             .map(|k| {
                 let r = ray_at(key_coords(cell.corner(k)));
-                match s.objects[0].prim.intersect(&r) {
+                match s.object(0).prim.intersect(&r) {
                     Some(_) => {
                         let (radiance, tree) = tr.radiance_on(&r, 0, &it, &mut c);
                         Sample { radiance, tree: Some(tree) }
@@ -332,7 +335,7 @@ fn floor_cell_of(boxes: &[(f32, f32, f32, &str)]) -> (Result<(), Reason>, usize)
         samples.iter().flat_map(|x| x.tree.as_ref().unwrap().blockers.iter().copied()).collect();
     blockers.sort_unstable();
     blockers.dedup();
-    (predicate::discontinuities(&ctx, 0, &corners), blockers.len())
+    (predicate::discontinuities(&ctx, 0, &corners, None), blockers.len())
 }
 
 #[test]

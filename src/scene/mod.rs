@@ -1,12 +1,21 @@
 //! Scenes: camera, lights, materials, textures and named objects, read from
 //! TOML (`toml.rs`, retrace's own format) or NFF (`nff.rs`, the Standard
-//! Procedural Databases). Every value is validated at load: a scene that
-//! loads can be rendered without a panic or a NaN.
+//! Procedural Databases), written back as TOML (`write.rs`) and changed by
+//! edits (`edit.rs`). Every value is validated at load and at every edit: a
+//! scene that loads can be rendered without a panic or a NaN.
+//!
+//! Objects live in slots. An [`ObjectId`] is a slot and the generation of
+//! what occupies it: a slot freed by a delete is reused with the next
+//! generation, so the id of a deleted object never names another. A ray hit
+//! names the slot alone (only live objects are hit).
 
+mod edit;
 mod nff;
 mod texture;
 mod toml;
+mod write;
 
+pub use edit::{Change, Edit, EditError, EditScript, LightChange, MaterialChange, Motion, Selector, Step, ViewChange};
 pub use texture::Texture;
 
 use crate::geometry::Primitive;
@@ -46,6 +55,17 @@ pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// The largest image side, for scene files, the CLI and the C API alike.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+/// Checks an image size against [`MAX_IMAGE_SIDE`].
+pub fn check_image_size(width: u32, height: u32) -> Result<(), String> {
+    if width == 0 || height == 0 || width > MAX_IMAGE_SIDE || height > MAX_IMAGE_SIDE {
+        return Err(format!("image size {width}×{height} out of range (1..={MAX_IMAGE_SIDE} each way)"));
+    }
+    Ok(())
+}
+
 /// A pinhole camera. `fov` is the full vertical field of view in degrees.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
@@ -79,6 +99,28 @@ impl Camera {
             height: self.height as f32,
         }
     }
+
+    /// Why the camera cannot be used, if it cannot: every path that sets a
+    /// camera (scene files, edits, the C API) checks it here.
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.eye.is_finite() && self.look_at.is_finite() && self.up.is_finite() && self.fov.is_finite()) {
+            return Err("camera values must be finite".into());
+        }
+        let view = self.look_at - self.eye;
+        if view.length().is_nan() || view.length() <= 1e-12 || !view.normalize().is_finite() {
+            return Err("camera: `eye` and `look_at` must differ".into());
+        }
+        if self.up.length().is_nan()
+            || self.up.length() <= 1e-12
+            || view.normalize().cross(self.up.normalize()).length() < 1e-6
+        {
+            return Err("camera: `up` must be non-zero and not parallel to the view direction".into());
+        }
+        if !(self.fov > 0.0 && self.fov < 180.0) {
+            return Err("camera: `fov` must be in (0, 180) degrees".into());
+        }
+        check_image_size(self.width, self.height)
+    }
 }
 
 /// Eye rays of one camera (`Camera::rays`).
@@ -97,19 +139,33 @@ pub struct EyeRays {
 impl EyeRays {
     /// The ray through image point (x, y), in pixels from the top left.
     pub fn ray(&self, x: f32, y: f32) -> Ray {
+        Ray::new(self.eye, self.direction(x, y).normalize())
+    }
+
+    /// The unnormalised direction through image point (x, y): affine in
+    /// (x, y), which makes line coordinates of eye rays projective in the
+    /// pixel (the block interpolation relies on it).
+    #[inline]
+    pub fn direction(&self, x: f32, y: f32) -> Vec3 {
         let sx = (2.0 * x / self.width - 1.0) * self.half * self.aspect;
         let sy = (1.0 - 2.0 * y / self.height) * self.half;
-        Ray::new(self.eye, (self.w + self.u * sx + self.v * sy).normalize())
+        self.w + self.u * sx + self.v * sy
+    }
+
+    pub fn eye(&self) -> Vec3 {
+        self.eye
     }
 }
 
-/// A point light. `color` already includes the intensity; irradiance at
-/// distance r is color / (c + l·r + q·r²) with attenuation (c, l, q).
+/// A point light: irradiance at distance r is color · intensity /
+/// (c + l·r + q·r²) with attenuation (c, l, q). Colour and intensity are
+/// kept apart so that an edit of one keeps the other.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Light {
     pub name: String,
     pub position: Vec3,
     pub color: Vec3,
+    pub intensity: f32,
     pub attenuation: [f32; 3],
 }
 
@@ -117,6 +173,12 @@ impl Light {
     pub fn falloff(&self, r: f32) -> f32 {
         let [c, l, q] = self.attenuation;
         1.0 / (c + l * r + q * r * r)
+    }
+
+    /// Colour times intensity: what the shading multiplies.
+    #[inline]
+    pub fn emission(&self) -> Vec3 {
+        self.color * self.intensity
     }
 }
 
@@ -158,13 +220,45 @@ impl Material {
     pub fn is_reflective(&self) -> bool {
         self.reflect.max_element() > 0.0
     }
+
+    /// The energy rule of the scene format: a surface without a texture
+    /// may not return more light than it receives.
+    pub fn check(&self) -> Result<(), String> {
+        let total = self.diffuse + self.specular + self.reflect + self.transmit;
+        if self.texture.is_none() && total.max_element() > 1.0 + 1e-6 {
+            return Err(format!("diffuse + specular + reflect + transmit exceeds 1 ({total})"));
+        }
+        if !(self.roughness > 0.0 && self.roughness <= 1.0) {
+            return Err(format!("roughness must be in (0, 1], got {}", self.roughness));
+        }
+        if !(self.ior >= 1.0 && self.ior <= MAX_IOR) {
+            return Err(format!("ior must be in [1, {MAX_IOR}], got {}", self.ior));
+        }
+        Ok(())
+    }
 }
+
+/// The largest index of refraction a material may have.
+pub const MAX_IOR: f32 = 10.0;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Object {
     pub name: String,
     pub prim: Primitive,
     pub material: usize,
+}
+
+/// A stable object id (see the module note).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ObjectId {
+    pub slot: u32,
+    pub generation: u32,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Slot {
+    generation: u32,
+    object: Option<Object>,
 }
 
 /// Global settings of a render.
@@ -201,8 +295,11 @@ pub struct Scene {
     pub lights: Vec<Light>,
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
-    pub objects: Vec<Object>,
-    names: HashMap<String, usize>,
+    /// Texture names, as the scene file gave them (for writing it back).
+    pub texture_names: Vec<String>,
+    slots: Vec<Slot>,
+    free: Vec<u32>,
+    names: HashMap<String, u32>,
 }
 
 /// The built-in default scene: the paper's Plate A, three spheres.
@@ -217,21 +314,24 @@ impl Scene {
             lights: Vec::new(),
             materials: Vec::new(),
             textures: Vec::new(),
-            objects: Vec::new(),
+            texture_names: Vec::new(),
+            slots: Vec::new(),
+            free: Vec::new(),
             names: HashMap::new(),
         }
     }
 
     /// Loads a scene by extension: `.nff` is NFF, anything else TOML.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        let bytes = std::fs::read(path).map_err(|e| SceneError {
             file: path.to_path_buf(),
             line: 0,
             column: 0,
             message: format!("cannot read scene: {e}"),
         })?;
+        let text = utf8(&bytes, path)?;
         let is_nff = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("nff"));
-        if is_nff { nff::parse(&text, path) } else { toml::parse(&text, path) }
+        if is_nff { nff::parse(text, path) } else { toml::parse(text, path) }
     }
 
     /// Parses TOML scene text; relative paths (textures, meshes) resolve
@@ -249,32 +349,108 @@ impl Scene {
             .expect("the built-in scene is valid (tested)")
     }
 
-    /// Adds an object; fails if the name is taken.
-    pub fn add_object(&mut self, obj: Object) -> Result<usize, String> {
+    /// The scene as TOML that [`Scene::from_toml`] reads back to an equal
+    /// scene (objects in slot order; texture and mesh paths relative to
+    /// `dir`, the folder the text will be written to).
+    pub fn to_toml(&self, dir: &Path) -> String {
+        write::scene(self, dir)
+    }
+
+    /// Adds an object in a free slot; fails if the name is taken.
+    pub fn add_object(&mut self, obj: Object) -> Result<ObjectId, String> {
         if self.names.contains_key(&obj.name) {
             return Err(format!("an object named {:?} already exists", obj.name));
         }
-        let id = self.objects.len();
-        self.names.insert(obj.name.clone(), id);
-        self.objects.push(obj);
-        Ok(id)
+        let slot = match self.free.pop() {
+            Some(s) => {
+                let e = &mut self.slots[s as usize];
+                e.generation += 1;
+                e.object = Some(obj);
+                s
+            }
+            None => {
+                self.slots.push(Slot { generation: 0, object: Some(obj) });
+                (self.slots.len() - 1) as u32
+            }
+        };
+        let name = self.slots[slot as usize].object.as_ref().expect("just set").name.clone();
+        self.names.insert(name, slot);
+        Ok(self.id(slot).expect("live"))
     }
 
-    pub fn object_id(&self, name: &str) -> Option<usize> {
-        self.names.get(name).copied()
+    /// Removes the object in a slot, freeing the slot for a later object
+    /// of the next generation.
+    pub fn remove_object(&mut self, slot: u32) -> Option<Object> {
+        let o = self.slots.get_mut(slot as usize)?.object.take()?;
+        self.names.remove(&o.name);
+        self.free.push(slot);
+        Some(o)
+    }
+
+    /// The live object in a slot. Slots come from hits and from iterating
+    /// the scene, which name live objects only.
+    #[inline]
+    pub fn object(&self, slot: u32) -> &Object {
+        self.slots[slot as usize].object.as_ref().expect("a live object slot")
+    }
+
+    /// Live objects, mutable: for building scenes (edits go through
+    /// [`Scene::apply`], which reports what changed).
+    pub fn objects_mut(&mut self) -> impl Iterator<Item = (u32, &mut Object)> + '_ {
+        self.slots.iter_mut().enumerate().filter_map(|(i, s)| s.object.as_mut().map(|o| (i as u32, o)))
+    }
+
+    pub(crate) fn object_mut(&mut self, slot: u32) -> &mut Object {
+        self.slots[slot as usize].object.as_mut().expect("a live object slot")
+    }
+
+    /// The object an id names, if it is still there.
+    pub fn get(&self, id: ObjectId) -> Option<&Object> {
+        let s = self.slots.get(id.slot as usize)?;
+        if s.generation == id.generation { s.object.as_ref() } else { None }
+    }
+
+    pub fn id(&self, slot: u32) -> Option<ObjectId> {
+        let s = self.slots.get(slot as usize)?;
+        s.object.as_ref().map(|_| ObjectId { slot, generation: s.generation })
+    }
+
+    /// Live objects with their slots, in slot order.
+    pub fn objects(&self) -> impl Iterator<Item = (u32, &Object)> + '_ {
+        self.slots.iter().enumerate().filter_map(|(i, s)| s.object.as_ref().map(|o| (i as u32, o)))
+    }
+
+    /// Number of slots (live or free): per-slot tables have this length.
+    pub fn slot_count(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Number of live objects.
+    pub fn object_count(&self) -> usize {
+        self.names.len()
+    }
+
+    pub fn object_id(&self, name: &str) -> Option<ObjectId> {
+        self.names.get(name).and_then(|&s| self.id(s))
     }
 
     pub fn bounds(&self) -> Aabb {
-        self.objects.iter().fold(Aabb::EMPTY, |b, o| b.union(o.prim.bounds()))
+        self.objects().fold(Aabb::EMPTY, |b, (_, o)| b.union(o.prim.bounds()))
     }
 
     /// Primitives as an acceleration structure counts them (mesh triangles).
     pub fn primitive_count(&self) -> usize {
-        self.objects.iter().map(|o| o.prim.leaf_count()).sum()
+        self.objects().map(|(_, o)| o.prim.leaf_count()).sum()
     }
 
     pub fn has_transparency(&self) -> bool {
-        self.objects.iter().any(|o| self.materials[o.material].is_transparent())
+        self.objects().any(|(_, o)| self.materials[o.material].is_transparent())
+    }
+
+    /// The material of the object in a slot.
+    #[inline]
+    pub fn material_of(&self, slot: u32) -> &Material {
+        &self.materials[self.object(slot).material]
     }
 
     /// Diffuse reflectance at texture coordinate uv.
@@ -284,6 +460,30 @@ impl Scene {
             None => m.diffuse,
         }
     }
+
+    /// The range of diffuse reflectance a material can give, per channel.
+    pub fn diffuse_range(&self, m: &Material) -> (Vec3, Vec3) {
+        match m.texture {
+            Some(t) => (m.diffuse * self.textures[t].min(), m.diffuse * self.textures[t].max()),
+            None => (m.diffuse, m.diffuse),
+        }
+    }
+}
+
+/// The text of a scene or edit file, or an error naming the line and
+/// column of the first byte that is not UTF-8.
+pub(crate) fn utf8<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str, SceneError> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let good = &bytes[..e.valid_up_to()];
+        let text = std::str::from_utf8(good).expect("valid up to here");
+        let (line, column) = line_col(text, text.len());
+        SceneError {
+            file: path.to_path_buf(),
+            line,
+            column,
+            message: format!("not UTF-8 text (byte 0x{:02x})", bytes[e.valid_up_to()]),
+        }
+    })
 }
 
 #[cfg(test)]

@@ -249,7 +249,8 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
         scene.lights.push(Light {
             name: format!("l{i}"),
             position: p,
-            color: c.unwrap_or(Vec3::ONE) * intensity,
+            color: c.unwrap_or(Vec3::ONE),
+            intensity,
             attenuation: [1.0, 0.0, 0.0],
         });
     }

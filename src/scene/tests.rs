@@ -10,7 +10,7 @@ const CAMERA: &str = "[camera]\neye = [0, 1, -5]\nlook_at = [0, 0, 0]\n";
 #[test]
 fn default_scene_loads() {
     let s = Scene::default_scene();
-    assert_eq!(s.objects.len(), 4);
+    assert_eq!(s.object_count(), 4);
     assert!(s.object_id("mirror_ball").is_some());
     assert_eq!(s.lights.len(), 1);
 }
@@ -100,12 +100,12 @@ children = [
 ]
 "#;
     let s = Scene::from_toml(&format!("{CAMERA}{body}"), Path::new("t.toml")).unwrap();
-    assert_eq!(s.objects.len(), 4);
-    let kinds: Vec<_> = s.objects.iter().map(|o| o.prim.kind()).collect();
+    assert_eq!(s.object_count(), 4);
+    let kinds: Vec<_> = s.objects().map(|(_, o)| o.prim.kind()).collect();
     assert_eq!(kinds, ["cylinder", "cone", "polygon", "intersection"]);
-    assert_eq!(s.objects[0].name, "cylinder0");
-    assert!(!s.objects[0].prim.is_convex());
-    assert!(s.objects[3].prim.is_convex());
+    assert_eq!(s.object(0).name, "cylinder0");
+    assert!(!s.object(0).prim.is_convex());
+    assert!(s.object(3).prim.is_convex());
 }
 
 #[test]
@@ -123,12 +123,12 @@ fn nff_is_a_token_stream() {
     assert_eq!(s.settings.background, glam::Vec3::new(0.1, 0.2, 0.3));
     assert_eq!(s.lights.len(), 2);
     let each = 2f32.sqrt() / 4.0;
-    assert!((s.lights[0].color.x - each).abs() < 1e-6);
-    assert!((s.lights[1].color.y - 0.5 * each).abs() < 1e-6);
-    let kinds: Vec<_> = s.objects.iter().map(|o| o.prim.kind()).collect();
+    assert!((s.lights[0].emission().x - each).abs() < 1e-6);
+    assert!((s.lights[1].emission().y - 0.5 * each).abs() < 1e-6);
+    let kinds: Vec<_> = s.objects().map(|(_, o)| o.prim.kind()).collect();
     assert_eq!(kinds, ["sphere", "cone", "polygon", "mesh"], "two pp of one material form one mesh");
-    assert!(!s.objects[1].prim.is_solid(), "c is open");
-    assert!(!s.objects[2].prim.is_convex(), "the L polygon is concave");
+    assert!(!s.object(1).prim.is_solid(), "c is open");
+    assert!(!s.object(2).prim.is_convex(), "the L polygon is concave");
     let glass = &s.materials[1];
     assert_eq!(glass.ior, 1.5);
     assert_eq!(glass.transmit, glam::Vec3::splat(0.5));
@@ -161,7 +161,7 @@ fn shipped_scenes_load() {
         let p = e.unwrap().path();
         if matches!(p.extension().and_then(|e| e.to_str()), Some("toml" | "nff")) {
             let s = Scene::load(&p).unwrap_or_else(|e| panic!("{e}"));
-            assert!(!s.objects.is_empty(), "{}", p.display());
+            assert!(s.object_count() != 0, "{}", p.display());
             n += 1;
         }
     }
@@ -187,7 +187,7 @@ fn obj_meshes_load_with_their_transform() {
         "{CAMERA}[[objects]]\nname = \"quad\"\ntype = \"mesh\"\nfile = \"quad.obj\"\ntransform = {{ scale = 2, translate = [0, 0, 3] }}\n"
     );
     let s = Scene::from_toml(&text, &dir.path().join("scene.toml")).unwrap();
-    let prim = &s.objects[0].prim;
+    let prim = &s.object(0).prim;
     assert_eq!(prim.leaf_count(), 2);
     assert!(!prim.is_convex());
     let b = prim.bounds();

@@ -2,6 +2,8 @@
 //! (read through `io`, bilinear, repeating).
 
 use glam::{Vec2, Vec3};
+use std::path::PathBuf;
+use std::sync::Arc;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Texture {
@@ -10,7 +12,10 @@ pub enum Texture {
     /// Stripes across u, `scale` pairs per unit.
     Stripes { a: Vec3, b: Vec3, scale: f32 },
     /// Linear RGB texels, rows top to bottom; `scale` repeats per unit.
-    Image { width: u32, height: u32, texels: Vec<Vec3>, scale: Vec2 },
+    /// `path` is as the scene file gave it (relative to the file), kept so
+    /// that an edited scene can be written back; the texels are shared, so
+    /// copies of a scene are cheap.
+    Image { path: PathBuf, width: u32, height: u32, texels: Arc<[Vec3]>, scale: Vec2 },
 }
 
 impl Texture {
@@ -20,6 +25,14 @@ impl Texture {
         match self {
             Texture::Checker { a, b, .. } | Texture::Stripes { a, b, .. } => a.max(*b),
             Texture::Image { texels, .. } => texels.iter().fold(Vec3::ZERO, |m, t| m.max(*t)),
+        }
+    }
+
+    /// The smallest value `eval` can return, per channel.
+    pub fn min(&self) -> Vec3 {
+        match self {
+            Texture::Checker { a, b, .. } | Texture::Stripes { a, b, .. } => a.min(*b),
+            Texture::Image { texels, .. } => texels.iter().fold(Vec3::INFINITY, |m, t| m.min(*t)),
         }
     }
 
@@ -36,7 +49,7 @@ impl Texture {
                     *b
                 }
             }
-            Texture::Image { width, height, texels, scale } => {
+            Texture::Image { width, height, texels, scale, .. } => {
                 let (w, h) = (*width as usize, *height as usize);
                 let s = uv * *scale;
                 // v = 0 at the bottom of the picture.

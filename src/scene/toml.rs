@@ -16,13 +16,13 @@ use toml::de::{DeTable, DeValue};
 
 type R<T> = Result<T, SceneError>;
 
-struct Ctx<'a> {
-    text: &'a str,
-    file: &'a Path,
+pub(super) struct Ctx<'a> {
+    pub text: &'a str,
+    pub file: &'a Path,
 }
 
 impl Ctx<'_> {
-    fn err(&self, span: Range<usize>, message: impl Into<String>) -> SceneError {
+    pub(super) fn err(&self, span: Range<usize>, message: impl Into<String>) -> SceneError {
         let (line, column) = line_col(self.text, span.start);
         SceneError { file: self.file.to_path_buf(), line, column, message: message.into() }
     }
@@ -30,15 +30,15 @@ impl Ctx<'_> {
 
 /// A table being read: remembers which keys were used so that leftovers
 /// (typos) are reported.
-struct Table<'a, 'i> {
-    ctx: &'a Ctx<'a>,
-    table: &'a DeTable<'i>,
-    span: Range<usize>,
-    what: String,
+pub(super) struct Table<'a, 'i> {
+    pub ctx: &'a Ctx<'a>,
+    pub table: &'a DeTable<'i>,
+    pub span: Range<usize>,
+    pub what: String,
     used: RefCell<Vec<&'a str>>,
 }
 
-fn kind(v: &DeValue) -> &'static str {
+pub(super) fn kind(v: &DeValue) -> &'static str {
     match v {
         DeValue::String(_) => "a string",
         DeValue::Integer(_) => "an integer",
@@ -51,24 +51,24 @@ fn kind(v: &DeValue) -> &'static str {
 }
 
 impl<'a, 'i> Table<'a, 'i> {
-    fn new(ctx: &'a Ctx<'a>, table: &'a DeTable<'i>, span: Range<usize>, what: String) -> Self {
+    pub(super) fn new(ctx: &'a Ctx<'a>, table: &'a DeTable<'i>, span: Range<usize>, what: String) -> Self {
         Table { ctx, table, span, what, used: RefCell::new(Vec::new()) }
     }
 
-    fn get(&self, key: &'a str) -> Option<&'a Spanned<DeValue<'i>>> {
+    pub(super) fn get(&self, key: &'a str) -> Option<&'a Spanned<DeValue<'i>>> {
         self.used.borrow_mut().push(key);
         self.table.get(key)
     }
 
-    fn err(&self, span: Range<usize>, msg: impl Into<String>) -> SceneError {
+    pub(super) fn err(&self, span: Range<usize>, msg: impl Into<String>) -> SceneError {
         self.ctx.err(span, msg)
     }
 
-    fn missing(&self, key: &str) -> SceneError {
+    pub(super) fn missing(&self, key: &str) -> SceneError {
         self.err(self.span.clone(), format!("{}: missing `{key}`", self.what))
     }
 
-    fn number(&self, key: &str, v: &Spanned<DeValue>) -> R<f32> {
+    pub(super) fn number(&self, key: &str, v: &Spanned<DeValue>) -> R<f32> {
         let x = match v.get_ref() {
             DeValue::Integer(i) => {
                 i64::from_str_radix(i.as_str().replace('_', "").as_str(), i.radix()).ok().map(|x| x as f64)
@@ -87,7 +87,13 @@ impl<'a, 'i> Table<'a, 'i> {
     }
 
     /// A number that must satisfy `ok`, described by `rule` in the error.
-    fn f32_checked(&self, key: &'a str, default: Option<f32>, rule: &str, ok: impl Fn(f32) -> bool) -> R<f32> {
+    pub(super) fn f32_checked(
+        &self,
+        key: &'a str,
+        default: Option<f32>,
+        rule: &str,
+        ok: impl Fn(f32) -> bool,
+    ) -> R<f32> {
         match self.get(key) {
             Some(v) => {
                 let x = self.number(key, v)?;
@@ -101,11 +107,11 @@ impl<'a, 'i> Table<'a, 'i> {
         }
     }
 
-    fn positive(&self, key: &'a str, default: Option<f32>) -> R<f32> {
+    pub(super) fn positive(&self, key: &'a str, default: Option<f32>) -> R<f32> {
         self.f32_checked(key, default, "positive", |x| x > 0.0)
     }
 
-    fn vec3_value(&self, key: &str, v: &Spanned<DeValue>) -> R<Vec3> {
+    pub(super) fn vec3_value(&self, key: &str, v: &Spanned<DeValue>) -> R<Vec3> {
         match v.get_ref() {
             DeValue::Array(a) if a.len() == 3 => {
                 let c: Vec<f32> = a.iter().map(|x| self.number(key, x)).collect::<R<_>>()?;
@@ -116,16 +122,16 @@ impl<'a, 'i> Table<'a, 'i> {
         }
     }
 
-    fn vec3(&self, key: &'a str) -> R<Option<Vec3>> {
+    pub(super) fn vec3(&self, key: &'a str) -> R<Option<Vec3>> {
         self.get(key).map(|v| self.vec3_value(key, v)).transpose()
     }
 
-    fn req_vec3(&self, key: &'a str) -> R<Vec3> {
+    pub(super) fn req_vec3(&self, key: &'a str) -> R<Vec3> {
         self.vec3(key)?.ok_or_else(|| self.missing(key))
     }
 
     /// A direction: a vec3 that is not (nearly) zero.
-    fn direction(&self, key: &'a str, default: Option<Vec3>) -> R<Vec3> {
+    pub(super) fn direction(&self, key: &'a str, default: Option<Vec3>) -> R<Vec3> {
         match self.get(key) {
             Some(v) => {
                 let d = self.vec3_value(key, v)?;
@@ -140,7 +146,7 @@ impl<'a, 'i> Table<'a, 'i> {
     }
 
     /// A colour: three non-negative numbers, or one for grey.
-    fn color(&self, key: &'a str, default: Vec3) -> R<Vec3> {
+    pub(super) fn color(&self, key: &'a str, default: Vec3) -> R<Vec3> {
         let Some(v) = self.get(key) else { return Ok(default) };
         let c = match v.get_ref() {
             DeValue::Array(_) => self.vec3_value(key, v)?,
@@ -152,7 +158,7 @@ impl<'a, 'i> Table<'a, 'i> {
         Ok(c)
     }
 
-    fn string(&self, key: &'a str) -> R<Option<(&'a str, Range<usize>)>> {
+    pub(super) fn string(&self, key: &'a str) -> R<Option<(&'a str, Range<usize>)>> {
         match self.get(key) {
             None => Ok(None),
             Some(v) => match v.get_ref() {
@@ -164,7 +170,7 @@ impl<'a, 'i> Table<'a, 'i> {
         }
     }
 
-    fn bool_or(&self, key: &'a str, default: bool) -> R<bool> {
+    pub(super) fn bool_or(&self, key: &'a str, default: bool) -> R<bool> {
         match self.get(key) {
             None => Ok(default),
             Some(v) => {
@@ -177,7 +183,7 @@ impl<'a, 'i> Table<'a, 'i> {
         }
     }
 
-    fn u32_in(&self, key: &'a str, default: u32, lo: u32, hi: u32) -> R<u32> {
+    pub(super) fn u32_in(&self, key: &'a str, default: u32, lo: u32, hi: u32) -> R<u32> {
         match self.get(key) {
             None => Ok(default),
             Some(v) => match v.get_ref() {
@@ -192,7 +198,7 @@ impl<'a, 'i> Table<'a, 'i> {
         }
     }
 
-    fn subtable(&self, key: &'a str) -> R<Option<Table<'a, 'i>>> {
+    pub(super) fn subtable(&self, key: &'a str) -> R<Option<Table<'a, 'i>>> {
         match self.get(key) {
             None => Ok(None),
             Some(v) => match v.get_ref() {
@@ -205,7 +211,7 @@ impl<'a, 'i> Table<'a, 'i> {
     }
 
     /// Entries of a table of tables (`[materials.NAME]`).
-    fn named_tables(&self, key: &'a str) -> R<Vec<(&'a str, Table<'a, 'i>)>> {
+    pub(super) fn named_tables(&self, key: &'a str) -> R<Vec<(&'a str, Table<'a, 'i>)>> {
         let Some(t) = self.subtable(key)? else { return Ok(Vec::new()) };
         t.table
             .iter()
@@ -221,7 +227,7 @@ impl<'a, 'i> Table<'a, 'i> {
     }
 
     /// An array of tables (`[[objects]]` or `children = [{...}]`).
-    fn tables(&self, key: &'a str) -> R<Vec<Table<'a, 'i>>> {
+    pub(super) fn tables(&self, key: &'a str) -> R<Vec<Table<'a, 'i>>> {
         let Some(v) = self.get(key) else { return Ok(Vec::new()) };
         let DeValue::Array(a) = v.get_ref() else {
             return Err(self.err(
@@ -239,7 +245,7 @@ impl<'a, 'i> Table<'a, 'i> {
     }
 
     /// Reports the first key that nothing read.
-    fn finish(&self) -> R<()> {
+    pub(super) fn finish(&self) -> R<()> {
         let used = self.used.borrow();
         for (k, v) in self.table.iter() {
             if !used.contains(&k.get_ref().as_ref()) {
@@ -256,15 +262,38 @@ impl<'a, 'i> Table<'a, 'i> {
     }
 }
 
-pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
-    let ctx = Ctx { text, file };
-    let root = DeTable::parse(text).map_err(|e| {
+/// Names a scene's objects can refer to: its materials and textures.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Names {
+    pub materials: HashMap<String, usize>,
+    pub textures: HashMap<String, usize>,
+}
+
+impl Names {
+    pub(super) fn of(scene: &Scene) -> Self {
+        Names {
+            materials: scene.materials.iter().enumerate().map(|(i, m)| (m.name.clone(), i)).collect(),
+            textures: scene.texture_names.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect(),
+        }
+    }
+}
+
+/// Parses TOML text into its span-keeping root table.
+pub(super) fn root<'i>(ctx: &Ctx, text: &'i str) -> R<Spanned<DeTable<'i>>> {
+    DeTable::parse(text).map_err(|e| {
         let msg = e.message().trim().to_string();
         match e.span() {
             Some(s) => ctx.err(s, format!("TOML syntax: {msg}")),
-            None => SceneError { file: file.to_path_buf(), line: 0, column: 0, message: format!("TOML syntax: {msg}") },
+            None => {
+                SceneError { file: ctx.file.to_path_buf(), line: 0, column: 0, message: format!("TOML syntax: {msg}") }
+            }
         }
-    })?;
+    })
+}
+
+pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
+    let ctx = Ctx { text, file };
+    let root = root(&ctx, text)?;
     let top = Table::new(&ctx, root.get_ref(), root.span(), "scene".into());
     let dir = file.parent().unwrap_or(Path::new("."));
 
@@ -277,59 +306,80 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
         None => Settings::default(),
     };
     let mut scene = Scene::new(file.to_path_buf(), camera, settings);
-
-    let mut texture_ids = HashMap::new();
+    let mut names = Names::default();
     for (name, t) in top.named_tables("textures")? {
-        texture_ids.insert(name, scene.textures.len());
+        names.textures.insert(name.to_string(), scene.textures.len());
+        scene.texture_names.push(name.to_string());
         scene.textures.push(read_texture(&t, dir)?);
     }
-    let mut material_ids = HashMap::new();
-    for (name, t) in top.named_tables("materials")? {
-        material_ids.insert(name, scene.materials.len());
-        scene.materials.push(read_material(name, &t, &texture_ids)?);
-    }
+    read_materials(&top, &mut scene, &mut names)?;
     for (i, t) in top.tables("lights")?.iter().enumerate() {
         scene.lights.push(read_light(i, t)?);
     }
-    let mut default_material = None;
     for (i, t) in top.tables("objects")?.iter().enumerate() {
-        let material = match t.string("material")? {
-            Some((m, span)) => *material_ids.get(m).ok_or_else(|| {
-                t.err(span, format!("objects[{i}]: unknown material `{m}` (define it under [materials.{m}])"))
-            })?,
-            None => *default_material.get_or_insert_with(|| {
-                scene.materials.push(Material::matte("<default>", Vec3::splat(0.7)));
-                scene.materials.len() - 1
-            }),
-        };
-        let prim = read_primitive(t, dir)?;
-        let name = match t.string("name")? {
-            Some((n, _)) => n.to_string(),
-            None => format!("{}{i}", prim.kind()),
-        };
-        t.finish()?;
+        let obj = read_object(t, i, dir, &mut scene, &names)?;
         let span = t.span.clone();
-        scene.add_object(Object { name, prim, material }).map_err(|e| t.err(span, format!("objects[{i}]: {e}")))?;
+        scene.add_object(obj).map_err(|e| t.err(span, format!("objects[{i}]: {e}")))?;
     }
     top.finish()?;
     Ok(scene)
 }
 
+/// Reads `[materials.NAME]` tables into the scene (a name already there is
+/// an error: edits may add materials, not redefine them).
+pub(super) fn read_materials(top: &Table, scene: &mut Scene, names: &mut Names) -> R<()> {
+    for (name, t) in top.named_tables("materials")? {
+        if names.materials.contains_key(name) {
+            return Err(t.err(t.span.clone(), format!("a material named `{name}` already exists")));
+        }
+        names.materials.insert(name.to_string(), scene.materials.len());
+        scene.materials.push(read_material(name, &t, &names.textures)?);
+    }
+    Ok(())
+}
+
+/// One `[[objects]]` table: its primitive, material and name (the default
+/// name is the type and the index, as the scene file numbers objects).
+pub(super) fn read_object(t: &Table, i: usize, dir: &Path, scene: &mut Scene, names: &Names) -> R<Object> {
+    let material = match t.string("material")? {
+        Some((m, span)) => *names.materials.get(m).ok_or_else(|| {
+            t.err(span, format!("{}: unknown material `{m}` (define it under [materials.{m}])", t.what))
+        })?,
+        None => default_material(scene),
+    };
+    let prim = read_primitive(t, dir)?;
+    let name = match t.string("name")? {
+        Some(("", span)) => return Err(t.err(span, format!("{}: `name` must not be empty", t.what))),
+        Some((n, _)) => n.to_string(),
+        None => format!("{}{i}", prim.kind()),
+    };
+    t.finish()?;
+    Ok(Object { name, prim, material })
+}
+
+/// The grey matte of objects that name no material, added once.
+fn default_material(scene: &mut Scene) -> usize {
+    if let Some(i) = scene.materials.iter().position(|m| m.name == DEFAULT_MATERIAL) {
+        return i;
+    }
+    scene.materials.push(Material::matte(DEFAULT_MATERIAL, Vec3::splat(0.7)));
+    scene.materials.len() - 1
+}
+
+/// The name of the material of objects that give none.
+pub(super) const DEFAULT_MATERIAL: &str = "<default>";
+
 fn read_camera(t: &Table) -> R<Camera> {
     let eye = t.req_vec3("eye")?;
     let look_at = t.req_vec3("look_at")?;
     let up = t.direction("up", Some(Vec3::Y))?;
-    if (look_at - eye).length() <= 1e-12 {
-        return Err(t.err(t.span.clone(), "camera: `eye` and `look_at` must differ"));
-    }
-    if (look_at - eye).normalize().cross(up.normalize()).length() < 1e-6 {
-        return Err(t.err(t.span.clone(), "camera: `up` must not be parallel to the view direction"));
-    }
     let fov = t.f32_checked("fov", Some(45.0), "in (0, 180) degrees", |x| x > 0.0 && x < 180.0)?;
-    let width = t.u32_in("width", 640, 1, 16384)?;
-    let height = t.u32_in("height", 480, 1, 16384)?;
+    let width = t.u32_in("width", 640, 1, super::MAX_IMAGE_SIDE)?;
+    let height = t.u32_in("height", 480, 1, super::MAX_IMAGE_SIDE)?;
     t.finish()?;
-    Ok(Camera { eye, look_at, up, fov, width, height })
+    let camera = Camera { eye, look_at, up, fov, width, height };
+    camera.check().map_err(|m| t.err(t.span.clone(), m))?;
+    Ok(camera)
 }
 
 fn read_settings(t: &Table) -> R<Settings> {
@@ -348,7 +398,7 @@ fn read_settings(t: &Table) -> R<Settings> {
 fn read_light(i: usize, t: &Table) -> R<Light> {
     let position = t.req_vec3("position")?;
     let intensity = t.f32_checked("intensity", Some(1.0), "non-negative", |x| x >= 0.0)?;
-    let color = t.color("color", Vec3::ONE)? * intensity;
+    let color = t.color("color", Vec3::ONE)?;
     let attenuation = match t.get("attenuation") {
         None => [1.0, 0.0, 0.0],
         Some(v) => {
@@ -364,7 +414,7 @@ fn read_light(i: usize, t: &Table) -> R<Light> {
     };
     let name = t.string("name")?.map_or(format!("light{i}"), |(n, _)| n.to_string());
     t.finish()?;
-    Ok(Light { name, position, color, attenuation })
+    Ok(Light { name, position, color, intensity, attenuation })
 }
 
 fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
@@ -399,7 +449,13 @@ fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
             let path = dir.join(p);
             let img = crate::io::read_image(&path).map_err(|e| t.err(pspan, format!("{}: {e}", t.what)))?;
             let scale = t.positive("scale", Some(1.0))?;
-            Texture::Image { width: img.width, height: img.height, texels: img.linear_rgb(), scale: Vec2::splat(scale) }
+            Texture::Image {
+                path,
+                width: img.width,
+                height: img.height,
+                texels: img.linear_rgb().into(),
+                scale: Vec2::splat(scale),
+            }
         }
         other => {
             return Err(t.err(span, format!("{}: unknown texture kind `{other}` (checker, stripes, image)", t.what)));
@@ -409,7 +465,7 @@ fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
     Ok(tex)
 }
 
-fn read_material(name: &str, t: &Table, textures: &HashMap<&str, usize>) -> R<Material> {
+pub(super) fn read_material(name: &str, t: &Table, textures: &HashMap<String, usize>) -> R<Material> {
     let texture = match t.string("texture")? {
         Some((tn, span)) => Some(*textures.get(tn).ok_or_else(|| {
             t.err(span, format!("{}: unknown texture `{tn}` (define it under [textures.{tn}])", t.what))
@@ -424,41 +480,63 @@ fn read_material(name: &str, t: &Table, textures: &HashMap<&str, usize>) -> R<Ma
         roughness: t.f32_checked("roughness", Some(0.2), "in (0, 1]", |x| x > 0.0 && x <= 1.0)?,
         reflect: t.color("reflect", Vec3::ZERO)?,
         transmit: t.color("transmit", Vec3::ZERO)?,
-        ior: t.f32_checked("ior", Some(1.0), "at least 1", |x| x >= 1.0)?,
+        ior: t.f32_checked("ior", Some(1.0), &format!("in [1, {}]", super::MAX_IOR), |x| {
+            (1.0..=super::MAX_IOR).contains(&x)
+        })?,
         texture,
     };
-    // Energy sanity: a surface may not return more light than it receives.
-    let total = m.diffuse + m.specular + m.reflect + m.transmit;
-    if texture.is_none() && total.max_element() > 1.0 + 1e-6 {
-        return Err(
-            t.err(t.span.clone(), format!("{}: diffuse + specular + reflect + transmit exceeds 1 ({total})", t.what))
-        );
-    }
+    m.check().map_err(|e| t.err(t.span.clone(), format!("{}: {e}", t.what)))?;
     t.finish()?;
     Ok(m)
 }
 
-fn read_transform(t: &Table) -> R<Option<Xform>> {
+/// `transform = { translate, rotate, scale }` (scale, then rotate x→y→z,
+/// then translate) or `transform = { matrix = [12 numbers] }` (the rows of
+/// a 3×4 affine matrix, as an edited scene is written back).
+pub(super) fn read_transform(t: &Table) -> R<Option<Xform>> {
     let Some(x) = t.subtable("transform")? else { return Ok(None) };
-    let translate = x.vec3("translate")?.unwrap_or(Vec3::ZERO);
-    let rotate = x.vec3("rotate")?.unwrap_or(Vec3::ZERO);
-    let scale = match x.get("scale") {
-        None => Vec3::ONE,
-        Some(v) => {
-            let s = match v.get_ref() {
-                DeValue::Array(_) => x.vec3_value("scale", v)?,
-                _ => Vec3::splat(x.number("scale", v)?),
-            };
-            if s.abs().min_element() < 1e-12 {
-                return Err(x.err(v.span(), format!("{}: `scale` must not be zero", x.what)));
-            }
-            s
+    let m = if let Some(v) = x.get("matrix") {
+        let DeValue::Array(a) = v.get_ref() else {
+            return Err(x.err(v.span(), format!("{}: `matrix` must be an array of 12 numbers", x.what)));
+        };
+        if a.len() != 12 {
+            return Err(x.err(v.span(), format!("{}: `matrix` must be an array of 12 numbers", x.what)));
         }
+        let e: Vec<f32> = a.iter().map(|n| x.number("matrix", n)).collect::<R<_>>()?;
+        Affine3A::from_mat3_translation(
+            glam::Mat3::from_cols(
+                Vec3::new(e[0], e[4], e[8]),
+                Vec3::new(e[1], e[5], e[9]),
+                Vec3::new(e[2], e[6], e[10]),
+            ),
+            Vec3::new(e[3], e[7], e[11]),
+        )
+    } else {
+        let translate = x.vec3("translate")?.unwrap_or(Vec3::ZERO);
+        let rotate = x.vec3("rotate")?.unwrap_or(Vec3::ZERO);
+        let scale = match x.get("scale") {
+            None => Vec3::ONE,
+            Some(v) => {
+                let s = match v.get_ref() {
+                    DeValue::Array(_) => x.vec3_value("scale", v)?,
+                    _ => Vec3::splat(x.number("scale", v)?),
+                };
+                if s.abs().min_element() < 1e-12 {
+                    return Err(x.err(v.span(), format!("{}: `scale` must not be zero", x.what)));
+                }
+                s
+            }
+        };
+        euler_transform(translate, rotate, scale)
     };
     x.finish()?;
-    let r = Quat::from_euler(EulerRot::ZYX, rotate.z.to_radians(), rotate.y.to_radians(), rotate.x.to_radians());
-    let m = Affine3A::from_scale_rotation_translation(scale, r, translate);
     Xform::new(m).map(Some).ok_or_else(|| x.err(x.span.clone(), "transform is singular"))
+}
+
+/// Scale, then rotate about x, y and z in turn (degrees), then translate.
+pub(super) fn euler_transform(translate: Vec3, rotate: Vec3, scale: Vec3) -> Affine3A {
+    let r = Quat::from_euler(EulerRot::ZYX, rotate.z.to_radians(), rotate.y.to_radians(), rotate.x.to_radians());
+    Affine3A::from_scale_rotation_translation(scale, r, translate)
 }
 
 fn read_primitive(t: &Table, dir: &Path) -> R<Primitive> {
@@ -545,8 +623,12 @@ fn read_primitive(t: &Table, dir: &Path) -> R<Primitive> {
             Shape::Csg(Csg::new(op, children))
         }
         "mesh" => {
-            let (p, pspan) = t.string("file")?.ok_or_else(|| t.missing("file"))?;
-            let mesh = load_obj(&dir.join(p), xform.as_ref()).map_err(|e| t.err(pspan, format!("{what}: {e}")))?;
+            let mesh = match t.string("file")? {
+                Some((p, pspan)) => {
+                    load_obj(&dir.join(p), xform.as_ref()).map_err(|e| t.err(pspan, format!("{what}: {e}")))?
+                }
+                None => inline_mesh(t, xform.as_ref())?,
+            };
             return Ok(Primitive::new(Shape::Mesh(mesh), None));
         }
         other => {
@@ -557,6 +639,57 @@ fn read_primitive(t: &Table, dir: &Path) -> R<Primitive> {
         }
     };
     Ok(Primitive::new(shape, xform))
+}
+
+/// A mesh given in the file: `positions` (9 numbers a triangle), and
+/// optionally `normals` (9 a triangle) and `uvs` (6 a triangle). Edited
+/// scenes write their meshes so.
+fn inline_mesh(t: &Table, xform: Option<&Xform>) -> R<Mesh> {
+    let floats = |key: &'static str| -> R<Option<(Vec<f32>, Range<usize>)>> {
+        let Some(v) = t.get(key) else { return Ok(None) };
+        let DeValue::Array(a) = v.get_ref() else {
+            return Err(t.err(v.span(), format!("{}: `{key}` must be an array of numbers", t.what)));
+        };
+        Ok(Some((a.iter().map(|n| t.number(key, n)).collect::<R<_>>()?, v.span())))
+    };
+    let (p, pspan) = floats("positions")?.ok_or_else(|| t.missing("file` or `positions"))?;
+    if p.is_empty() || p.len() % 9 != 0 {
+        return Err(t.err(pspan, format!("{}: `positions` must hold 9 numbers a triangle", t.what)));
+    }
+    let n = p.len() / 9;
+    let normals = floats("normals")?;
+    let uvs = floats("uvs")?;
+    for (arr, per, key) in [(&normals, 9, "normals"), (&uvs, 6, "uvs")] {
+        if let Some((a, span)) = arr
+            && a.len() != per * n
+        {
+            return Err(
+                t.err(span.clone(), format!("{}: `{key}` must hold {per} numbers for each of {n} triangles", t.what))
+            );
+        }
+    }
+    let v3 = |a: &[f32], i: usize| Vec3::new(a[i], a[i + 1], a[i + 2]);
+    let triangles = (0..n)
+        .map(|k| {
+            let pt = |j: usize| {
+                let q = v3(&p, 9 * k + 3 * j);
+                xform.map_or(q, |x| x.point(q))
+            };
+            Triangle {
+                p: [pt(0), pt(1), pt(2)],
+                n: normals.as_ref().map(|(a, _)| {
+                    std::array::from_fn(|j| {
+                        let q = v3(a, 9 * k + 3 * j);
+                        xform.map_or(q, |x| x.normal(q))
+                    })
+                }),
+                uv: uvs
+                    .as_ref()
+                    .map(|(a, _)| std::array::from_fn(|j| Vec2::new(a[6 * k + 2 * j], a[6 * k + 2 * j + 1]))),
+            }
+        })
+        .collect();
+    Ok(Mesh { triangles })
 }
 
 /// Reads an OBJ mesh (tobj), baking the transform into the vertices.

@@ -100,7 +100,7 @@ impl<'a> Tracer<'a> {
     /// it sees the whole scene.
     pub fn radiance_on(&self, ray: &Ray, object: u32, interner: &Interner, counts: &mut RayCounts) -> (Vec3, RayTree) {
         counts.primary += 1;
-        let hit = self.scene.objects[object as usize].prim.intersect(ray).map(|(t, part)| Hit { t, object, part });
+        let hit = self.scene.object(object).prim.intersect(ray).map(|(t, part)| Hit { t, object, part });
         let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner));
         (c, t.expect("recording returns a tree"))
     }
@@ -153,7 +153,7 @@ impl<'a> Tracer<'a> {
             });
             return (scene.settings.background, tree);
         };
-        let obj = &scene.objects[hit.object as usize];
+        let obj = &scene.object(hit.object);
         let m = &scene.materials[obj.material];
         let fr = self.hit_frame(ray, hit);
         let (n, above, s, rho_d) = (fr.n, fr.above, fr.s, fr.rho_d);
@@ -197,7 +197,7 @@ impl<'a> Tracer<'a> {
             // only that, the ray which object it was.
             let mut blockers = Vec::new();
             for o in occluders.iter_mut() {
-                if !scene.materials[scene.objects[o.1 as usize].material].is_transparent() {
+                if !scene.materials[scene.object(o.1).material].is_transparent() {
                     blockers.push(*o);
                     o.1 = OPAQUE;
                 }
@@ -234,7 +234,7 @@ impl<'a> Tracer<'a> {
     /// `radiance_along`, so that both compute one formula.
     fn hit_frame(&self, ray: &Ray, hit: Hit) -> HitFrame {
         let scene = self.scene;
-        let obj = &scene.objects[hit.object as usize];
+        let obj = &scene.object(hit.object);
         let m = &scene.materials[obj.material];
         let s = obj.prim.surface(ray, hit.t, hit.part);
         let d = ray.d.normalize();
@@ -273,7 +273,7 @@ impl<'a> Tracer<'a> {
             let radiance = scene.settings.background;
             return Some(Along { radiance, rho_d: Vec3::ZERO, diffuse_light: Vec3::ZERO });
         }
-        let obj = &scene.objects[node.object as usize];
+        let obj = &scene.object(node.object);
         let (t, part) = obj.prim.intersect(ray)?;
         if part != node.part {
             return None;
@@ -344,13 +344,13 @@ impl<'a> Tracer<'a> {
             if REC {
                 occluders.push((light, h.object));
             }
-            let m: &Material = &self.scene.materials[self.scene.objects[h.object as usize].material];
+            let m: &Material = &self.scene.materials[self.scene.object(h.object).material];
             if !m.is_transparent() {
                 return Vec3::ZERO;
             }
             let p = ray.at(h.t);
-            let s = self.scene.objects[h.object as usize].prim.surface(&ray, h.t, h.part);
-            if ray.d.dot(s.n) < 0.0 || !self.scene.objects[h.object as usize].prim.is_solid() {
+            let s = self.scene.object(h.object).prim.surface(&ray, h.t, h.part);
+            if ray.d.dot(s.n) < 0.0 || !self.scene.object(h.object).prim.is_solid() {
                 t *= m.transmit;
             }
             let step = spawn_offset(p, self.scale);
@@ -460,7 +460,7 @@ impl HitFrame {
         diffuse_light: &mut Vec3,
     ) {
         let f = ward(self.n, l, -self.d, self.rho_d, m.specular, m.roughness);
-        let e = light.color * (PI * light.falloff(dist)) * t;
+        let e = light.emission() * (PI * light.falloff(dist)) * t;
         *color += f * e * self.n.dot(l);
         *diffuse_light += e * (self.n.dot(l) / PI);
     }

@@ -29,8 +29,8 @@ fn a_mirror_sees_the_scene_mirrored() {
     let o = Vec3::new(0.0, 5.0, -10.0);
     let d = (Vec3::new(0.0, -2.0, 0.0) - o).normalize();
     let (via_mirror, tree) = tr.radiance_tree(&Ray::new(o, d), &it, &mut c);
-    let ball = s.object_id("ball").unwrap() as u32;
-    assert_eq!(it.get(tree.pi).object, s.object_id("mirror").unwrap() as u32);
+    let ball = s.object_id("ball").unwrap().slot;
+    assert_eq!(it.get(tree.pi).object, s.object_id("mirror").unwrap().slot);
     let child = tree.reflected.as_ref().expect("a reflection");
     assert_eq!(it.get(child.pi).object, ball, "the reflected ray sees the ball");
     // The reflected ray is the incoming one with y flipped, from the mirror.
@@ -134,7 +134,7 @@ fn ray_trees_share_ids_when_they_see_the_same_things() {
     // (-4, 7, -5)): search behind the ball as seen from the light.
     let red = Vec3::new(-2.1, 0.75, -0.4);
     let light = s.lights[0].position;
-    let floor = s.object_id("floor").unwrap() as u32;
+    let floor = s.object_id("floor").unwrap().slot;
     let shadowed = (0..40)
         .map(|i| {
             let aim = red + Vec3::new(0.0, 0.7, 0.0) - Vec3::Y * (i as f32 * 0.035);
@@ -146,7 +146,7 @@ fn ray_trees_share_ids_when_they_see_the_same_things() {
     assert_ne!(shadowed.pi, f1.pi, "an occluder changes the tree");
     // The node says the light is stopped; the ray says by what.
     assert_eq!(it.get(shadowed.pi).occluders, vec![(0, OPAQUE)]);
-    assert_eq!(shadowed.blockers, vec![(0, s.object_id("red_ball").unwrap() as u32)]);
+    assert_eq!(shadowed.blockers, vec![(0, s.object_id("red_ball").unwrap().slot)]);
     // Two points of the mirror ball reflecting different things.
     let m = Vec3::new(0.0, 1.0, 0.6);
     let up = at(m + Vec3::new(0.0, 0.9, -0.4));
@@ -168,7 +168,7 @@ fn scaled(s: &Scene, k: f32) -> Scene {
         l.position *= k;
         l.attenuation = [l.attenuation[0], l.attenuation[1] / k, l.attenuation[2] / (k * k)];
     }
-    for o in &mut s.objects {
+    for (_, o) in s.objects_mut() {
         let shape = match &o.prim.shape {
             Shape::Sphere(sp) => {
                 Shape::Sphere(crate::geometry::Sphere { center: sp.center * k, radius: sp.radius * k })

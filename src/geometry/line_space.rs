@@ -122,6 +122,53 @@ impl LineSpace {
     pub fn contains(&self, p: Vec3) -> bool {
         self.bounds.contains(p)
     }
+
+    /// The planes of a face pair in world terms.
+    pub fn planes(&self, fp: FacePair) -> Planes {
+        let (k, front, back, u, v) = self.frame(fp);
+        let (u0, v0, su, sv) = self.face(k, u, v);
+        Planes { k, front, back, u, v, u0, v0, su, sv }
+    }
+}
+
+/// A face pair's planes in world terms: the principal axis k with the front
+/// and back plane coordinates (t = 0 and t = 1 between them), the two other
+/// axes u and v, and the expanded face's origin and size on each (a and b
+/// run over [0, 1] across it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Planes {
+    pub k: usize,
+    pub front: f32,
+    pub back: f32,
+    pub u: usize,
+    pub v: usize,
+    pub u0: f32,
+    pub v0: f32,
+    pub su: f32,
+    pub sv: f32,
+}
+
+impl Planes {
+    /// t of a point (its principal coordinate, normalised).
+    #[inline]
+    pub fn t(&self, p: Vec3) -> f32 {
+        (p[self.k] - self.front) / (self.back - self.front)
+    }
+
+    /// (a, b) of a point (its other coordinates, normalised).
+    #[inline]
+    pub fn ab(&self, p: Vec3) -> (f32, f32) {
+        ((p[self.u] - self.u0) / self.su, (p[self.v] - self.v0) / self.sv)
+    }
+
+    /// The world point at (t, a, b).
+    pub fn point(&self, t: f32, a: f32, b: f32) -> Vec3 {
+        let mut p = Vec3::ZERO;
+        p[self.k] = self.front + t * (self.back - self.front);
+        p[self.u] = self.u0 + a * self.su;
+        p[self.v] = self.v0 + b * self.sv;
+        p
+    }
 }
 
 /// An object's line space cut into tiles. A long, thin object (a floor, a

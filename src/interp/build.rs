@@ -1,0 +1,200 @@
+//! Building cells: the missing vertex samples of many cells traced at once,
+//! then the error predicate on each (tests 1–3 on the corners; test 4 by
+//! the interval bound or by test rays along the proven tree), all in
+//! parallel. A sample depends on its linetree and grid point alone, and a
+//! verdict on its cell alone, so the order of work never shows.
+
+use super::deps::Deps;
+use super::linetree::{Cell, Key, key_coords};
+use super::predicate::{self, Accepted};
+use super::{PhaseSeconds, Reason, Sample, Tree, TreeKey, bound};
+use crate::geometry::line_space::{FacePair, LineSpace, Tiles};
+use crate::trace::ray_tree::{PiId, RayTree};
+use crate::trace::{Along, RayCounts, Tracer};
+use glam::Vec3;
+use rayon::prelude::*;
+use rustc_hash::FxHashMap as HashMap;
+use std::time::Instant;
+
+/// A leaf to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Build {
+    pub key: TreeKey,
+    pub leaf: u32,
+}
+
+/// A cell's verdict: accepted (with its dependencies, when edits are
+/// tracked) or why not.
+pub(super) type Outcome = Result<(Accepted, Option<Deps>), Reason>;
+
+/// A cell's test-4 verdict, the test rays it evaluated afresh, their rays.
+struct Tested {
+    outcome: Outcome,
+    fresh: Vec<(Key, PiId, Option<Along>)>,
+    counts: RayCounts,
+}
+
+/// The line space and face pair of a linetree.
+pub(super) fn tile_space(spaces: &[Option<Tiles>], key: TreeKey) -> (&LineSpace, FacePair) {
+    let tiles = spaces[key.0 as usize].as_ref().expect("interpolatable");
+    (tiles.space(key.1 / 6), FacePair::ALL[(key.1 % 6) as usize])
+}
+
+/// Builds the cells: samples, then the predicate. `record`: keep what each
+/// acceptance rests on.
+pub(super) fn build_cells(
+    trees: &mut HashMap<TreeKey, Tree>,
+    spaces: &[Option<Tiles>],
+    ctx: &predicate::Context,
+    tracer: &Tracer,
+    builds: &[Build],
+    record: bool,
+    seconds: &mut PhaseSeconds,
+) -> (Vec<Outcome>, RayCounts) {
+    let t0 = Instant::now();
+    let cells: Vec<Cell> = builds.iter().map(|b| trees[&b.key].lines.cell(b.leaf)).collect();
+    let mut counts = RayCounts::default();
+    // Corners first; discontinuous cells stop there.
+    counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells);
+    let first: Vec<Result<Option<Deps>, Reason>> = {
+        let trees = &*trees;
+        builds
+            .par_iter()
+            .zip(&cells)
+            .map(|(b, cell)| {
+                let tree = &trees[&b.key];
+                let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
+                let mut deps = record.then(Deps::default);
+                predicate::discontinuities(ctx, b.key.0, &corners, deps.as_mut()).map(|()| deps)
+            })
+            .collect()
+    };
+    let t1 = Instant::now();
+    // Test rays of the cells that passed: along the corners' ray tree, which
+    // tests 1–3 proved holds inside (no shadow rays, no scene queries).
+    let evaluated: Vec<Tested> = {
+        let trees = &*trees;
+        builds
+            .par_iter()
+            .zip(&cells)
+            .zip(first)
+            .map(|((b, cell), first)| {
+                let mut fresh = Vec::new();
+                let mut c = RayCounts::default();
+                let deps = match first {
+                    Err(r) => return Tested { outcome: Err(r), fresh, counts: c },
+                    Ok(d) => d,
+                };
+                let o = b.key.0;
+                let tree = &trees[&b.key];
+                let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
+                let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
+                let (space, fp) = tile_space(spaces, b.key);
+                // Where the interval bound proves the cell, no test ray is cast;
+                // what it cannot prove (its intervals overestimate, by far near
+                // a light or a highlight), test rays decide.
+                let node = ctx.interner.get(pi);
+                if bound::applies(ctx.scene, o, &node) {
+                    let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
+                    let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
+                    let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
+                    let rho_max = bound::rho_max(ctx.scene, o);
+                    if let Some(bd) = bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset)
+                        && bd.within(rho_max, ctx.epsilon, ctx.tau)
+                    {
+                        let mut a = predicate::corner_values(&corners, true);
+                        (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);
+                        return Tested { outcome: Ok((a, deps)), fresh, counts: c };
+                    }
+                }
+                let tests: [Option<Along>; predicate::TESTS.len()] = std::array::from_fn(|t| {
+                    let k = cell.point(predicate::TESTS[t]);
+                    if let Some(v) = tree.tests.get(&(k, pi)) {
+                        return *v;
+                    }
+                    let ray = space.ray(fp, key_coords(k));
+                    c.primary += 1;
+                    let v = tracer.radiance_along(&ray, pi, ctx.interner, 0, Vec3::ONE, &mut c);
+                    fresh.push((k, pi, v));
+                    v
+                });
+                Tested { outcome: predicate::linearity(ctx, &corners, &tests).map(|a| (a, deps)), fresh, counts: c }
+            })
+            .collect()
+    };
+    let mut outcomes = Vec::with_capacity(evaluated.len());
+    for (b, t) in builds.iter().zip(evaluated) {
+        counts += t.counts;
+        let tree = trees.get_mut(&b.key).expect("tree");
+        tree.tests.extend(t.fresh.into_iter().map(|(k, pi, v)| ((k, pi), v)));
+        // The ρd range the check held for goes with the dependencies.
+        outcomes.push(t.outcome.map(|(a, d)| {
+            let d = d.map(|mut d| {
+                (d.rho_lo, d.rho_hi) = (a.rho_lo, a.rho_hi);
+                d
+            });
+            (a, d)
+        }));
+    }
+    seconds.samples += (t1 - t0).as_secs_f64();
+    seconds.predicate += t1.elapsed().as_secs_f64();
+    (outcomes, counts)
+}
+
+/// Traces the corner samples of the cells that their linetree has not
+/// cached yet: linetrees in parallel, and the samples of each in parallel.
+fn trace_missing(
+    trees: &mut HashMap<TreeKey, Tree>,
+    spaces: &[Option<Tiles>],
+    ctx: &predicate::Context,
+    tracer: &Tracer,
+    builds: &[Build],
+    cells: &[Cell],
+) -> RayCounts {
+    let mut wanted: HashMap<TreeKey, Vec<usize>> = HashMap::default();
+    for (i, b) in builds.iter().enumerate() {
+        wanted.entry(b.key).or_default().push(i);
+    }
+    let mut work: Vec<(TreeKey, &mut Tree, Vec<usize>)> =
+        trees.iter_mut().filter_map(|(k, t)| wanted.remove(k).map(|w| (*k, t, w))).collect();
+    work.sort_unstable_by_key(|w| w.0);
+    let interner = ctx.interner;
+    work.par_iter_mut()
+        .map(|(key, tree, which)| {
+            let mut missing: Vec<Key> = which
+                .iter()
+                .flat_map(|&i| (0..16).map(move |c| cells[i].corner(c)))
+                .filter(|k| !tree.samples.index.contains_key(k))
+                .collect();
+            missing.sort_unstable();
+            missing.dedup();
+            let (space, fp) = tile_space(spaces, *key);
+            let o = key.0;
+            let prim = &tracer.scene.object(o).prim;
+            let traced: Vec<(Sample, RayCounts)> = missing
+                .par_iter()
+                .map(|&k| {
+                    let ray = space.ray(fp, key_coords(k));
+                    let mut c = RayCounts::default();
+                    let s = if prim.intersect(&ray).is_some() {
+                        let (radiance, tree) = tracer.radiance_on(&ray, o, interner, &mut c);
+                        Sample { radiance, tree: Some(tree) }
+                    } else {
+                        Sample { radiance: Vec3::ZERO, tree: None }
+                    };
+                    (s, c)
+                })
+                .collect();
+            let mut counts = RayCounts::default();
+            tree.samples.index.reserve(traced.len());
+            for (k, (s, c)) in missing.into_iter().zip(traced) {
+                counts += c;
+                tree.samples.insert(k, s);
+            }
+            counts
+        })
+        .reduce(RayCounts::default, |mut a, b| {
+            a += b;
+            a
+        })
+}

@@ -1,0 +1,238 @@
+//! What an interpolant depends on (paper §3.3), as the error predicate
+//! proved it: the only record that passes from the predicate to the ray
+//! segment trees and to edits.
+//!
+//! Every arc of the cell's ray tree (to a light, or a reflected or
+//! refracted segment) has 16 corresponding segments, and every ray of the
+//! cell has its segment of that arc in the region they bound: the tunnel
+//! section. A tunnel is kept as two boxes whose convex hull holds every such
+//! segment, the boxes the predicate's shaft was built from (the hit region,
+//! padded for curvature and the spawn offset, and the light or the region
+//! the next hits lie in). A light blocked over the whole cell by one convex
+//! opaque occluder depends on that occluder alone: it is listed, not
+//! tunnelled (the paper's occluder lists).
+
+use crate::math::Aabb;
+use glam::Vec3;
+use rustc_hash::FxHashMap as HashMap;
+
+/// Two boxes whose convex hull holds an arc's segments for every ray of a
+/// cell (`to` is a point for a light).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tunnel {
+    pub from: Aabb,
+    pub to: Aabb,
+}
+
+/// The dependencies of one interpolant.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Deps {
+    pub tunnels: Vec<Tunnel>,
+    /// Opaque objects that shadow a light over the whole cell.
+    pub occluders: Vec<u32>,
+    /// Objects the position-independent tree meets beyond its root: hits of
+    /// reflected and refracted rays, transparent occluders of shadow rays.
+    pub objects: Vec<u32>,
+    /// Lights the tree sees somewhere (lit, or through transparent
+    /// occluders), and lights it has stopped by an opaque occluder.
+    pub lit: Vec<u32>,
+    pub shadowed: Vec<u32>,
+    /// Diffuse reflectance of the root object for which the error bound
+    /// holds, per channel (an edit of the colour within it keeps the
+    /// interpolant: ρd is looked up per pixel).
+    pub rho_lo: Vec3,
+    pub rho_hi: Vec3,
+}
+
+impl Deps {
+    /// Sorts and deduplicates the lists.
+    pub fn finish(&mut self) {
+        for v in [&mut self.occluders, &mut self.objects, &mut self.lit, &mut self.shadowed] {
+            v.sort_unstable();
+            v.dedup();
+        }
+    }
+
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.tunnels.capacity() * std::mem::size_of::<Tunnel>()
+            + 4 * (self.occluders.capacity() + self.objects.capacity() + self.lit.capacity() + self.shadowed.capacity())
+    }
+
+    /// Whether the interpolant holds for every ρd in [lo, hi].
+    pub fn holds_for(&self, lo: Vec3, hi: Vec3) -> bool {
+        lo.cmpge(self.rho_lo).all() && hi.cmple(self.rho_hi).all()
+    }
+}
+
+/// Which interpolant an entry of the store belongs to: linetree key (object
+/// slot, tile · 6 + face pair) and the node of its leaf.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Owner {
+    pub key: (u32, u32),
+    pub node: u32,
+}
+
+/// The dependency records of every interpolant, by handle; handles are
+/// reused after removal (the ray segment trees forget a handle before it is
+/// freed). Also the occluder lists: which interpolants an opaque object
+/// shadows.
+#[derive(Default)]
+pub struct DepStore {
+    entries: Vec<Option<(Owner, Deps)>>,
+    free: Vec<u32>,
+    live: usize,
+    /// By occluder slot: handles whose shadow it proves (may hold handles
+    /// freed since; checked on use).
+    occluded_by: HashMap<u32, Vec<u32>>,
+}
+
+impl DepStore {
+    pub fn insert(&mut self, owner: Owner, deps: Deps) -> u32 {
+        let occluders = deps.occluders.clone();
+        let h = match self.free.pop() {
+            Some(h) => {
+                self.entries[h as usize] = Some((owner, deps));
+                h
+            }
+            None => {
+                self.entries.push(Some((owner, deps)));
+                (self.entries.len() - 1) as u32
+            }
+        };
+        for o in occluders {
+            self.occluded_by.entry(o).or_default().push(h);
+        }
+        self.live += 1;
+        h
+    }
+
+    pub fn get(&self, h: u32) -> Option<&(Owner, Deps)> {
+        self.entries.get(h as usize)?.as_ref()
+    }
+
+    pub fn remove(&mut self, h: u32) -> Option<(Owner, Deps)> {
+        let e = self.entries.get_mut(h as usize)?.take()?;
+        self.free.push(h);
+        self.live -= 1;
+        Some(e)
+    }
+
+    /// Live handles whose shadows `slot` proves.
+    pub fn occluded_by(&self, slot: u32) -> Vec<u32> {
+        let Some(hs) = self.occluded_by.get(&slot) else { return Vec::new() };
+        hs.iter().copied().filter(|&h| self.get(h).is_some_and(|(_, d)| d.occluders.contains(&slot))).collect()
+    }
+
+    /// Drops stale handles from the occluder lists (after many removals).
+    pub fn compact(&mut self) {
+        let entries = &self.entries;
+        self.occluded_by.retain(|&slot, hs| {
+            hs.retain(|&h| {
+                entries.get(h as usize).and_then(|e| e.as_ref()).is_some_and(|(_, d)| d.occluders.contains(&slot))
+            });
+            hs.sort_unstable();
+            hs.dedup();
+            !hs.is_empty()
+        });
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = (u32, &Owner, &Deps)> + '_ {
+        self.entries.iter().enumerate().filter_map(|(h, e)| e.as_ref().map(|(o, d)| (h as u32, o, d)))
+    }
+
+    pub fn len(&self) -> usize {
+        self.live
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.live == 0
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.entries.capacity() * std::mem::size_of::<Option<(Owner, Deps)>>()
+            + self.entries.iter().flatten().map(|(_, d)| d.bytes() - std::mem::size_of::<Deps>()).sum::<usize>()
+            + self.free.capacity() * 4
+            + self.occluded_by.values().map(|v| 24 + 4 * v.capacity()).sum::<usize>()
+    }
+}
+
+/// The interval [lo, hi] ∋ now of ρ ≥ 0 on which a piecewise-linear
+/// f(ρ) ≤ 0 holds, f given with its kinks (f must hold at `now`); `cap`
+/// bounds the search. None if f fails at `now`.
+pub fn feasible(f: impl Fn(f64) -> f64, kinks: &[f64], now_lo: f64, now_hi: f64, cap: f64) -> Option<(f64, f64)> {
+    let mut pts: Vec<f64> = kinks.iter().copied().filter(|k| k.is_finite() && *k > 0.0 && *k < cap).collect();
+    pts.extend([0.0, cap, now_lo, now_hi]);
+    pts.sort_by(f64::total_cmp);
+    pts.dedup();
+    if f(now_lo) > 0.0 || f(now_hi) > 0.0 {
+        return None;
+    }
+    // f is linear between consecutive points: the first zero crossing
+    // below `now_lo` and above `now_hi` end the interval.
+    let root = |a: f64, b: f64| {
+        let (fa, fb) = (f(a), f(b));
+        if fa == fb { a } else { a + (b - a) * (0.0 - fa) / (fb - fa) }
+    };
+    let mut lo = 0.0;
+    for w in pts.windows(2).rev().filter(|w| w[1] <= now_lo) {
+        if f(w[0]) > 0.0 {
+            lo = root(w[1], w[0]).clamp(w[0], w[1]);
+            break;
+        }
+    }
+    let mut hi = cap;
+    for w in pts.windows(2).filter(|w| w[0] >= now_hi) {
+        if f(w[1]) > 0.0 {
+            hi = root(w[0], w[1]).clamp(w[0], w[1]);
+            break;
+        }
+    }
+    // Within a piece f is linear, so [lo, hi] holds if its points do; a
+    // little inside the roots for their rounding.
+    let shrink = 1e-9 * (1.0 + hi);
+    Some((
+        (lo + if lo > 0.0 { shrink } else { 0.0 }).min(now_lo),
+        (hi - if hi < cap { shrink } else { 0.0 }).max(now_hi),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn feasible_intervals_match_a_scan() {
+        // |ρ a + b| ≤ c · max(ρ d + r, τ) for assorted coefficients.
+        let mut s = 99u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f64) / (1u64 << 24) as f64
+        };
+        let mut checked = 0;
+        for _ in 0..2000 {
+            let (a, b, c, d, r, tau) = ((rnd() - 0.5) * 0.1, (rnd() - 0.5) * 0.01, 0.05, rnd(), rnd() * 0.2, 0.02);
+            let f = |x: f64| (x * a + b).abs() - c * (x * d + r).max(tau);
+            let now = rnd();
+            let kinks = [-b / a, (tau - r) / d];
+            let Some((lo, hi)) = feasible(f, &kinks, now, now, 4.0) else {
+                assert!(f(now) > 0.0);
+                continue;
+            };
+            checked += 1;
+            assert!(lo <= now && now <= hi);
+            for i in 0..=400 {
+                let x = lo + (hi - lo) * i as f64 / 400.0;
+                assert!(f(x) <= 1e-12, "f({x}) = {} in [{lo}, {hi}]", f(x));
+            }
+            // Maximal: just outside fails (unless at the search's ends).
+            if lo > 1e-6 {
+                assert!(f(lo - 1e-6) > 0.0);
+            }
+            if hi < 4.0 - 1e-6 {
+                assert!(f(hi + 1e-6) > 0.0);
+            }
+        }
+        assert!(checked > 500);
+    }
+}

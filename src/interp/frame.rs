@@ -1,0 +1,545 @@
+//! An interpolated frame, step by step:
+//! 1. the image pass: each pixel's eye ray, its first hit and its leaf;
+//!    interpolated at once where an interpolant holds its line, traced at
+//!    once where none can (no linetree for the object, a failed cell, a
+//!    cell too sparse for this view), waiting for a build otherwise;
+//! 2. grouping: the waiting pixels by leaf;
+//! 3. build rounds: leaves too shallow are split, those too sparse marked,
+//!    the rest built together; their pixels interpolated, or passed down
+//!    to the children of a cell that failed;
+//! 4. tracing the pixels that waited and got no interpolant;
+//! 5. the end: samples freed, the memory cap held, statistics.
+
+use super::build::{Build, Outcome, build_cells};
+use super::deps::Owner;
+use super::linetree::{self, Cell, GRID, Interpolant, State};
+use super::{InterpStats, Interpolator, PixelClass, Reason, Tree, TreeKey, predicate};
+use crate::accel::{Accel, Hit};
+use crate::geometry::line_space::Tiles;
+use crate::math::Ray;
+use crate::render::{Frame, FrameStats, run_in_pool};
+use crate::scene::{EyeRays, Scene};
+use crate::trace::{RayCounts, Tracer};
+use glam::Vec3;
+use rayon::prelude::*;
+use rustc_hash::FxHashMap as HashMap;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// What to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameOptions {
+    pub width: u32,
+    pub height: u32,
+    /// Worker threads; 0 = all cores.
+    pub threads: usize,
+    /// Only these pixels (indices y · width + x, ascending), for a frame
+    /// that redoes part of the last one; None: every pixel.
+    pub pixels: Option<Vec<u32>>,
+    /// Build interpolants where eye rays wait for them (false: such pixels
+    /// are traced, as when a few pixels are redone after an edit).
+    pub builds: bool,
+    /// Report, per pixel, which interpolant served it.
+    pub served: bool,
+}
+
+impl FrameOptions {
+    pub fn new(width: u32, height: u32, threads: usize) -> Self {
+        FrameOptions { width, height, threads, pixels: None, builds: true, served: false }
+    }
+}
+
+/// A rendered frame: pixels (those not asked for are black), statistics,
+/// the class of every pixel, and with `served`, the dependency handle of
+/// the interpolant behind every interpolated pixel ([`NOT_SERVED`]
+/// elsewhere).
+pub struct FrameOutput {
+    pub frame: Frame,
+    pub stats: FrameStats,
+    pub interp: InterpStats,
+    pub classes: Vec<PixelClass>,
+    pub served: Vec<u32>,
+}
+
+/// `FrameOutput::served` of a pixel no interpolant served.
+pub const NOT_SERVED: u32 = u32::MAX;
+
+/// An eye ray waiting for a cell: its pixel, grid point and first hit.
+#[derive(Clone, Copy, Debug)]
+struct Job {
+    px: u32,
+    q: [f32; 4],
+    hit: Hit,
+}
+
+/// Pixels waiting on one empty leaf of one linetree.
+struct Group {
+    key: TreeKey,
+    leaf: u32,
+    jobs: Vec<Job>,
+    /// Why the parent cell failed, if it did: pixels that a sparse child
+    /// leaves to tracing are shown (and counted) under that reason.
+    failed: Option<Reason>,
+}
+
+/// A pixel settled: interpolated (with its value and server) or to trace.
+#[derive(Clone, Copy, Debug)]
+struct Settled {
+    job: Job,
+    class: PixelClass,
+    value: Vec3,
+    served: u32,
+}
+
+/// What the image pass yields for one run of pixels of a row.
+struct Run {
+    /// (pixel, value, class, server) of the pixels settled in the pass.
+    settled: Vec<(u32, Vec3, PixelClass, u32)>,
+    waiting: Vec<(TreeKey, u32, Job)>,
+    counts: RayCounts,
+    proven: usize,
+}
+
+/// A built cell's outcome, with its pixels interpolated or partitioned.
+enum Verdict {
+    Accepted { key: TreeKey, leaf: u32, it: Box<Interpolant>, deps: Option<Box<super::deps::Deps>>, px: Vec<Settled> },
+    Split { key: TreeKey, leaf: u32, reason: Reason, parts: Box<[Vec<Job>; 16]> },
+    Failed { key: TreeKey, leaf: u32, reason: Reason, jobs: Vec<Job> },
+}
+
+/// Splits jobs among the 16 children of a cell, keeping pixel order.
+fn partition(cell: &Cell, jobs: Vec<Job>) -> [Vec<Job>; 16] {
+    let which: Vec<u8> = jobs.iter().map(|j| cell.child_of(j.q) as u8).collect();
+    let mut count = [0usize; 16];
+    for &c in &which {
+        count[c as usize] += 1;
+    }
+    let mut out: [Vec<Job>; 16] = std::array::from_fn(|c| Vec::with_capacity(count[c]));
+    for (j, c) in jobs.into_iter().zip(which) {
+        out[c as usize].push(j);
+    }
+    out
+}
+
+/// Whether a pixel reaching a leaf in this state waits for a build.
+fn waits(state: &State, view: u32) -> bool {
+    match state {
+        State::Empty => true,
+        State::Sparse(v, _) => *v != view,
+        _ => false,
+    }
+}
+
+/// The linetree and grid point of an eye ray's line, if its object takes
+/// interpolants and the eye is outside the line-space box.
+fn locate(spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f32; 4])> {
+    let tiles = spaces.get(hit.object as usize)?.as_ref()?;
+    let tile = tiles.tile_of(ray.at(hit.t));
+    let space = tiles.space(tile);
+    if space.contains(ray.o) {
+        return None;
+    }
+    let (fp, q) = space.coords(ray)?;
+    let g = q.map(|x| x * GRID as f32);
+    g.iter().all(|x| (0.0..=GRID as f32).contains(x)).then_some(((hit.object, tile * 6 + fp.index() as u32), g))
+}
+
+/// A pixel's own diffuse reflectance (a texture stays sharp).
+fn rho_d(scene: &Scene, ray: &Ray, h: Hit) -> Vec3 {
+    let o = scene.object(h.object);
+    let m = &scene.materials[o.material];
+    if m.texture.is_some() { scene.diffuse(m, o.prim.surface(ray, h.t, h.part).uv) } else { m.diffuse }
+}
+
+fn pixel_ray(eye: &EyeRays, w: u32, px: u32) -> Ray {
+    eye.ray((px % w) as f32 + 0.5, (px / w) as f32 + 0.5)
+}
+
+impl Interpolator {
+    /// Renders a frame, interpolating where it may. Returns the frame, its
+    /// statistics and the class of every pixel.
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        accel: &dyn Accel,
+        width: u32,
+        height: u32,
+        threads: usize,
+    ) -> (Frame, FrameStats, InterpStats, Vec<PixelClass>) {
+        let out = self.render_with(scene, accel, &FrameOptions::new(width, height, threads));
+        (out.frame, out.stats, out.interp, out.classes)
+    }
+
+    /// Renders as `opts` asks.
+    pub fn render_with(&mut self, scene: &Scene, accel: &dyn Accel, opts: &FrameOptions) -> FrameOutput {
+        run_in_pool(opts.threads, || self.render_frame(scene, accel, opts))
+    }
+
+    fn render_frame(&mut self, scene: &Scene, accel: &dyn Accel, opts: &FrameOptions) -> FrameOutput {
+        let start = Instant::now();
+        let (w, h) = (opts.width, opts.height);
+        self.frame += 1;
+        let mut camera = scene.camera.clone();
+        camera.width = w;
+        camera.height = h;
+        let n = (w as usize) * (h as usize);
+        let tracer = Tracer::new(scene, accel);
+        let eye = camera.rays();
+        // Cells too sparse to build are marked for one view: a new camera
+        // (or resolution) clears the marks.
+        if self.last_camera.as_ref() != Some(&camera) {
+            // Wraps after 2^32 views; a mark that old is long overwritten.
+            self.view = self.view.wrapping_add(1);
+            self.last_camera = Some(camera.clone());
+        }
+        let mut stats = InterpStats { epsilon: self.params.epsilon, ..Default::default() };
+        let mut fs = FrameStats::default();
+        let mut rgb = vec![Vec3::ZERO; n];
+        let mut class = vec![PixelClass::Never; n];
+        let mut served = if opts.served { vec![NOT_SERVED; n] } else { Vec::new() };
+
+        // 1. The image pass.
+        let runs = self.image_pass(scene, accel, &tracer, &eye, opts);
+        let mut waiting = Vec::new();
+        for run in runs {
+            fs.rays += run.counts;
+            stats.interpolated_proven += run.proven;
+            for (px, v, c, s) in run.settled {
+                rgb[px as usize] = v;
+                class[px as usize] = c;
+                if opts.served {
+                    served[px as usize] = s;
+                }
+            }
+            waiting.extend(run.waiting);
+        }
+        stats.seconds.image_pass = start.elapsed().as_secs_f64();
+
+        // 2. The waiting pixels by linetree and leaf, in pixel order within each.
+        let lookup_start = Instant::now();
+        waiting.par_sort_unstable_by_key(|(k, leaf, j)| (*k, *leaf, j.px));
+        let groups: Vec<Group> = waiting
+            .chunk_by(|a, b| (a.0, a.1) == (b.0, b.1))
+            .map(|run| {
+                let (key, leaf) = (run[0].0, run[0].1);
+                let failed = match self.trees.get(&key).map(|t| t.lines.state(leaf)) {
+                    Some(State::Sparse(_, r)) => r,
+                    _ => None,
+                };
+                Group { key, leaf, jobs: run.iter().map(|x| x.2).collect(), failed }
+            })
+            .collect();
+        drop(waiting);
+        stats.seconds.lookup += lookup_start.elapsed().as_secs_f64();
+
+        // 3. Build rounds.
+        let (done, sample_counts) = self.build_rounds(scene, &tracer, &eye, w, groups, opts.builds, &mut stats);
+
+        // 4. Trace the pixels that waited and got no interpolant.
+        let trace_start = Instant::now();
+        let mut to_trace: Vec<Job> = Vec::new();
+        for s in &done {
+            let px = s.job.px as usize;
+            class[px] = s.class;
+            rgb[px] = s.value;
+            if s.class == PixelClass::Interpolated {
+                fs.rays.primary += 1;
+                if opts.served {
+                    served[px] = s.served;
+                }
+            } else {
+                to_trace.push(s.job);
+            }
+        }
+        drop(done);
+        let traced: Vec<(Vec<Vec3>, RayCounts)> = to_trace
+            .par_chunks(256)
+            .map(|chunk| {
+                let mut counts = RayCounts::default();
+                let v = chunk
+                    .iter()
+                    .map(|j| tracer.radiance_hit(&pixel_ray(&eye, w, j.px), Some(j.hit), &mut counts))
+                    .collect();
+                (v, counts)
+            })
+            .collect();
+        for (chunk, (v, counts)) in to_trace.chunks(256).zip(traced) {
+            for (j, v) in chunk.iter().zip(v) {
+                rgb[j.px as usize] = v;
+            }
+            fs.rays += counts;
+        }
+        fs.rays += sample_counts;
+        stats.sample_rays = sample_counts;
+        stats.seconds.trace = trace_start.elapsed().as_secs_f64();
+
+        // 5. Samples serve the builds of this frame only (their peak is
+        // reported); the cap; statistics.
+        stats.sample_bytes = self.memory().samples;
+        for t in self.trees.values_mut() {
+            t.samples = Default::default();
+            t.tests = HashMap::default();
+        }
+        stats.evicted = self.enforce_memory_limit();
+        let asked: Box<dyn Iterator<Item = usize>> = match &opts.pixels {
+            Some(p) => Box::new(p.iter().map(|&x| x as usize)),
+            None => Box::new(0..n),
+        };
+        let mut by_class: BTreeMap<PixelClass, usize> = BTreeMap::new();
+        for px in asked {
+            *by_class.entry(class[px]).or_default() += 1;
+            stats.pixels += 1;
+        }
+        stats.interpolated = by_class.get(&PixelClass::Interpolated).copied().unwrap_or(0);
+        stats.interpolated_fraction = stats.interpolated as f64 / stats.pixels.max(1) as f64;
+        for (c, k) in by_class {
+            let name = match c {
+                PixelClass::Failed(r) => format!("failed_{r:?}"),
+                other => format!("{other:?}"),
+            };
+            stats.classes.insert(name.to_lowercase(), k);
+        }
+        stats.interpolants = self.interpolant_count();
+        let m = self.memory();
+        (stats.interpolant_bytes, stats.linetree_bytes, stats.deps_bytes, stats.rst_bytes) =
+            (m.interpolants, m.linetrees, m.deps, m.rsts);
+        fs.seconds = start.elapsed().as_secs_f64();
+        FrameOutput { frame: Frame { width: w, height: h, rgb }, stats: fs, interp: stats, classes: class, served }
+    }
+
+    /// Step 1: a parallel pass over runs of pixels (whole rows, or the
+    /// pixels asked for), their eye rays cast in 16-ray packets.
+    fn image_pass(
+        &self,
+        scene: &Scene,
+        accel: &dyn Accel,
+        tracer: &Tracer,
+        eye: &EyeRays,
+        opts: &FrameOptions,
+    ) -> Vec<Run> {
+        let w = opts.width;
+        let runs: Vec<(u32, Vec<u32>)> = match &opts.pixels {
+            None => (0..opts.height).map(|y| (y, (0..w).collect())).collect(),
+            Some(px) => {
+                px.chunk_by(|a, b| a / w == b / w).map(|r| (r[0] / w, r.iter().map(|p| p % w).collect())).collect()
+            }
+        };
+        let (spaces, trees, view, frame_no) = (&self.spaces, &self.trees, self.view, self.frame);
+        runs.par_iter()
+            .map(|(y, xs)| {
+                let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
+                let mut hits: Vec<Option<Hit>> = vec![None; rays.len()];
+                for (r, h) in rays.chunks(16).zip(hits.chunks_mut(16)) {
+                    accel.intersect_many(r, h, true);
+                }
+                let mut run = Run {
+                    settled: Vec::with_capacity(xs.len()),
+                    waiting: Vec::new(),
+                    counts: RayCounts::default(),
+                    proven: 0,
+                };
+                // Neighbouring pixels mostly share a linetree and most of
+                // the path down it: keep the last ones.
+                let mut last: Option<(TreeKey, Option<&Tree>)> = None;
+                let mut path = linetree::Path::new();
+                for ((&x, ray), &hit) in xs.iter().zip(&rays).zip(&hits) {
+                    let px = y * w + x;
+                    let located = hit.and_then(|h| locate(spaces, ray, h).map(|(k, q)| (k, q, h)));
+                    let Some((key, q, hit)) = located else {
+                        let v = tracer.radiance_hit(ray, hit, &mut run.counts);
+                        run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
+                        continue;
+                    };
+                    let tree = match last {
+                        Some((k, t)) if k == key => t,
+                        _ => {
+                            path.clear();
+                            trees.get(&key)
+                        }
+                    };
+                    last = Some((key, tree));
+                    let Some(t) = tree else {
+                        // No tree yet: its root.
+                        run.waiting.push((key, 0, Job { px, q, hit }));
+                        continue;
+                    };
+                    let leaf = t.lines.find_from(&mut path, q);
+                    let state = t.lines.state(leaf);
+                    if waits(&state, view) {
+                        run.waiting.push((key, leaf, Job { px, q, hit }));
+                        continue;
+                    }
+                    match state {
+                        State::Leaf(k) => {
+                            let it = t.lines.interpolant(k);
+                            it.touch(frame_no);
+                            run.counts.primary += 1;
+                            run.proven += it.proven as usize;
+                            let cell = path.last().expect("found").1;
+                            let v = it.eval(cell.local(q), rho_d(scene, ray, hit));
+                            run.settled.push((px, v, PixelClass::Interpolated, it.deps.unwrap_or(NOT_SERVED)));
+                        }
+                        other => {
+                            let c = match other {
+                                State::Failed(r) | State::Sparse(_, Some(r)) => PixelClass::Failed(r),
+                                _ => PixelClass::Cheaper,
+                            };
+                            let v = tracer.radiance_hit(ray, Some(hit), &mut run.counts);
+                            run.settled.push((px, v, c, NOT_SERVED));
+                        }
+                    }
+                }
+                run
+            })
+            .collect()
+    }
+
+    /// Step 3: settle each waiting group (split cells above the minimum
+    /// depth, give up on those too small to pay), build the rest together,
+    /// then interpolate their pixels or pass them down to the children.
+    #[allow(clippy::too_many_arguments)]
+    fn build_rounds(
+        &mut self,
+        scene: &Scene,
+        tracer: &Tracer,
+        eye: &EyeRays,
+        w: u32,
+        mut groups: Vec<Group>,
+        builds: bool,
+        stats: &mut InterpStats,
+    ) -> (Vec<Settled>, RayCounts) {
+        let params = self.params;
+        let view = self.view;
+        let frame_no = self.frame;
+        let record = self.edits.is_some();
+        let mut done: Vec<Settled> = Vec::new();
+        let mut sample_counts = RayCounts::default();
+        let trace = |j: Job, class: PixelClass| Settled { job: j, class, value: Vec3::ZERO, served: NOT_SERVED };
+        while !groups.is_empty() {
+            let settle_start = Instant::now();
+            let mut stack = groups;
+            let mut waiting: Vec<Group> = Vec::new();
+            while let Some(g) = stack.pop() {
+                if !builds {
+                    // Nothing is built: these pixels are traced.
+                    let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
+                    done.extend(g.jobs.iter().map(|&j| trace(j, class)));
+                    continue;
+                }
+                let tree = self.trees.entry(g.key).or_default();
+                let cell = tree.lines.cell(g.leaf);
+                if cell.depth < params.min_depth {
+                    let first = tree.lines.split(g.leaf);
+                    for (c, jobs) in partition(&cell, g.jobs).into_iter().enumerate() {
+                        if !jobs.is_empty() {
+                            stack.push(Group { key: g.key, leaf: first + c as u32, jobs, failed: None });
+                        }
+                    }
+                } else if g.jobs.len() < params.min_pixels {
+                    tree.lines.mark(g.leaf, State::Sparse(view, g.failed));
+                    let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
+                    done.extend(g.jobs.iter().map(|&j| trace(j, class)));
+                } else {
+                    waiting.push(g);
+                }
+            }
+            stats.seconds.lookup += settle_start.elapsed().as_secs_f64();
+            if waiting.is_empty() {
+                break;
+            }
+            let builds: Vec<Build> = waiting.iter().map(|g| Build { key: g.key, leaf: g.leaf }).collect();
+            let ctx = predicate::Context {
+                scene,
+                index: &self.index,
+                interner: &self.interner,
+                world: scene.bounds().padded(0.01, 1e-6),
+                epsilon: params.epsilon,
+                tau: params.tau,
+                scale: tracer.scale,
+            };
+            let (outcomes, counts) =
+                build_cells(&mut self.trees, &self.spaces, &ctx, tracer, &builds, record, &mut stats.seconds);
+            sample_counts += counts;
+            stats.cells_built += builds.len();
+            // Interpolate or partition in parallel, then record sequentially.
+            let apply_start = Instant::now();
+            let verdicts = judge(&self.trees, scene, eye, w, waiting, outcomes, params.max_depth, frame_no);
+            groups = Vec::new();
+            for v in verdicts {
+                match v {
+                    Verdict::Accepted { key, leaf, mut it, deps, px } => {
+                        stats.interpolated_proven += if it.proven { px.len() } else { 0 };
+                        stats.cells_proven += it.proven as usize;
+                        stats.interpolants_built += 1;
+                        if let (Some(e), Some(d)) = (&mut self.edits, deps) {
+                            let index_start = Instant::now();
+                            it.deps = Some(e.add(Owner { key, node: leaf }, *d));
+                            stats.seconds.index += index_start.elapsed().as_secs_f64();
+                        }
+                        let h = it.deps.unwrap_or(NOT_SERVED);
+                        self.trees.get_mut(&key).expect("tree").lines.set_leaf(leaf, *it);
+                        done.extend(px.into_iter().map(|s| Settled { served: h, ..s }));
+                    }
+                    Verdict::Split { key, leaf, reason, parts } => {
+                        *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
+                        let first = self.trees.get_mut(&key).expect("tree").lines.split(leaf);
+                        for (c, jobs) in parts.into_iter().enumerate() {
+                            if !jobs.is_empty() {
+                                groups.push(Group { key, leaf: first + c as u32, jobs, failed: Some(reason) });
+                            }
+                        }
+                    }
+                    Verdict::Failed { key, leaf, reason, jobs } => {
+                        *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
+                        self.trees.get_mut(&key).expect("tree").lines.mark(leaf, State::Failed(reason));
+                        done.extend(jobs.into_iter().map(|j| trace(j, PixelClass::Failed(reason))));
+                    }
+                }
+            }
+            stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
+        }
+        (done, sample_counts)
+    }
+}
+
+/// The verdicts of a round of builds, their pixels interpolated or
+/// partitioned (in parallel).
+#[allow(clippy::too_many_arguments)]
+fn judge(
+    trees: &HashMap<TreeKey, Tree>,
+    scene: &Scene,
+    eye: &EyeRays,
+    w: u32,
+    waiting: Vec<Group>,
+    outcomes: Vec<Outcome>,
+    max_depth: u8,
+    frame_no: u64,
+) -> Vec<Verdict> {
+    waiting
+        .into_par_iter()
+        .zip(outcomes)
+        .map(|(g, outcome)| {
+            let cell = trees[&g.key].lines.cell(g.leaf);
+            match outcome {
+                Ok((a, deps)) => {
+                    let mut it = Interpolant::new(a.diffuse, a.rest, frame_no);
+                    it.proven = a.proven;
+                    let px = g
+                        .jobs
+                        .iter()
+                        .map(|&j| {
+                            let ray = pixel_ray(eye, w, j.px);
+                            let value = it.eval(cell.local(j.q), rho_d(scene, &ray, j.hit));
+                            Settled { job: j, class: PixelClass::Interpolated, value, served: NOT_SERVED }
+                        })
+                        .collect();
+                    Verdict::Accepted { key: g.key, leaf: g.leaf, it: Box::new(it), deps: deps.map(Box::new), px }
+                }
+                Err(reason) if cell.depth < max_depth => {
+                    Verdict::Split { key: g.key, leaf: g.leaf, reason, parts: Box::new(partition(&cell, g.jobs)) }
+                }
+                Err(reason) => Verdict::Failed { key: g.key, leaf: g.leaf, reason, jobs: g.jobs },
+            }
+        })
+        .collect()
+}

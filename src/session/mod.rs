@@ -1,0 +1,354 @@
+//! A rendering session: a scene, its acceleration structure, the view and
+//! quality settings, and the interpolants, rendered frame after frame and
+//! edited between frames (paper §5). The one path by which the CLI, the
+//! benchmarks and the C API render.
+//!
+//! An edit goes down the layers: the scene applies it whole or not at all
+//! (`Scene::apply`), the acceleration structure follows a change of
+//! geometry, and the interpolants it can affect are found and removed
+//! (`Interpolator::invalidate`, through the ray segment trees when the
+//! session is editable). The next frame builds what is missing.
+
+use crate::accel::{self, Accel, AccelError, Backend};
+use crate::interp::{
+    FrameOptions, FrameOutput, InterpStats, Interpolator, Invalidation, Memory, ParamError, Params, PixelClass,
+};
+use crate::io::{self, IoError, WriteOptions};
+use crate::render::{self, Frame, FrameStats, RenderOptions};
+use crate::scene::{Camera, Change, Edit, EditError, EditScript, Scene, SceneError, ViewChange, check_image_size};
+use glam::Vec3;
+use std::fmt;
+use std::path::Path;
+use std::time::Instant;
+
+/// Default interpolation error bound ε (per channel, relative).
+pub const DEFAULT_EPSILON: f32 = Params::DEFAULT_EPSILON;
+
+/// The most worker threads a session takes (more only adds overhead).
+pub const MAX_THREADS: usize = 256;
+
+pub mod script;
+
+#[derive(Debug)]
+pub enum SessionError {
+    Invalid(String),
+    Edit(EditError),
+    /// A step of an edit script failed (file, line, step, why).
+    Script(SceneError),
+    Accel(AccelError),
+    Io(IoError),
+}
+
+impl fmt::Display for SessionError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SessionError::Invalid(m) => f.write_str(m),
+            SessionError::Edit(e) => write!(f, "{e}"),
+            SessionError::Script(e) => write!(f, "{e}"),
+            SessionError::Accel(e) => write!(f, "{e}"),
+            SessionError::Io(e) => write!(f, "{e}"),
+        }
+    }
+}
+impl std::error::Error for SessionError {}
+
+impl From<ParamError> for SessionError {
+    fn from(e: ParamError) -> Self {
+        SessionError::Invalid(e.0)
+    }
+}
+
+/// A frame and what it took.
+pub struct Rendered {
+    pub frame: Frame,
+    pub stats: FrameStats,
+    /// With interpolation: its statistics and the class of every pixel.
+    pub interp: Option<InterpStats>,
+    pub classes: Option<Vec<PixelClass>>,
+}
+
+/// What an edit did below the scene.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct EditReport {
+    /// Finding and removing the interpolants it affects.
+    pub identify_seconds: f64,
+    /// Updating the acceleration structure (geometry edits).
+    pub accel_seconds: f64,
+    pub invalidation: Invalidation,
+    #[serde(skip)]
+    pub change: Change,
+}
+
+pub struct Session {
+    scene: Scene,
+    backend: Backend,
+    accel: Option<Box<dyn Accel>>,
+    width: u32,
+    height: u32,
+    threads: usize,
+    params: Params,
+    interpolate: bool,
+    editable: bool,
+    /// The interpolants, when interpolation is on; kept across frames
+    /// (they do not depend on the view).
+    interp: Option<Interpolator>,
+    last: Option<FrameStats>,
+    last_interp: Option<InterpStats>,
+}
+
+impl Session {
+    pub fn new(scene: Scene) -> Self {
+        let (width, height) = (scene.camera.width, scene.camera.height);
+        Session {
+            scene,
+            backend: Backend::Embree,
+            accel: None,
+            width,
+            height,
+            threads: 0,
+            params: Params::default(),
+            interpolate: false,
+            editable: false,
+            interp: None,
+            last: None,
+            last_interp: None,
+        }
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    pub fn resolution(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    pub fn set_resolution(&mut self, width: u32, height: u32) -> Result<(), SessionError> {
+        check_image_size(width, height).map_err(SessionError::Invalid)?;
+        (self.width, self.height) = (width, height);
+        Ok(())
+    }
+
+    /// Worker threads, 0 = all cores; at most [`MAX_THREADS`]. The image does
+    /// not depend on it.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), SessionError> {
+        if threads > MAX_THREADS {
+            return Err(SessionError::Invalid(format!("threads must be at most {MAX_THREADS}, got {threads}")));
+        }
+        self.threads = threads;
+        Ok(())
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    pub fn set_backend(&mut self, backend: Backend) {
+        if backend != self.backend {
+            self.backend = backend;
+            self.accel = None;
+        }
+    }
+
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    pub fn params(&self) -> Params {
+        self.params
+    }
+
+    /// The interpolants' parameters, checked; new ones (but for the memory
+    /// cap) discard the interpolants built for the old.
+    pub fn set_params(&mut self, params: Params) -> Result<(), SessionError> {
+        params.validate()?;
+        let same = Params { memory_limit: self.params.memory_limit, ..params } == self.params;
+        self.params = params;
+        match &mut self.interp {
+            Some(ip) if same => ip.params.memory_limit = params.memory_limit,
+            Some(_) => self.reset_interpolants()?,
+            None => {}
+        }
+        Ok(())
+    }
+
+    /// ε of the interpolants.
+    pub fn set_epsilon(&mut self, epsilon: f32) -> Result<(), SessionError> {
+        self.set_params(Params { epsilon, ..self.params })
+    }
+
+    pub fn epsilon(&self) -> f32 {
+        self.params.epsilon
+    }
+
+    /// Memory cap of the interpolants in bytes; 0 = none.
+    pub fn set_memory_limit(&mut self, bytes: u64) {
+        let p = Params { memory_limit: bytes.min(usize::MAX as u64) as usize, ..self.params };
+        self.set_params(p).expect("only the cap changed");
+    }
+
+    pub fn memory_limit(&self) -> u64 {
+        self.params.memory_limit as u64
+    }
+
+    /// Turns radiance interpolation on or off.
+    pub fn set_interpolate(&mut self, on: bool) {
+        self.interpolate = on;
+        if !on {
+            self.interp = None;
+        }
+    }
+
+    pub fn interpolating(&self) -> bool {
+        self.interpolate
+    }
+
+    /// Expects edits: interpolants keep their dependencies, indexed in ray
+    /// segment trees, so that an edit removes only those it affects. Off, a
+    /// plain render pays nothing for them, and an edit drops every
+    /// interpolant it could touch.
+    pub fn set_editable(&mut self, on: bool) -> Result<(), SessionError> {
+        if on != self.editable {
+            self.editable = on;
+            self.reset_interpolants()?;
+        }
+        Ok(())
+    }
+
+    fn reset_interpolants(&mut self) -> Result<(), SessionError> {
+        self.interp = None;
+        Ok(())
+    }
+
+    /// Moves the camera (view changes invalidate no interpolant).
+    pub fn set_camera(&mut self, eye: Vec3, look_at: Vec3, up: Vec3, fov: f32) -> Result<(), SessionError> {
+        let c = &self.scene.camera;
+        let camera = Camera { eye, look_at, up, fov, width: c.width, height: c.height };
+        camera.check().map_err(SessionError::Invalid)?;
+        self.scene.camera = camera;
+        Ok(())
+    }
+
+    /// Moves the camera by a view change (pan, tilt, step, or new values).
+    pub fn move_camera(&mut self, v: &ViewChange) -> Result<(), SessionError> {
+        self.apply(&Edit::Camera(v.clone())).map(|_| ())
+    }
+
+    fn ensure_accel(&mut self) -> Result<(), SessionError> {
+        if self.accel.is_none() {
+            self.accel = Some(accel::build(&self.scene, self.backend).map_err(SessionError::Accel)?);
+        }
+        Ok(())
+    }
+
+    /// The acceleration structure, built if needed.
+    pub fn accel(&mut self) -> Result<&dyn Accel, SessionError> {
+        self.ensure_accel()?;
+        Ok(self.accel.as_deref().expect("just built"))
+    }
+
+    fn ensure_interp(&mut self) -> Result<(), SessionError> {
+        if self.interpolate && self.interp.is_none() {
+            let ip = Interpolator::new(&self.scene, self.params)?;
+            self.interp = Some(if self.editable { ip.editable(&self.scene) } else { ip });
+        }
+        Ok(())
+    }
+
+    /// Renders a frame of the session's view.
+    pub fn render(&mut self) -> Result<Rendered, SessionError> {
+        self.ensure_accel()?;
+        self.ensure_interp()?;
+        let accel = self.accel.as_deref().expect("built above");
+        let out = match &mut self.interp {
+            Some(ip) => {
+                let o = ip.render_with(&self.scene, accel, &FrameOptions::new(self.width, self.height, self.threads));
+                Rendered { frame: o.frame, stats: o.stats, interp: Some(o.interp), classes: Some(o.classes) }
+            }
+            None => {
+                let opts =
+                    RenderOptions { width: self.width, height: self.height, threads: self.threads, progress: false };
+                let (frame, stats) = render::render(&self.scene, accel, &opts);
+                Rendered { frame, stats, interp: None, classes: None }
+            }
+        };
+        self.last = Some(out.stats.clone());
+        self.last_interp = out.interp.clone();
+        Ok(out)
+    }
+
+    /// Renders part of a frame as `opts` asks (interpolation must be on).
+    pub fn render_with(&mut self, opts: &FrameOptions) -> Result<FrameOutput, SessionError> {
+        self.ensure_accel()?;
+        self.ensure_interp()?;
+        let accel = self.accel.as_deref().expect("built above");
+        let ip = self.interp.as_mut().ok_or_else(|| SessionError::Invalid("interpolation is off".into()))?;
+        Ok(ip.render_with(&self.scene, accel, opts))
+    }
+
+    pub fn render_to_file(&mut self, path: &Path) -> Result<(), SessionError> {
+        let r = self.render()?;
+        let opts = WriteOptions { exposure: self.scene.settings.exposure, half: false };
+        io::write_rgb(path, r.frame.width, r.frame.height, &r.frame.rgb, opts).map_err(SessionError::Io)
+    }
+
+    /// Applies an edit: the scene whole or not at all, then the layers
+    /// below it. A failed edit leaves the session as it was.
+    pub fn apply(&mut self, edit: &Edit) -> Result<EditReport, SessionError> {
+        let change = self.scene.apply(edit).map_err(SessionError::Edit)?;
+        self.follow(change)
+    }
+
+    /// Applies a step of an edit script, whole or not at all.
+    pub fn apply_step(&mut self, script: &EditScript, step: usize) -> Result<EditReport, SessionError> {
+        let mut scene = self.scene.clone();
+        let change = script.apply(step, &mut scene).map_err(SessionError::Script)?;
+        self.scene = scene;
+        self.follow(change)
+    }
+
+    /// Brings the layers below the scene up to an edit already applied to
+    /// it.
+    fn follow(&mut self, change: Change) -> Result<EditReport, SessionError> {
+        let mut report = EditReport::default();
+        if change.geometry() && self.accel.is_some() {
+            let t = Instant::now();
+            self.accel = Some(accel::build(&self.scene, self.backend).map_err(SessionError::Accel)?);
+            report.accel_seconds = t.elapsed().as_secs_f64();
+        }
+        let t = Instant::now();
+        if let Some(ip) = &mut self.interp {
+            report.invalidation = ip.invalidate(&change, &self.scene);
+        }
+        report.identify_seconds = t.elapsed().as_secs_f64();
+        report.change = change;
+        Ok(report)
+    }
+
+    /// Replaces the scene (for a scene edited outside, e.g. one step of an
+    /// edit script applied to a copy): everything below is rebuilt.
+    pub fn replace_scene(&mut self, scene: Scene) {
+        self.scene = scene;
+        self.accel = None;
+        self.interp = None;
+    }
+
+    pub fn interpolator(&self) -> Option<&Interpolator> {
+        self.interp.as_ref()
+    }
+
+    /// Bytes the interpolants hold.
+    pub fn memory(&self) -> Memory {
+        self.interp.as_ref().map(Interpolator::memory).unwrap_or_default()
+    }
+
+    /// Statistics of the last frame.
+    pub fn last_stats(&self) -> Option<&FrameStats> {
+        self.last.as_ref()
+    }
+
+    /// Interpolant statistics of the last frame, if it interpolated.
+    pub fn last_interp_stats(&self) -> Option<&InterpStats> {
+        self.last_interp.as_ref()
+    }
+}
