@@ -10,15 +10,18 @@ use glam::Vec3;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shaft {
     pub bounds: Aabb,
-    /// Planes n·x ≤ w bounding the hull.
-    planes: Vec<(Vec3, f32)>,
+    /// Planes n·x ≤ w bounding the hull (the first `count`; at most one per
+    /// pair of box sides on two axes: 12).
+    planes: [(Vec3, f32); 12],
+    count: usize,
 }
 
 impl Shaft {
     /// The shaft between boxes `a` and `b` (either may be a point).
     pub fn new(a: Aabb, b: Aabb) -> Self {
         let bounds = a.union(b);
-        let mut planes = Vec::new();
+        let mut planes = [(Vec3::ZERO, 0.0); 12];
+        let mut count = 0;
         // For sides (axis i, side si) and (axis j, sj) where a different box
         // is the extreme one, the hull has a face through the matching edges.
         for i in 0..3 {
@@ -57,12 +60,13 @@ impl Shaft {
                         let mut p = Vec3::ZERO;
                         p[i] = ai;
                         p[j] = aj;
-                        planes.push((n, n.dot(p)));
+                        planes[count] = (n, n.dot(p));
+                        count += 1;
                     }
                 }
             }
         }
-        Shaft { bounds, planes }
+        Shaft { bounds, planes, count }
     }
 
     /// Conservatively: may `b` meet the hull?
@@ -70,7 +74,7 @@ impl Shaft {
         if !self.bounds.overlaps(b) {
             return false;
         }
-        self.planes.iter().all(|(n, w)| {
+        self.planes[..self.count].iter().all(|(n, w)| {
             // The box corner deepest along −n decides.
             let c = Vec3::new(
                 if n.x >= 0.0 { b.min.x } else { b.max.x },

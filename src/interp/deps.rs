@@ -75,21 +75,26 @@ pub struct Owner {
 
 /// The dependency records of every interpolant, by handle; handles are
 /// reused after removal (the ray segment trees forget a handle before it is
-/// freed). Also the occluder lists: which interpolants an opaque object
-/// shadows.
+/// freed). Also, by object, the interpolants that name it: as an opaque
+/// occluder proving a shadow (the paper's occluder lists), or in their ray
+/// tree beyond its root (a reflection, a transparent occluder).
 #[derive(Default)]
 pub struct DepStore {
     entries: Vec<Option<(Owner, Deps)>>,
     free: Vec<u32>,
+    /// Removed, but not yet reusable (their keys may still sit in the ray
+    /// segment trees until they are purged).
+    retired: Vec<u32>,
     live: usize,
-    /// By occluder slot: handles whose shadow it proves (may hold handles
-    /// freed since; checked on use).
-    occluded_by: HashMap<u32, Vec<u32>>,
+    /// By object slot: handles that name it (may hold handles freed since;
+    /// checked on use).
+    by_object: HashMap<u32, Vec<u32>>,
 }
 
 impl DepStore {
     pub fn insert(&mut self, owner: Owner, deps: Deps) -> u32 {
-        let occluders = deps.occluders.clone();
+        let mut named = deps.occluders.clone();
+        named.extend(&deps.objects);
         let h = match self.free.pop() {
             Some(h) => {
                 self.entries[h as usize] = Some((owner, deps));
@@ -100,8 +105,8 @@ impl DepStore {
                 (self.entries.len() - 1) as u32
             }
         };
-        for o in occluders {
-            self.occluded_by.entry(o).or_default().push(h);
+        for o in named {
+            self.by_object.entry(o).or_default().push(h);
         }
         self.live += 1;
         h
@@ -111,26 +116,47 @@ impl DepStore {
         self.entries.get(h as usize)?.as_ref()
     }
 
+    /// Removes a record; its handle is reused only after `release`.
     pub fn remove(&mut self, h: u32) -> Option<(Owner, Deps)> {
         let e = self.entries.get_mut(h as usize)?.take()?;
-        self.free.push(h);
+        self.retired.push(h);
         self.live -= 1;
         Some(e)
     }
 
-    /// Live handles whose shadows `slot` proves.
-    pub fn occluded_by(&self, slot: u32) -> Vec<u32> {
-        let Some(hs) = self.occluded_by.get(&slot) else { return Vec::new() };
-        hs.iter().copied().filter(|&h| self.get(h).is_some_and(|(_, d)| d.occluders.contains(&slot))).collect()
+    /// Handles removed since the last release become reusable.
+    pub fn release(&mut self) {
+        self.free.append(&mut self.retired);
     }
 
-    /// Drops stale handles from the occluder lists (after many removals).
+    /// Live handles that name `slot`, each with whether it names it only
+    /// as an occluder.
+    pub fn naming(&self, slot: u32) -> Vec<(u32, bool)> {
+        let Some(hs) = self.by_object.get(&slot) else { return Vec::new() };
+        let mut out: Vec<(u32, bool)> = hs
+            .iter()
+            .filter_map(|&h| {
+                let d = &self.get(h)?.1;
+                let (o, t) = (d.occluders.contains(&slot), d.objects.contains(&slot));
+                (o || t).then_some((h, !t))
+            })
+            .collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// Drops stale handles from the lists by object (after many removals).
     pub fn compact(&mut self) {
         let entries = &self.entries;
-        self.occluded_by.retain(|&slot, hs| {
-            hs.retain(|&h| {
-                entries.get(h as usize).and_then(|e| e.as_ref()).is_some_and(|(_, d)| d.occluders.contains(&slot))
-            });
+        let names = |h: u32, slot: u32| {
+            entries
+                .get(h as usize)
+                .and_then(|e| e.as_ref())
+                .is_some_and(|(_, d)| d.occluders.contains(&slot) || d.objects.contains(&slot))
+        };
+        self.by_object.retain(|&slot, hs| {
+            hs.retain(|&h| names(h, slot));
             hs.sort_unstable();
             hs.dedup();
             !hs.is_empty()
@@ -152,8 +178,8 @@ impl DepStore {
     pub fn bytes(&self) -> usize {
         self.entries.capacity() * std::mem::size_of::<Option<(Owner, Deps)>>()
             + self.entries.iter().flatten().map(|(_, d)| d.bytes() - std::mem::size_of::<Deps>()).sum::<usize>()
-            + self.free.capacity() * 4
-            + self.occluded_by.values().map(|v| 24 + 4 * v.capacity()).sum::<usize>()
+            + (self.free.capacity() + self.retired.capacity()) * 4
+            + self.by_object.values().map(|v| 24 + 4 * v.capacity()).sum::<usize>()
     }
 }
 

@@ -265,7 +265,7 @@ impl EditIndex {
     fn new(scene: &Scene) -> Self {
         EditIndex {
             deps: DepStore::default(),
-            rsts: Rsts::new(rst_box(scene), RstParams::DEFAULT),
+            rsts: Rsts::new(rst_box(scene), RstParams::from_env()),
             unindexed: HashSet::default(),
         }
     }
@@ -293,11 +293,21 @@ impl EditIndex {
     fn remove(&mut self, h: u32) -> Option<Owner> {
         let (owner, deps) = self.deps.remove(h)?;
         if !self.unindexed.remove(&h) {
-            for (i, t) in deps.tunnels.iter().enumerate() {
-                self.rsts.remove(rst_key(h, i), t);
+            for i in 0..deps.tunnels.len() {
+                self.rsts.forget(rst_key(h, i));
             }
         }
         Some(owner)
+    }
+
+    /// Sweeps forgotten keys out of the trees once they are many (a quarter
+    /// of the interpolants), and frees their handles for reuse.
+    fn tidy(&mut self) {
+        if self.rsts.forgotten() * 4 > self.deps.len() * 3 {
+            self.rsts.purge();
+            self.deps.release();
+            self.deps.compact();
+        }
     }
 
     /// Handles whose tunnels meet `v` (candidates from the trees, then each
@@ -310,7 +320,7 @@ impl EditIndex {
         *candidates += seen.len();
         for k in seen {
             let t = Self::tunnel(&self.deps, k);
-            if Shaft::new(t.from, t.to).overlaps(v) {
+            if t.from.union(t.to).overlaps(v) && Shaft::new(t.from, t.to).overlaps(v) {
                 out.insert(k >> 8);
             } else {
                 *spared += 1;
@@ -456,21 +466,34 @@ impl Interpolator {
         for k in keys {
             let t = self.trees.remove(&k).expect("listed");
             n += t.lines.interpolants();
-            if let Some(e) = &mut self.edits {
-                for (_, it) in t.lines.all_interpolants() {
-                    if let Some(h) = it.deps {
-                        e.remove(h);
-                    }
+            self.forget_tree(&t);
+        }
+        n
+    }
+
+    /// Removes the dependency records of a linetree's interpolants.
+    fn forget_tree(&mut self, t: &Tree) {
+        if let Some(e) = &mut self.edits {
+            for (_, it) in t.lines.all_interpolants() {
+                if let Some(h) = it.deps {
+                    e.remove(h);
                 }
             }
         }
-        n
     }
 
     /// Applies an edit of the scene (`scene` is the scene after it): finds
     /// the interpolants it can affect and removes them (paper §5; DESIGN.md,
     /// "Edits"). Without edit tracking, everything the edit touches goes:
     /// with a geometry, material or light change, every interpolant.
+    ///
+    /// With tracking: the predicate accepted a cell only with every shaft of
+    /// its tree clear of every object's box but those the tree names (the
+    /// cell's own object, the ends of its arcs, transparent occluders, the
+    /// opaque occluder proving a shadow). So an object that leaves its place
+    /// affects only the interpolants that name it, found by the lists by
+    /// object; an object that arrives somewhere affects those whose tunnels
+    /// meet its box, found by the ray segment trees.
     pub fn invalidate(&mut self, change: &Change, scene: &Scene) -> Invalidation {
         let start = Instant::now();
         let mut out = Invalidation::default();
@@ -478,31 +501,21 @@ impl Interpolator {
             self.index = BoxIndex::new(scene);
             self.spaces.resize(scene.slot_count(), None);
         }
-        if self.edits.is_none() {
-            if change.geometry() || !change.restyled.is_empty() || !change.lights.is_empty() {
-                out.interpolants = self.interpolant_count();
-                self.trees.clear();
-                for (s, _) in scene.objects() {
-                    self.spaces[s as usize] = space_of(scene, s);
-                }
-            }
-            out.seconds = start.elapsed().as_secs_f64();
-            return out;
-        }
-        let regions = change.regions(scene);
-        let mut dead: HashSet<u32> = HashSet::default();
-        let mut dropped = 0;
+        let arrived = change.new_regions(scene);
+        let rst_bounds = self.edits.as_ref().map(|e| e.rsts.bounds());
         // Trees over a box the edit reaches past are rebuilt over a larger
-        // one; then, to be safe, every interpolant goes (their tunnels to
-        // the background were clipped to the old box).
-        let rst_bounds = self.edits.as_ref().expect("edits").rsts.bounds();
-        let grows = regions.iter().any(|r| !r.is_empty() && rst_bounds.union(*r) != rst_bounds);
-        let all_lights_moved = change.lights.iter().any(|l| l.2);
-        if grows || all_lights_moved {
-            // A moved light can newly face, reach or shadow anything.
+        // one, and every interpolant goes (their tunnels to the background
+        // were clipped to the old box); so with a moved light, which can
+        // newly face, reach or shadow anything; so without tracking.
+        let grows = rst_bounds.is_some_and(|b| arrived.iter().any(|r| !r.is_empty() && b.union(*r) != b));
+        let moved_light = change.lights.iter().any(|l| l.2);
+        let touches = change.geometry() || !change.restyled.is_empty() || !change.lights.is_empty();
+        if (self.edits.is_none() && touches) || grows || moved_light {
             out.interpolants = self.interpolant_count();
             self.trees.clear();
-            self.edits = Some(EditIndex::new(scene));
+            if self.edits.is_some() {
+                self.edits = Some(EditIndex::new(scene));
+            }
             out.rebuilt_trees = grows;
             for (s, _) in scene.objects() {
                 self.spaces[s as usize] = space_of(scene, s);
@@ -510,30 +523,36 @@ impl Interpolator {
             out.seconds = start.elapsed().as_secs_f64();
             return out;
         }
-        let e = self.edits.as_ref().expect("edits");
-        // Geometry: the objects' own interpolants, those they shadowed, and
-        // every tunnel that meets their old or new place.
-        let gone: Vec<u32> = change.removed.iter().chain(&change.moved).map(|x| x.0).collect();
-        for &s in &gone {
-            dead.extend(e.deps.occluded_by(s));
+        let Some(e) = self.edits.as_ref() else {
+            out.seconds = start.elapsed().as_secs_f64();
+            return out;
+        };
+        let mut dead: HashSet<u32> = HashSet::default();
+        // Geometry: the interpolants that name an object that left, and
+        // those whose tunnels meet where one arrived.
+        let left: Vec<u32> = change.removed.iter().chain(&change.moved).map(|x| x.0).collect();
+        for &s in &left {
+            dead.extend(e.deps.naming(s).into_iter().map(|x| x.0));
         }
-        for v in &regions {
+        for v in &arrived {
             e.meeting(v, &mut dead, &mut out.candidates, &mut out.spared);
         }
         // Materials: the object's own interpolants unless only ρd changed
-        // within what they were checked for; others that meet the object
-        // beyond their first hit (reflections, filters); with a change of
-        // transparency, the shadows it proved.
+        // within the range their check held for; those that meet the object
+        // beyond their first hit (a reflection, a filter); with a change of
+        // transparency, the shadows it proved too.
         let mut respaced = Vec::new();
         for &(s, diffuse_only) in &change.restyled {
             let m = scene.material_of(s);
             let (lo, hi) = scene.diffuse_range(m);
-            let opaque_now = !m.is_transparent();
-            let had_space = self.spaces[s as usize].is_some();
-            let spaced_now = space_of(scene, s).is_some();
-            if had_space != spaced_now || !opaque_now {
-                dead.extend(e.deps.occluded_by(s));
+            let opacity = self.spaces[s as usize].is_some() != space_of(scene, s).is_some();
+            if opacity {
                 respaced.push(s);
+            }
+            for (h, only_occluder) in e.deps.naming(s) {
+                if !(only_occluder && diffuse_only && !opacity) {
+                    dead.insert(h);
+                }
             }
             for (k, t) in &self.trees {
                 if k.0 != s {
@@ -547,31 +566,19 @@ impl Interpolator {
                     }
                 }
             }
-            let mut near: HashSet<u32> = HashSet::default();
-            let (mut c, mut sp) = (0, 0);
-            e.meeting(&scene.object(s).prim.bounds(), &mut near, &mut c, &mut sp);
-            out.candidates += c;
-            for h in near {
-                let d = &e.deps.get(h).expect("live").1;
-                if d.objects.contains(&s) {
-                    dead.insert(h);
-                } else {
-                    out.spared += 1;
-                }
-            }
         }
         // A light's colour or intensity: what sees it.
         for &(l, _, _) in &change.lights {
             dead.extend(e.deps.iter().filter(|(_, _, d)| d.lit.contains(&l)).map(|(h, _, _)| h));
         }
-        out.handles = dead.iter().copied().collect();
+        out.handles = dead.into_iter().collect();
         out.handles.sort_unstable();
         for &h in &out.handles {
             self.kill(h);
         }
         out.interpolants = out.handles.len();
-        for s in gone.iter().chain(&respaced) {
-            dropped += self.drop_object(*s);
+        for s in left.iter().chain(&respaced) {
+            out.interpolants += self.drop_object(*s);
         }
         for &s in change.added.iter().chain(change.moved.iter().map(|x| &x.0)).chain(&respaced) {
             self.spaces[s as usize] = space_of(scene, s);
@@ -579,9 +586,8 @@ impl Interpolator {
         for &(s, _) in &change.removed {
             self.spaces[s as usize] = None;
         }
-        out.interpolants += dropped;
         if let Some(e) = &mut self.edits {
-            e.deps.compact();
+            e.tidy();
         }
         out.seconds = start.elapsed().as_secs_f64();
         out
@@ -607,13 +613,10 @@ impl Interpolator {
             }
             let t = self.trees.remove(&k).expect("listed");
             evicted += t.lines.interpolants();
-            if let Some(e) = &mut self.edits {
-                for (_, it) in t.lines.all_interpolants() {
-                    if let Some(h) = it.deps {
-                        e.remove(h);
-                    }
-                }
-            }
+            self.forget_tree(&t);
+        }
+        if let Some(e) = &mut self.edits {
+            e.tidy();
         }
         evicted
     }

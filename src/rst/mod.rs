@@ -58,6 +58,16 @@ pub struct RstParams {
 impl RstParams {
     /// Museum-tested: a few milliseconds a query, a few entries per tunnel.
     pub const DEFAULT: RstParams = RstParams { leaf_capacity: 48, max_depth: 6, budget: 8 };
+
+    /// DEFAULT, or `RETRACE_RST=capacity,depth,budget` (for measuring).
+    pub fn from_env() -> RstParams {
+        let Ok(v) = std::env::var("RETRACE_RST") else { return Self::DEFAULT };
+        let n: Vec<usize> = v.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+        match n[..] {
+            [c, d, b] => RstParams { leaf_capacity: c, max_depth: d as u8, budget: b.min(255) as u8 },
+            _ => Self::DEFAULT,
+        }
+    }
 }
 
 const NONE: u32 = u32::MAX;
@@ -265,13 +275,51 @@ pub struct Rsts {
     space: LineSpace,
     params: RstParams,
     trees: Vec<Tree>,
+    /// Entries stored, stale ones included.
     entries: usize,
+    /// Keys forgotten but still stored (skipped by queries, dropped by
+    /// `purge` and by splits): forgetting costs nothing, and a purge sweeps
+    /// once for many.
+    dead: rustc_hash::FxHashSet<u32>,
 }
 
 impl Rsts {
     /// Empty trees over a world box (the scene's bounds, padded).
     pub fn new(bounds: Aabb, params: RstParams) -> Self {
-        Rsts { space: LineSpace::new(bounds), params, trees: (0..6).map(|_| Tree::new()).collect(), entries: 0 }
+        Rsts {
+            space: LineSpace::new(bounds),
+            params,
+            trees: (0..6).map(|_| Tree::new()).collect(),
+            entries: 0,
+            dead: Default::default(),
+        }
+    }
+
+    /// Forgets a key at once: queries skip it; its entries go at the next
+    /// purge. The key must not be inserted again before that.
+    pub fn forget(&mut self, key: u32) {
+        self.dead.insert(key);
+    }
+
+    /// Keys forgotten and not yet purged.
+    pub fn forgotten(&self) -> usize {
+        self.dead.len()
+    }
+
+    /// Drops the entries of forgotten keys.
+    pub fn purge(&mut self) {
+        if self.dead.is_empty() {
+            return;
+        }
+        let dead = std::mem::take(&mut self.dead);
+        let mut n = 0;
+        for t in &mut self.trees {
+            for node in &mut t.nodes {
+                node.entries.retain(|e| !dead.contains(&e.key));
+                n += node.entries.len();
+            }
+        }
+        self.entries = n;
     }
 
     /// The world box the trees cover: an edit that reaches past it must
@@ -351,7 +399,8 @@ impl Rsts {
         let entries = std::mem::take(&mut tree.nodes[n].entries);
         self.entries -= entries.len();
         let planes = self.space.planes(fp);
-        for e in entries {
+        let live: Vec<Entry> = entries.into_iter().filter(|e| !self.dead.contains(&e.key)).collect();
+        for e in live {
             let lines = Lines::new(&tunnel_of(e.key), fp, &planes).expect("an entry held belongs to its tree");
             self.add(tree, n, nb, &lines, e, fp, tunnel_of);
         }
@@ -402,7 +451,9 @@ impl Rsts {
                 }
                 let node = &tree.nodes[n];
                 for e in &node.entries {
-                    f(e.key);
+                    if !self.dead.contains(&e.key) {
+                        f(e.key);
+                    }
                 }
                 if node.kids != NONE {
                     for (c, &k) in tree.kids[node.kids as usize].iter().enumerate() {
@@ -415,9 +466,12 @@ impl Rsts {
         }
     }
 
-    /// Every entry is where the placement rule puts it, once, and nowhere
-    /// else; `held` lists every key with its tunnel.
+    /// Every entry of a live key is where the placement rule puts it, once,
+    /// and nowhere else; `held` lists every live key with its tunnel.
     pub fn validate(&self, held: &[(u32, Tunnel)]) -> Result<(), String> {
+        if let Some((k, _)) = held.iter().find(|(k, _)| self.dead.contains(k)) {
+            return Err(format!("key {k} is held but forgotten"));
+        }
         let mut count = 0;
         for (i, fp) in FacePair::ALL.into_iter().enumerate() {
             let planes = self.space.planes(fp);
@@ -442,13 +496,13 @@ impl Rsts {
                 }
             }
             for (n, node) in tree.nodes.iter().enumerate() {
-                let mut got: Vec<u32> = node.entries.iter().map(|e| e.key).collect();
+                count += node.entries.len();
+                let mut got: Vec<u32> = node.entries.iter().map(|e| e.key).filter(|k| !self.dead.contains(k)).collect();
                 got.sort_unstable();
                 want[n].sort_unstable();
                 if got != want[n] {
                     return Err(format!("tree {i}, node {n}: holds {got:?}, should hold {:?}", want[n]));
                 }
-                count += got.len();
                 if node.kids == NONE
                     && node.entries.len() > self.params.leaf_capacity
                     && node.depth < self.params.max_depth

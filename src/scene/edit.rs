@@ -160,10 +160,19 @@ impl Change {
     /// World regions whose contents changed: old and new bounds of every
     /// object removed, added or moved (new bounds from the edited scene).
     pub fn regions(&self, scene: &Scene) -> Vec<Aabb> {
-        let mut r: Vec<Aabb> = self.removed.iter().map(|x| x.1).collect();
-        r.extend(self.moved.iter().map(|x| x.1));
-        r.extend(self.added.iter().chain(self.moved.iter().map(|x| &x.0)).map(|&s| scene.object(s).prim.bounds()));
+        let mut r = self.old_regions();
+        r.extend(self.new_regions(scene));
         r
+    }
+
+    /// The bounds objects left: of those removed and moved.
+    pub fn old_regions(&self) -> Vec<Aabb> {
+        self.removed.iter().chain(&self.moved).map(|x| x.1).collect()
+    }
+
+    /// The bounds objects came to: of those added and moved.
+    pub fn new_regions(&self, scene: &Scene) -> Vec<Aabb> {
+        self.added.iter().chain(self.moved.iter().map(|x| &x.0)).map(|&s| scene.object(s).prim.bounds()).collect()
     }
 
     pub fn merge(&mut self, o: Change) {
