@@ -17,7 +17,7 @@ use super::{InterpStats, Interpolator, PixelClass, Reason, Tree, TreeKey, predic
 use crate::accel::{Accel, Hit};
 use crate::geometry::line_space::Tiles;
 use crate::math::Ray;
-use crate::render::{Frame, FrameStats, run_in_pool};
+use crate::render::{Frame, FrameRecords, FrameStats, pixel_runs, run_in_pool};
 use crate::scene::{EyeRays, Scene};
 use crate::trace::{RayCounts, Tracer};
 use glam::Vec3;
@@ -41,11 +41,13 @@ pub struct FrameOptions {
     pub builds: bool,
     /// Report, per pixel, which interpolant served it.
     pub served: bool,
+    /// Keep per-pixel records of what each pixel rests on (`records`).
+    pub record: bool,
 }
 
 impl FrameOptions {
     pub fn new(width: u32, height: u32, threads: usize) -> Self {
-        FrameOptions { width, height, threads, pixels: None, builds: true, served: false }
+        FrameOptions { width, height, threads, pixels: None, builds: true, served: false, record: false }
     }
 }
 
@@ -59,10 +61,13 @@ pub struct FrameOutput {
     pub interp: InterpStats,
     pub classes: Vec<PixelClass>,
     pub served: Vec<u32>,
+    /// With `record`: the rendered pixels' records, by pixel.
+    pub records: Option<FrameRecords>,
+    /// Pixels interpolated by interpolants built in this frame.
+    pub fresh: Vec<u32>,
 }
 
-/// `FrameOutput::served` of a pixel no interpolant served.
-pub const NOT_SERVED: u32 = u32::MAX;
+pub use crate::render::records::NOT_SERVED;
 
 /// An eye ray waiting for a cell: its pixel, grid point and first hit.
 #[derive(Clone, Copy, Debug)]
@@ -82,12 +87,14 @@ struct Group {
     failed: Option<Reason>,
 }
 
-/// A pixel settled: interpolated (with its value and server) or to trace.
+/// A pixel settled: interpolated (with its value, basis and server) or to
+/// trace.
 #[derive(Clone, Copy, Debug)]
 struct Settled {
     job: Job,
     class: PixelClass,
     value: Vec3,
+    basis: Vec3,
     served: u32,
 }
 
@@ -98,6 +105,7 @@ struct Run {
     waiting: Vec<(TreeKey, u32, Job)>,
     counts: RayCounts,
     proven: usize,
+    records: Option<FrameRecords>,
 }
 
 /// A built cell's outcome, with its pixels interpolated or partitioned.
@@ -144,11 +152,25 @@ fn locate(spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f3
     g.iter().all(|x| (0.0..=GRID as f32).contains(x)).then_some(((hit.object, tile * 6 + fp.index() as u32), g))
 }
 
-/// A pixel's own diffuse reflectance (a texture stays sharp).
-fn rho_d(scene: &Scene, ray: &Ray, h: Hit) -> Vec3 {
+/// A pixel's own diffuse reflectance and texture factor (a texture stays
+/// sharp): ρd = diffuse · tex.
+fn diffuse_terms(scene: &Scene, ray: &Ray, h: Hit) -> (Vec3, Vec3) {
     let o = scene.object(h.object);
     let m = &scene.materials[o.material];
-    if m.texture.is_some() { scene.diffuse(m, o.prim.surface(ray, h.t, h.part).uv) } else { m.diffuse }
+    match m.texture {
+        Some(t) => {
+            let tex = scene.textures[t].eval(o.prim.surface(ray, h.t, h.part).uv);
+            (m.diffuse * tex, tex)
+        }
+        None => (m.diffuse, Vec3::ONE),
+    }
+}
+
+/// An interpolated pixel: its radiance ρd·D + R and its basis tex·D.
+fn interpolate(it: &Interpolant, local: [f32; 4], scene: &Scene, ray: &Ray, hit: Hit) -> (Vec3, Vec3) {
+    let (d, r) = it.eval_parts(local);
+    let (rho, tex) = diffuse_terms(scene, ray, hit);
+    (rho * d + r, tex * d)
 }
 
 fn pixel_ray(eye: &EyeRays, w: u32, px: u32) -> Ray {
@@ -201,9 +223,13 @@ impl Interpolator {
         // 1. The image pass.
         let runs = self.image_pass(scene, accel, &tracer, &eye, opts);
         let mut waiting = Vec::new();
+        let mut records = opts.record.then(|| FrameRecords::new(scene.lights.len()));
         for run in runs {
             fs.rays += run.counts;
             stats.interpolated_proven += run.proven;
+            if let (Some(all), Some(r)) = (records.as_mut(), run.records) {
+                all.append(r);
+            }
             for (px, v, c, s) in run.settled {
                 rgb[px as usize] = v;
                 class[px as usize] = c;
@@ -238,36 +264,52 @@ impl Interpolator {
         // 4. Trace the pixels that waited and got no interpolant.
         let trace_start = Instant::now();
         let mut to_trace: Vec<Job> = Vec::new();
+        let mut fresh = Vec::new();
         for s in &done {
             let px = s.job.px as usize;
             class[px] = s.class;
             rgb[px] = s.value;
             if s.class == PixelClass::Interpolated {
                 fs.rays.primary += 1;
+                fresh.push(s.job.px);
                 if opts.served {
                     served[px] = s.served;
+                }
+                if let Some(r) = records.as_mut() {
+                    r.interpolated(s.job.px, s.job.hit, s.basis, s.served);
                 }
             } else {
                 to_trace.push(s.job);
             }
         }
         drop(done);
-        let traced: Vec<(Vec<Vec3>, RayCounts)> = to_trace
+        let lights = scene.lights.len();
+        let traced: Vec<(Vec<Vec3>, RayCounts, Option<FrameRecords>)> = to_trace
             .par_chunks(256)
             .map(|chunk| {
                 let mut counts = RayCounts::default();
+                let mut rec = opts.record.then(|| FrameRecords::new(lights));
                 let v = chunk
                     .iter()
-                    .map(|j| tracer.radiance_hit(&pixel_ray(&eye, w, j.px), Some(j.hit), &mut counts))
+                    .map(|j| {
+                        let ray = pixel_ray(&eye, w, j.px);
+                        match rec.as_mut() {
+                            Some(r) => r.trace(&tracer, j.px, &ray, Some(j.hit), &mut counts),
+                            None => tracer.radiance_hit(&ray, Some(j.hit), &mut counts),
+                        }
+                    })
                     .collect();
-                (v, counts)
+                (v, counts, rec)
             })
             .collect();
-        for (chunk, (v, counts)) in to_trace.chunks(256).zip(traced) {
+        for (chunk, (v, counts, rec)) in to_trace.chunks(256).zip(traced) {
             for (j, v) in chunk.iter().zip(v) {
                 rgb[j.px as usize] = v;
             }
             fs.rays += counts;
+            if let (Some(all), Some(r)) = (records.as_mut(), rec) {
+                all.append(r);
+            }
         }
         fs.rays += sample_counts;
         stats.sample_rays = sample_counts;
@@ -304,7 +346,17 @@ impl Interpolator {
         (stats.interpolant_bytes, stats.linetree_bytes, stats.deps_bytes, stats.rst_bytes) =
             (m.interpolants, m.linetrees, m.deps, m.rsts);
         fs.seconds = start.elapsed().as_secs_f64();
-        FrameOutput { frame: Frame { width: w, height: h, rgb }, stats: fs, interp: stats, classes: class, served }
+        fresh.sort_unstable();
+        let records = records.map(FrameRecords::sorted);
+        FrameOutput {
+            frame: Frame { width: w, height: h, rgb },
+            stats: fs,
+            interp: stats,
+            classes: class,
+            served,
+            records,
+            fresh,
+        }
     }
 
     /// Step 1: a parallel pass over runs of pixels (whole rows, or the
@@ -318,12 +370,8 @@ impl Interpolator {
         opts: &FrameOptions,
     ) -> Vec<Run> {
         let w = opts.width;
-        let runs: Vec<(u32, Vec<u32>)> = match &opts.pixels {
-            None => (0..opts.height).map(|y| (y, (0..w).collect())).collect(),
-            Some(px) => {
-                px.chunk_by(|a, b| a / w == b / w).map(|r| (r[0] / w, r.iter().map(|p| p % w).collect())).collect()
-            }
-        };
+        let runs = pixel_runs(w, opts.height, opts.pixels.as_deref());
+        let lights = scene.lights.len();
         let (spaces, trees, view, frame_no) = (&self.spaces, &self.trees, self.view, self.frame);
         runs.par_iter()
             .map(|(y, xs)| {
@@ -337,6 +385,12 @@ impl Interpolator {
                     waiting: Vec::new(),
                     counts: RayCounts::default(),
                     proven: 0,
+                    records: opts.record.then(|| FrameRecords::new(lights)),
+                };
+                // A pixel traced here, logged if records are kept.
+                let trace = |run: &mut Run, px: u32, ray: &Ray, hit: Option<Hit>| match run.records.as_mut() {
+                    Some(r) => r.trace(tracer, px, ray, hit, &mut run.counts),
+                    None => tracer.radiance_hit(ray, hit, &mut run.counts),
                 };
                 // Neighbouring pixels mostly share a linetree and most of
                 // the path down it: keep the last ones.
@@ -346,7 +400,7 @@ impl Interpolator {
                     let px = y * w + x;
                     let located = hit.and_then(|h| locate(spaces, ray, h).map(|(k, q)| (k, q, h)));
                     let Some((key, q, hit)) = located else {
-                        let v = tracer.radiance_hit(ray, hit, &mut run.counts);
+                        let v = trace(&mut run, px, ray, hit);
                         run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
                         continue;
                     };
@@ -376,15 +430,19 @@ impl Interpolator {
                             run.counts.primary += 1;
                             run.proven += it.proven as usize;
                             let cell = path.last().expect("found").1;
-                            let v = it.eval(cell.local(q), rho_d(scene, ray, hit));
-                            run.settled.push((px, v, PixelClass::Interpolated, it.deps.unwrap_or(NOT_SERVED)));
+                            let (v, basis) = interpolate(it, cell.local(q), scene, ray, hit);
+                            let served = it.deps.unwrap_or(NOT_SERVED);
+                            run.settled.push((px, v, PixelClass::Interpolated, served));
+                            if let Some(r) = run.records.as_mut() {
+                                r.interpolated(px, hit, basis, served);
+                            }
                         }
                         other => {
                             let c = match other {
                                 State::Failed(r) | State::Sparse(_, Some(r)) => PixelClass::Failed(r),
                                 _ => PixelClass::Cheaper,
                             };
-                            let v = tracer.radiance_hit(ray, Some(hit), &mut run.counts);
+                            let v = trace(&mut run, px, ray, Some(hit));
                             run.settled.push((px, v, c, NOT_SERVED));
                         }
                     }
@@ -414,7 +472,13 @@ impl Interpolator {
         let record = self.edits.is_some();
         let mut done: Vec<Settled> = Vec::new();
         let mut sample_counts = RayCounts::default();
-        let trace = |j: Job, class: PixelClass| Settled { job: j, class, value: Vec3::ZERO, served: NOT_SERVED };
+        let trace = |j: Job, class: PixelClass| Settled {
+            job: j,
+            class,
+            value: Vec3::ZERO,
+            basis: Vec3::ZERO,
+            served: NOT_SERVED,
+        };
         while !groups.is_empty() {
             let settle_start = Instant::now();
             let mut stack = groups;
@@ -529,8 +593,8 @@ fn judge(
                         .iter()
                         .map(|&j| {
                             let ray = pixel_ray(eye, w, j.px);
-                            let value = it.eval(cell.local(j.q), rho_d(scene, &ray, j.hit));
-                            Settled { job: j, class: PixelClass::Interpolated, value, served: NOT_SERVED }
+                            let (value, basis) = interpolate(&it, cell.local(j.q), scene, &ray, j.hit);
+                            Settled { job: j, class: PixelClass::Interpolated, value, basis, served: NOT_SERVED }
                         })
                         .collect();
                     Verdict::Accepted { key: g.key, leaf: g.leaf, it: Box::new(it), deps: deps.map(Box::new), px }

@@ -542,7 +542,8 @@ impl Interpolator {
         // beyond their first hit (a reflection, a filter); with a change of
         // transparency, the shadows it proved too.
         let mut respaced = Vec::new();
-        for &(s, diffuse_only) in &change.restyled {
+        for r in &change.restyled {
+            let (s, diffuse_only) = (r.slot, r.diffuse_only);
             let m = scene.material_of(s);
             let (lo, hi) = scene.diffuse_range(m);
             let opacity = self.spaces[s as usize].is_some() != space_of(scene, s).is_some();

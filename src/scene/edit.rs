@@ -12,6 +12,7 @@
 
 use super::toml::{Ctx, Names, Table, euler_transform, kind, read_materials, read_object, root};
 use super::{Camera, Object, Scene, SceneError, line_col, utf8};
+use crate::geometry::Primitive;
 use crate::math::Aabb;
 use glam::{Affine3A, Vec3};
 use std::collections::BTreeSet;
@@ -138,14 +139,14 @@ pub enum Edit {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Change {
     /// Slots of objects removed (their interpolants go with them) and
-    /// their bounds.
-    pub removed: Vec<(u32, Aabb)>,
+    /// their primitives.
+    pub removed: Vec<(u32, Primitive)>,
     /// Slots of objects added.
     pub added: Vec<u32>,
-    /// Slots of objects moved, with their old bounds.
-    pub moved: Vec<(u32, Aabb)>,
-    /// Objects whose material changed, and whether only ρd did.
-    pub restyled: Vec<(u32, bool)>,
+    /// Slots of objects moved, with their old primitives.
+    pub moved: Vec<(u32, Primitive)>,
+    /// Objects whose material changed.
+    pub restyled: Vec<Restyled>,
     /// Lights changed: index, old emission, whether it moved.
     pub lights: Vec<(u32, Vec3, bool)>,
     pub camera: bool,
@@ -167,7 +168,7 @@ impl Change {
 
     /// The bounds objects left: of those removed and moved.
     pub fn old_regions(&self) -> Vec<Aabb> {
-        self.removed.iter().chain(&self.moved).map(|x| x.1).collect()
+        self.removed.iter().chain(&self.moved).map(|x| x.1.bounds()).collect()
     }
 
     /// The bounds objects came to: of those added and moved.
@@ -183,6 +184,15 @@ impl Change {
         self.lights.extend(o.lights);
         self.camera |= o.camera;
     }
+}
+
+/// An object whose material changed: its material before, and whether
+/// only the diffuse colour or texture (what ρd is) changed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Restyled {
+    pub slot: u32,
+    pub diffuse_only: bool,
+    pub old: Material,
 }
 
 /// Why an edit cannot be applied (the scene is unchanged).
@@ -245,7 +255,7 @@ impl Scene {
             Edit::Delete(sel) => {
                 for s in self.select(sel)? {
                     let o = self.remove_object(s).expect("selected objects are live");
-                    change.removed.push((s, o.prim.bounds()));
+                    change.removed.push((s, o.prim));
                 }
             }
             Edit::Insert(objects) => {
@@ -287,8 +297,7 @@ impl Scene {
                 }
                 for (s, p) in slots.into_iter().zip(moved) {
                     let o = self.object_mut(s);
-                    change.moved.push((s, o.prim.bounds()));
-                    o.prim = p;
+                    change.moved.push((s, std::mem::replace(&mut o.prim, p)));
                 }
             }
             Edit::Material { objects, change: mc } => {
@@ -337,6 +346,7 @@ impl Scene {
                 // first, so that the edit touches the named objects alone.
                 for (&s, m) in slots.iter().zip(updated) {
                     let old = self.object(s).material;
+                    let before = self.materials[old].clone();
                     let shared = self.objects().any(|(i, o)| o.material == old && !slots.contains(&i));
                     let index = if shared {
                         let mut m = m;
@@ -349,7 +359,7 @@ impl Scene {
                         old
                     };
                     self.object_mut(s).material = index;
-                    change.restyled.push((s, mc.diffuse_only()));
+                    change.restyled.push(Restyled { slot: s, diffuse_only: mc.diffuse_only(), old: before });
                 }
             }
             Edit::Light { name, change: lc } => {

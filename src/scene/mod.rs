@@ -15,7 +15,9 @@ mod texture;
 mod toml;
 mod write;
 
-pub use edit::{Change, Edit, EditError, EditScript, LightChange, MaterialChange, Motion, Selector, Step, ViewChange};
+pub use edit::{
+    Change, Edit, EditError, EditScript, LightChange, MaterialChange, Motion, Restyled, Selector, Step, ViewChange,
+};
 pub use texture::Texture;
 
 use crate::geometry::Primitive;

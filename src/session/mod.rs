@@ -27,7 +27,10 @@ pub const DEFAULT_EPSILON: f32 = Params::DEFAULT_EPSILON;
 /// The most worker threads a session takes (more only adds overhead).
 pub const MAX_THREADS: usize = 256;
 
+pub mod pixels;
 pub mod script;
+
+use pixels::{FixedView, Marked};
 
 #[derive(Debug)]
 pub enum SessionError {
@@ -65,6 +68,11 @@ pub struct Rendered {
     /// With interpolation: its statistics and the class of every pixel.
     pub interp: Option<InterpStats>,
     pub classes: Option<Vec<PixelClass>>,
+    /// Pixels rendered again while the view stood still (None: all of
+    /// them were rendered).
+    pub redone: Option<Vec<u32>>,
+    /// Pixels interpolated by interpolants this frame built.
+    pub fresh: Vec<u32>,
 }
 
 /// What an edit did below the scene.
@@ -75,6 +83,9 @@ pub struct EditReport {
     /// Updating the acceleration structure (geometry edits).
     pub accel_seconds: f64,
     pub invalidation: Invalidation,
+    /// With the view standing still: the pixels marked for redoing and
+    /// those updated in place.
+    pub marked: Marked,
     #[serde(skip)]
     pub change: Change,
 }
@@ -92,6 +103,9 @@ pub struct Session {
     /// The interpolants, when interpolation is on; kept across frames
     /// (they do not depend on the view).
     interp: Option<Interpolator>,
+    /// The last frame's per-pixel records, while the view stands still
+    /// (editable sessions only).
+    view: Option<FixedView>,
     last: Option<FrameStats>,
     last_interp: Option<InterpStats>,
 }
@@ -110,6 +124,7 @@ impl Session {
             interpolate: false,
             editable: false,
             interp: None,
+            view: None,
             last: None,
             last_interp: None,
         }
@@ -125,6 +140,9 @@ impl Session {
 
     pub fn set_resolution(&mut self, width: u32, height: u32) -> Result<(), SessionError> {
         check_image_size(width, height).map_err(SessionError::Invalid)?;
+        if (width, height) != (self.width, self.height) {
+            self.view = None;
+        }
         (self.width, self.height) = (width, height);
         Ok(())
     }
@@ -147,6 +165,7 @@ impl Session {
         if backend != self.backend {
             self.backend = backend;
             self.accel = None;
+            self.view = None;
         }
     }
 
@@ -193,6 +212,9 @@ impl Session {
 
     /// Turns radiance interpolation on or off.
     pub fn set_interpolate(&mut self, on: bool) {
+        if on != self.interpolate {
+            self.view = None;
+        }
         self.interpolate = on;
         if !on {
             self.interp = None;
@@ -217,6 +239,7 @@ impl Session {
 
     fn reset_interpolants(&mut self) -> Result<(), SessionError> {
         self.interp = None;
+        self.view = None;
         Ok(())
     }
 
@@ -225,6 +248,9 @@ impl Session {
         let c = &self.scene.camera;
         let camera = Camera { eye, look_at, up, fov, width: c.width, height: c.height };
         camera.check().map_err(SessionError::Invalid)?;
+        if camera != self.scene.camera {
+            self.view = None;
+        }
         self.scene.camera = camera;
         Ok(())
     }
@@ -255,22 +281,99 @@ impl Session {
         Ok(())
     }
 
-    /// Renders a frame of the session's view.
+    /// The camera of the session's frames (the scene's, at the session's
+    /// size).
+    fn frame_camera(&self) -> Camera {
+        Camera { width: self.width, height: self.height, ..self.scene.camera.clone() }
+    }
+
+    /// Renders a frame of the session's view. In an editable session whose
+    /// view stood still since the last frame, only the pixels the edits
+    /// since then can reach are rendered (`pixels`).
     pub fn render(&mut self) -> Result<Rendered, SessionError> {
         self.ensure_accel()?;
         self.ensure_interp()?;
+        let camera = self.frame_camera();
+        if self.view.as_ref().is_some_and(|v| v.camera == camera) {
+            return self.render_dirty();
+        }
         let accel = self.accel.as_deref().expect("built above");
+        let record = self.editable;
+        let (w, h, threads) = (self.width, self.height, self.threads);
         let out = match &mut self.interp {
             Some(ip) => {
-                let o = ip.render_with(&self.scene, accel, &FrameOptions::new(self.width, self.height, self.threads));
-                Rendered { frame: o.frame, stats: o.stats, interp: Some(o.interp), classes: Some(o.classes) }
+                let opts = FrameOptions { record, ..FrameOptions::new(w, h, threads) };
+                let o = ip.render_with(&self.scene, accel, &opts);
+                if let Some(rec) = o.records {
+                    self.view = Some(FixedView::new(camera, o.frame.rgb.clone(), o.classes.clone(), rec, &self.scene));
+                }
+                Rendered {
+                    frame: o.frame,
+                    stats: o.stats,
+                    interp: Some(o.interp),
+                    classes: Some(o.classes),
+                    redone: None,
+                    fresh: o.fresh,
+                }
             }
             None => {
-                let opts =
-                    RenderOptions { width: self.width, height: self.height, threads: self.threads, progress: false };
-                let (frame, stats) = render::render(&self.scene, accel, &opts);
-                Rendered { frame, stats, interp: None, classes: None }
+                let opts = RenderOptions { width: w, height: h, threads, progress: false };
+                let (frame, stats) = if record {
+                    let (frame, stats, rec) = render::render_logged(&self.scene, accel, &opts, None);
+                    let classes = vec![PixelClass::Never; frame.rgb.len()];
+                    self.view = Some(FixedView::new(camera, frame.rgb.clone(), classes, rec, &self.scene));
+                    (frame, stats)
+                } else {
+                    render::render(&self.scene, accel, &opts)
+                };
+                Rendered { frame, stats, interp: None, classes: None, redone: None, fresh: Vec::new() }
             }
+        };
+        self.last = Some(out.stats.clone());
+        self.last_interp = out.interp.clone();
+        Ok(out)
+    }
+
+    /// The last frame with the pixels marked since rendered again.
+    fn render_dirty(&mut self) -> Result<Rendered, SessionError> {
+        let start = Instant::now();
+        let accel = self.accel.as_deref().expect("built");
+        let view = self.view.as_mut().expect("a fixed view");
+        let pixels = view.dirty();
+        let (w, h, threads) = (self.width, self.height, self.threads);
+        let mut stats = FrameStats::default();
+        let mut interp = None;
+        if !pixels.is_empty() {
+            match &mut self.interp {
+                Some(ip) => {
+                    let opts = FrameOptions {
+                        pixels: Some(pixels.clone()),
+                        builds: false,
+                        record: true,
+                        ..FrameOptions::new(w, h, threads)
+                    };
+                    let o = ip.render_with(&self.scene, accel, &opts);
+                    view.merge(&o.frame.rgb, &o.classes, o.records.expect("recorded"), &self.scene);
+                    stats.rays = o.stats.rays;
+                    interp = Some(o.interp);
+                }
+                None => {
+                    let opts = RenderOptions { width: w, height: h, threads, progress: false };
+                    let (frame, s, rec) = render::render_logged(&self.scene, accel, &opts, Some(&pixels));
+                    let classes = vec![PixelClass::Never; frame.rgb.len()];
+                    view.merge(&frame.rgb, &classes, rec, &self.scene);
+                    stats.rays = s.rays;
+                }
+            }
+        }
+        stats.seconds = start.elapsed().as_secs_f64();
+        let out = Rendered {
+            frame: Frame { width: w, height: h, rgb: view.rgb.clone() },
+            stats,
+            classes: self.interp.is_some().then(|| view.classes.clone()),
+            interp,
+            redone: Some(pixels),
+            fresh: Vec::new(),
         };
         self.last = Some(out.stats.clone());
         self.last_interp = out.interp.clone();
@@ -321,6 +424,12 @@ impl Session {
             report.invalidation = ip.invalidate(&change, &self.scene);
         }
         report.identify_seconds = t.elapsed().as_secs_f64();
+        if change.camera {
+            self.view = None;
+        }
+        if let Some(v) = &mut self.view {
+            report.marked = v.note(&change, &report.invalidation, &self.scene);
+        }
         report.change = change;
         Ok(report)
     }
@@ -331,6 +440,7 @@ impl Session {
         self.scene = scene;
         self.accel = None;
         self.interp = None;
+        self.view = None;
     }
 
     pub fn interpolator(&self) -> Option<&Interpolator> {
@@ -340,6 +450,16 @@ impl Session {
     /// Bytes the interpolants hold.
     pub fn memory(&self) -> Memory {
         self.interp.as_ref().map(Interpolator::memory).unwrap_or_default()
+    }
+
+    /// The per-pixel records of the view, if kept.
+    pub fn fixed_view(&self) -> Option<&FixedView> {
+        self.view.as_ref()
+    }
+
+    /// Bytes of the per-pixel records kept while the view stands still.
+    pub fn view_bytes(&self) -> usize {
+        self.view.as_ref().map_or(0, FixedView::bytes)
     }
 
     /// Statistics of the last frame.

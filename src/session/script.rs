@@ -49,8 +49,11 @@ pub struct StepReport {
     pub identify_seconds: f64,
     /// Updating the acceleration structure.
     pub accel_seconds: f64,
-    /// Rendering the step's frame.
+    /// Rendering the step's frame (with the view standing still: marking
+    /// the pixels the edit reaches, then rendering those).
     pub render_seconds: f64,
+    /// Of which marking.
+    pub mark_seconds: f64,
     /// The base tracer's frame of the same scene (None: --no-baseline).
     pub base_seconds: Option<f64>,
     /// base / (identify + accel + render).
@@ -240,7 +243,8 @@ pub fn run(
             edit = session.apply_step(script, step - 1).map_err(|e| fail(&done, Box::new(e)))?;
         }
         let r: Rendered = session.render().map_err(|e| fail(&done, Box::new(e)))?;
-        report.render_seconds = r.stats.seconds;
+        report.mark_seconds = edit.marked.seconds;
+        report.render_seconds = r.stats.seconds + edit.marked.seconds;
         report.identify_seconds = edit.identify_seconds;
         report.accel_seconds = edit.accel_seconds;
         report.interpolants_invalidated = edit.invalidation.interpolants;
@@ -248,13 +252,16 @@ pub fn run(
         report.spared = edit.invalidation.spared;
         let (w, h) = session.resolution();
         report.pixels = (w * h) as usize;
-        report.pixels_redone = report.pixels;
+        report.pixels_redone = r.redone.as_ref().map_or(report.pixels, Vec::len);
         if let Some(st) = &r.interp {
             report.interpolants_built = st.interpolants_built;
             report.interpolants = st.interpolants;
-            report.interpolated_fraction = st.interpolated_fraction;
         }
-        let m = session.memory().total();
+        if let Some(c) = &r.classes {
+            let n = c.iter().filter(|c| **c == PixelClass::Interpolated).count();
+            report.interpolated_fraction = n as f64 / c.len().max(1) as f64;
+        }
+        let m = session.memory().total() + session.view_bytes();
         report.memory_bytes = m;
         report.memory_added = m as i64 - last_memory as i64;
         last_memory = m;
@@ -265,7 +272,10 @@ pub fn run(
         report.frame = frame_path.display().to_string();
         let errors_path = opts.out_dir.join(format!("step-{step:02}-errors.png"));
         let classes = r.classes.clone().unwrap_or_else(|| vec![PixelClass::Never; report.pixels]);
-        let rebuilt: Vec<u32> = Vec::new();
+        // Red: pixels redone while the view stood still, or interpolated
+        // by interpolants this frame built.
+        let rebuilt: Vec<u32> =
+            r.redone.clone().unwrap_or_else(|| if step == 0 { Vec::new() } else { r.fresh.clone() });
         io::write_rgb(&errors_path, w, h, &error_image(&classes, &rebuilt), WriteOptions::default())
             .map_err(|e| fail(&done, Box::new(e)))?;
         report.errors = errors_path.display().to_string();

@@ -7,6 +7,7 @@
 //! Recording is a const generic: the plain render path compiles without it
 //! and pays nothing.
 
+pub mod log;
 pub mod ray_tree;
 pub mod shading;
 
@@ -14,6 +15,7 @@ use crate::accel::{Accel, Hit};
 use crate::math::{Ray, max_abs};
 use crate::scene::{Material, Scene};
 use glam::Vec3;
+use log::{Log, LogNode, NodeKind, light_bit};
 use ray_tree::{BACKGROUND, Interner, OPAQUE, PiId, PiNode, RayTree};
 use shading::{reflect, refract, ward};
 use std::f32::consts::PI;
@@ -78,20 +80,27 @@ impl<'a> Tracer<'a> {
     pub fn radiance(&self, ray: &Ray, counts: &mut RayCounts) -> Vec3 {
         counts.primary += 1;
         let hit = self.accel.intersect(ray);
-        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None).0
+        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, None).0
     }
 
     /// Radiance of a primary ray whose first hit is already known (packets).
     pub fn radiance_hit(&self, ray: &Ray, hit: Option<Hit>, counts: &mut RayCounts) -> Vec3 {
         counts.primary += 1;
-        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None).0
+        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, None).0
+    }
+
+    /// Radiance of a primary ray with its first hit, logging what it
+    /// depends on (`log`).
+    pub fn radiance_logged(&self, ray: &Ray, hit: Option<Hit>, counts: &mut RayCounts, log: &mut Log) -> Vec3 {
+        counts.primary += 1;
+        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, Some(log)).0
     }
 
     /// Radiance and ray tree of a ray.
     pub fn radiance_tree(&self, ray: &Ray, interner: &Interner, counts: &mut RayCounts) -> (Vec3, RayTree) {
         counts.primary += 1;
         let hit = self.accel.intersect(ray);
-        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner));
+        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner), None);
         (c, t.expect("recording returns a tree"))
     }
 
@@ -101,10 +110,11 @@ impl<'a> Tracer<'a> {
     pub fn radiance_on(&self, ray: &Ray, object: u32, interner: &Interner, counts: &mut RayCounts) -> (Vec3, RayTree) {
         counts.primary += 1;
         let hit = self.scene.object(object).prim.intersect(ray).map(|(t, part)| Hit { t, object, part });
-        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner));
+        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner), None);
         (c, t.expect("recording returns a tree"))
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn trace<const REC: bool>(
         &self,
         ray: &Ray,
@@ -112,11 +122,16 @@ impl<'a> Tracer<'a> {
         weight: Vec3,
         counts: &mut RayCounts,
         it: Option<&Interner>,
+        log: Option<&mut Log>,
     ) -> (Vec3, Option<RayTree>) {
         let hit = self.accel.intersect(ray);
-        self.shade::<REC>(ray, hit, depth, weight, counts, it)
+        self.shade::<REC>(ray, hit, depth, weight, counts, it, log)
     }
 
+    /// Shades a ray with its first hit; with `log` (never with REC), appends
+    /// the nodes of its tree and adds each light's part, weighted by the
+    /// path, to the pixel's contributions.
+    #[allow(clippy::too_many_arguments)]
     fn shade<const REC: bool>(
         &self,
         ray: &Ray,
@@ -125,8 +140,18 @@ impl<'a> Tracer<'a> {
         weight: Vec3,
         counts: &mut RayCounts,
         it: Option<&Interner>,
+        mut log: Option<&mut Log>,
     ) -> (Vec3, Option<RayTree>) {
+        debug_assert!(!(REC && log.is_some()), "a logged ray records no tree");
         let scene = self.scene;
+        if let Some(lg) = log.as_mut() {
+            let (kind, t, object) = match hit {
+                Some(h) => (NodeKind::Hit, h.t, h.object),
+                None => (NodeKind::Background, f32::INFINITY, BACKGROUND),
+            };
+            let n = LogNode { kind, object, lights: 0, origin: ray.o, dir: ray.d, t, shadow: ray.o };
+            lg.nodes.push(n);
+        }
         let Some(hit) = hit else {
             let tree = REC.then(|| {
                 let pi = it.expect("interner").intern(PiNode {
@@ -163,30 +188,76 @@ impl<'a> Tracer<'a> {
         let mut diffuse_light = scene.settings.ambient;
         let mut lights = Vec::new();
         let mut occluders = Vec::new();
+        let node = log.as_ref().map(|lg| lg.nodes.len() - 1);
+        if let (Some(lg), Some(i)) = (log.as_mut(), node) {
+            lg.nodes[i].shadow = above;
+        }
         for (li, light) in scene.lights.iter().enumerate() {
             let Some((l, dist)) = fr.facing(m, light.position) else { continue };
             counts.shadow += 1;
             let shadow = Ray::segment(above, l, dist);
-            let t = self.transmittance::<REC>(&shadow, li as u32, &mut occluders);
+            let t = match log.as_mut() {
+                // Logged: the light, and the transparent objects its shadow
+                // ray crossed.
+                Some(lg) => {
+                    lg.nodes[node.expect("logged")].lights |= light_bit(li);
+                    if self.transparent {
+                        let mut met = Vec::new();
+                        let t = self.transmittance::<true>(&shadow, li as u32, &mut met);
+                        for (_, o) in met {
+                            if scene.material_of(o).is_transparent() {
+                                let n = LogNode {
+                                    kind: NodeKind::Filter,
+                                    object: o,
+                                    lights: 0,
+                                    origin: above,
+                                    dir: Vec3::ZERO,
+                                    t: 0.0,
+                                    shadow: above,
+                                };
+                                lg.nodes.push(n);
+                            }
+                        }
+                        t
+                    } else {
+                        self.transmittance::<false>(&shadow, li as u32, &mut occluders)
+                    }
+                }
+                None => self.transmittance::<REC>(&shadow, li as u32, &mut occluders),
+            };
             if t.max_element() <= 0.0 {
                 continue;
             }
             if REC {
                 lights.push(li as u32);
             }
-            fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
+            let part = fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
+            if let Some(lg) = log.as_mut()
+                && let Some(c) = lg.contrib.get_mut(li)
+            {
+                *c += weight * part;
+            }
+        }
+        if let Some(lg) = log.as_mut()
+            && depth == 0
+        {
+            let tex = match m.texture {
+                Some(t) => scene.textures[t].eval(s.uv),
+                None => Vec3::ONE,
+            };
+            lg.basis = tex * diffuse_light;
         }
 
         let (refr, refl) = fr.secondary(m, depth, weight, &scene.settings);
         let refracted = refr.map(|(r, w, k)| {
             counts.refracted += 1;
-            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it);
+            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it, log.as_deref_mut());
             color += k * c;
             tree
         });
         let reflected = refl.map(|(r, w, k)| {
             counts.reflected += 1;
-            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it);
+            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it, log);
             color += k * c;
             tree
         });
@@ -447,7 +518,7 @@ impl HitFrame {
     }
 
     /// Adds a light's contribution, transmitted by t, to the radiance and
-    /// to D.
+    /// to D; returns what it added to the radiance.
     #[allow(clippy::too_many_arguments)]
     fn add_light(
         &self,
@@ -458,11 +529,13 @@ impl HitFrame {
         t: Vec3,
         color: &mut Vec3,
         diffuse_light: &mut Vec3,
-    ) {
+    ) -> Vec3 {
         let f = ward(self.n, l, -self.d, self.rho_d, m.specular, m.roughness);
         let e = light.emission() * (PI * light.falloff(dist)) * t;
-        *color += f * e * self.n.dot(l);
+        let part = f * e * self.n.dot(l);
+        *color += part;
         *diffuse_light += e * (self.n.dot(l) / PI);
+        part
     }
 }
 

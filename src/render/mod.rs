@@ -1,6 +1,11 @@
 //! Frames: eye rays per pixel, traced in tiles across all cores. Each pixel
 //! depends only on its own ray, so the image is the same for any thread
-//! count or tile order.
+//! count or tile order. With records (`render_logged`), each pixel's value
+//! comes with what it rests on (`records`).
+
+pub mod records;
+
+pub use records::FrameRecords;
 
 use crate::accel::{Accel, Hit};
 use crate::math::Ray;
@@ -85,6 +90,66 @@ pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame,
     }
     stats.seconds = start.elapsed().as_secs_f64();
     (frame, stats)
+}
+
+/// Renders some pixels (all if None) with the base tracer, logging what
+/// each rests on. Pixels not asked for are black.
+pub fn render_logged(
+    scene: &Scene,
+    accel: &dyn Accel,
+    opts: &RenderOptions,
+    pixels: Option<&[u32]>,
+) -> (Frame, FrameStats, FrameRecords) {
+    let (w, h) = (opts.width, opts.height);
+    let mut camera = scene.camera.clone();
+    camera.width = w;
+    camera.height = h;
+    let eye = camera.rays();
+    let tracer = Tracer::new(scene, accel);
+    let start = Instant::now();
+    let runs = pixel_runs(w, h, pixels);
+    let work = || {
+        runs.par_iter()
+            .map(|(y, xs)| {
+                let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
+                let mut hits = vec![None; rays.len()];
+                for (r, hs) in rays.chunks(TILE as usize).zip(hits.chunks_mut(TILE as usize)) {
+                    accel.intersect_many(r, hs, true);
+                }
+                let mut rec = FrameRecords::new(scene.lights.len());
+                let mut counts = RayCounts::default();
+                let values: Vec<Vec3> = xs
+                    .iter()
+                    .zip(&rays)
+                    .zip(&hits)
+                    .map(|((&x, r), &hit)| rec.trace(&tracer, y * w + x, r, hit, &mut counts))
+                    .collect();
+                (values, rec, counts)
+            })
+            .collect::<Vec<_>>()
+    };
+    let results = run_in_pool(opts.threads, work);
+    let mut frame = Frame { width: w, height: h, rgb: vec![Vec3::ZERO; (w as usize) * (h as usize)] };
+    let mut stats = FrameStats::default();
+    let mut all = FrameRecords::new(scene.lights.len());
+    for (values, rec, counts) in results {
+        stats.rays += counts;
+        for (&px, v) in rec.pixels.iter().zip(values) {
+            frame.rgb[px as usize] = v;
+        }
+        all.append(rec);
+    }
+    stats.seconds = start.elapsed().as_secs_f64();
+    (frame, stats, all)
+}
+
+/// Pixels as runs along rows: (y, the x of each), in pixel order; every
+/// pixel if None (`pixels` ascending).
+pub fn pixel_runs(w: u32, h: u32, pixels: Option<&[u32]>) -> Vec<(u32, Vec<u32>)> {
+    match pixels {
+        None => (0..h).map(|y| (y, (0..w).collect())).collect(),
+        Some(px) => px.chunk_by(|a, b| a / w == b / w).map(|r| (r[0] / w, r.iter().map(|p| p % w).collect())).collect(),
+    }
 }
 
 /// Runs `f` on a pool of `threads` workers (0 = rayon's default).

@@ -1,0 +1,124 @@
+//! Per-pixel records of a frame, for frames whose camera stands still
+//! (DESIGN.md, "Fixed viewpoint"): what each pixel's value rests on, so
+//! that after an edit only the pixels it can reach are redone, and a change
+//! of a first hit's diffuse colour or of a light's brightness is a
+//! multiply-add per pixel.
+//!
+//! Per pixel: the first hit (object and distance: the eye segment), the
+//! light its texture multiplies (`basis`, tex · D), the interpolant that
+//! served it if one did, the part of each light in its value, and for a
+//! traced pixel the nodes of its ray tree (`crate::trace::log`).
+
+use crate::accel::Hit;
+use crate::math::Ray;
+use crate::trace::log::{Log, LogNode};
+use crate::trace::ray_tree::BACKGROUND;
+use crate::trace::{RayCounts, Tracer};
+use glam::Vec3;
+
+/// `FrameRecords::served` of a pixel no interpolant served.
+pub const NOT_SERVED: u32 = u32::MAX;
+
+/// Records of some pixels of a frame, in the order of `pixels`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameRecords {
+    pub pixels: Vec<u32>,
+    /// Slot of the first hit (BACKGROUND for none) and its distance along
+    /// the eye ray (infinite for none).
+    pub first: Vec<u32>,
+    pub t: Vec<f32>,
+    pub basis: Vec<Vec3>,
+    pub served: Vec<u32>,
+    /// Node range of each pixel in `nodes` (empty for an interpolated one).
+    pub spans: Vec<(u32, u32)>,
+    pub nodes: Vec<LogNode>,
+    /// Lights whose parts are kept (0: none), and the parts, `lights` a
+    /// pixel. An interpolated pixel's are unknown (`known` false).
+    pub lights: usize,
+    pub contrib: Vec<Vec3>,
+    pub known: Vec<bool>,
+}
+
+/// Lights whose parts a frame keeps per pixel (beyond, light edits redo
+/// the pixels the light reaches).
+pub const MAX_KEPT_LIGHTS: usize = 8;
+
+impl FrameRecords {
+    pub fn new(lights: usize) -> Self {
+        FrameRecords { lights: if lights <= MAX_KEPT_LIGHTS { lights } else { 0 }, ..Default::default() }
+    }
+
+    pub fn len(&self) -> usize {
+        self.pixels.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pixels.is_empty()
+    }
+
+    fn push_first(&mut self, px: u32, hit: Option<Hit>) {
+        self.pixels.push(px);
+        self.first.push(hit.map_or(BACKGROUND, |h| h.object));
+        self.t.push(hit.map_or(f32::INFINITY, |h| h.t));
+    }
+
+    /// Traces a pixel, logging it; returns its radiance.
+    pub fn trace(&mut self, tracer: &Tracer, px: u32, ray: &Ray, hit: Option<Hit>, counts: &mut RayCounts) -> Vec3 {
+        self.push_first(px, hit);
+        let start = self.nodes.len() as u32;
+        let mut parts = [Vec3::ZERO; MAX_KEPT_LIGHTS];
+        let mut log = Log { nodes: &mut self.nodes, contrib: &mut parts[..self.lights], basis: Vec3::ZERO };
+        let v = tracer.radiance_logged(ray, hit, counts, &mut log);
+        let basis = log.basis;
+        self.basis.push(basis);
+        self.served.push(NOT_SERVED);
+        self.spans.push((start, self.nodes.len() as u32 - start));
+        self.contrib.extend_from_slice(&parts[..self.lights]);
+        self.known.push(true);
+        v
+    }
+
+    /// Records an interpolated pixel.
+    pub fn interpolated(&mut self, px: u32, hit: Hit, basis: Vec3, served: u32) {
+        self.push_first(px, Some(hit));
+        self.basis.push(basis);
+        self.served.push(served);
+        self.spans.push((self.nodes.len() as u32, 0));
+        self.contrib.extend(std::iter::repeat_n(Vec3::ZERO, self.lights));
+        self.known.push(false);
+    }
+
+    /// Appends another set of records (node ranges shifted).
+    pub fn append(&mut self, mut o: FrameRecords) {
+        let shift = self.nodes.len() as u32;
+        self.pixels.append(&mut o.pixels);
+        self.first.append(&mut o.first);
+        self.t.append(&mut o.t);
+        self.basis.append(&mut o.basis);
+        self.served.append(&mut o.served);
+        self.spans.extend(o.spans.into_iter().map(|(s, n)| (s + shift, n)));
+        self.nodes.append(&mut o.nodes);
+        self.contrib.append(&mut o.contrib);
+        self.known.append(&mut o.known);
+    }
+
+    /// The records sorted by pixel.
+    pub fn sorted(self) -> FrameRecords {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_unstable_by_key(|&i| self.pixels[i]);
+        let mut out = FrameRecords::new(self.lights);
+        out.lights = self.lights;
+        out.nodes = self.nodes;
+        for i in order {
+            out.pixels.push(self.pixels[i]);
+            out.first.push(self.first[i]);
+            out.t.push(self.t[i]);
+            out.basis.push(self.basis[i]);
+            out.served.push(self.served[i]);
+            out.spans.push(self.spans[i]);
+            out.contrib.extend_from_slice(&self.contrib[i * self.lights..(i + 1) * self.lights]);
+            out.known.push(self.known[i]);
+        }
+        out
+    }
+}

@@ -1,0 +1,503 @@
+//! The fixed viewpoint (DESIGN.md, beyond the paper): while the camera
+//! stands still, the last frame's per-pixel records (`render::records`)
+//! say which pixels an edit can reach, and only those are rendered again.
+//!
+//! A pixel is redone when
+//! - the interpolant that served it was invalidated;
+//! - its eye segment meets a region the edit changed (an object's old or
+//!   new bounds): what it sees first may change;
+//! - (traced) a segment of its ray tree meets such a region: a shadow ray
+//!   to a light, a reflected or refracted segment, a ray to the background;
+//! - (traced) its tree meets an object whose material changed, beyond its
+//!   first hit or as a transparent occluder; or its first hit's material
+//!   changed in more than its diffuse colour;
+//! - a light it sees changed colour or intensity and its part of the pixel
+//!   is not known (interpolated pixels), or any light moved.
+//!
+//! A change of the first hit's diffuse colour alone is a multiply-add,
+//! L += Δdiffuse · basis, and so is a change of a light's brightness on a
+//! traced pixel, L += (new / old − 1) · part. Interpolated pixels need no
+//! check of their shadows and reflections: their interpolant's validity
+//! covers them, and the interpolants an edit affects are invalidated.
+//!
+//! Segments are tested against boxes padded by a relative 1e-4 (the spawn
+//! offset of the tracer is 1e-4 of the coordinates), first by 16 × 16 tile
+//! (shafts from the tile's hit points to each light it sees, and its box of
+//! points), then pixel by pixel.
+
+use crate::geometry::Primitive;
+use crate::geometry::Shaft;
+use crate::interp::{Invalidation, PixelClass};
+use crate::math::{Aabb, Ray};
+use crate::render::{FrameRecords, records::NOT_SERVED};
+use crate::scene::{Camera, Change, Scene};
+use crate::trace::log::{LogNode, NodeKind, light_bit};
+use crate::trace::ray_tree::BACKGROUND;
+use glam::Vec3;
+use rustc_hash::FxHashSet as HashSet;
+
+/// Side of a culling tile, in pixels.
+const TILE: u32 = 16;
+
+/// What the segments of a tile's traced pixels can meet.
+#[derive(Clone, Debug, Default)]
+struct TileSummary {
+    /// Box of every node's points.
+    points: Option<Aabb>,
+    /// Lights a shadow ray went to from some node of the tile.
+    lights: u64,
+    /// Shafts from `points` to each light in `lights`, in light order.
+    shafts: Vec<Shaft>,
+    /// Some ray of the tile's trees leaves the scene.
+    escapes: bool,
+    /// Interpolants that served its pixels, and objects its pixels' trees
+    /// meet (first hits, later hits, filters): sorted, unique.
+    handles: Vec<u32>,
+    objects: Vec<u32>,
+}
+
+/// The records of the frame on screen, kept up to date with every edit
+/// while the view stands still.
+pub struct FixedView {
+    /// The camera (with the frame's size) the records are for.
+    pub camera: Camera,
+    pub rgb: Vec<Vec3>,
+    pub classes: Vec<PixelClass>,
+    first: Vec<u32>,
+    t: Vec<f32>,
+    basis: Vec<Vec3>,
+    served: Vec<u32>,
+    spans: Vec<(u32, u32)>,
+    nodes: Vec<LogNode>,
+    /// Nodes no pixel points at any more.
+    garbage: usize,
+    lights: usize,
+    contrib: Vec<Vec3>,
+    known: Vec<bool>,
+    tiles: Vec<TileSummary>,
+    tiles_x: u32,
+    /// Pixels to render again, and their count.
+    dirty: Vec<bool>,
+    dirty_count: usize,
+}
+
+/// What marking took and found.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct Marked {
+    pub redo: usize,
+    /// Pixels updated in place (multiply-adds).
+    pub updated: usize,
+    pub seconds: f64,
+}
+
+fn pad(b: &Aabb) -> Aabb {
+    let m = 1e-4 * crate::math::max_abs(b.min).max(crate::math::max_abs(b.max)).max(1e-3);
+    Aabb::new(b.min - Vec3::splat(m), b.max + Vec3::splat(m))
+}
+
+/// An object's old or new place: its padded box, for culling, and its
+/// primitive, for the exact test.
+struct Shape<'a> {
+    slot: u32,
+    bounds: Aabb,
+    prim: &'a Primitive,
+}
+
+impl Shape<'_> {
+    /// Whether a ray, as the tracer cast it, hits the object.
+    fn meets(&self, r: &Ray) -> bool {
+        self.bounds.clip(r).is_some() && self.prim.intersect(r).is_some()
+    }
+}
+
+impl FixedView {
+    /// The records of a whole frame (`records` covers every pixel).
+    pub fn new(camera: Camera, rgb: Vec<Vec3>, classes: Vec<PixelClass>, records: FrameRecords, scene: &Scene) -> Self {
+        let n = rgb.len();
+        debug_assert_eq!(records.len(), n);
+        let tiles_x = camera.width.div_ceil(TILE);
+        let tiles_y = camera.height.div_ceil(TILE);
+        let mut v = FixedView {
+            camera,
+            rgb,
+            classes,
+            first: records.first,
+            t: records.t,
+            basis: records.basis,
+            served: records.served,
+            spans: records.spans,
+            nodes: records.nodes,
+            garbage: 0,
+            lights: records.lights,
+            contrib: records.contrib,
+            known: records.known,
+            tiles: vec![TileSummary::default(); (tiles_x * tiles_y) as usize],
+            tiles_x,
+            dirty: vec![false; n],
+            dirty_count: 0,
+        };
+        for t in 0..v.tiles.len() {
+            v.summarise(t, scene);
+        }
+        v
+    }
+
+    pub fn bytes(&self) -> usize {
+        let n = self.rgb.len();
+        n * (12 + 1 + 4 + 4 + 12 + 4 + 8 + 1 + 1)
+            + self.contrib.len() * 12
+            + self.nodes.capacity() * std::mem::size_of::<LogNode>()
+            + self.tiles.iter().map(|t| 64 + t.shafts.capacity() * std::mem::size_of::<Shaft>()).sum::<usize>()
+    }
+
+    /// Pixels waiting to be rendered again, ascending.
+    pub fn dirty(&self) -> Vec<u32> {
+        self.dirty.iter().enumerate().filter(|(_, d)| **d).map(|(i, _)| i as u32).collect()
+    }
+
+    pub fn dirty_count(&self) -> usize {
+        self.dirty_count
+    }
+
+    fn mark(&mut self, px: usize) {
+        if !self.dirty[px] {
+            self.dirty[px] = true;
+            self.dirty_count += 1;
+        }
+    }
+
+    fn tile_of(&self, px: usize) -> usize {
+        let w = self.camera.width as usize;
+        (px / w / TILE as usize) * self.tiles_x as usize + (px % w) / TILE as usize
+    }
+
+    fn tile_pixels(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
+        let (w, h) = (self.camera.width as usize, self.camera.height as usize);
+        let (tx, ty) = (t % self.tiles_x as usize, t / self.tiles_x as usize);
+        let (x0, y0) = (tx * TILE as usize, ty * TILE as usize);
+        (y0..(y0 + TILE as usize).min(h)).flat_map(move |y| (x0..(x0 + TILE as usize).min(w)).map(move |x| y * w + x))
+    }
+
+    /// The logged nodes of a pixel (debugging and tests).
+    pub fn pixel_nodes(&self, px: usize) -> &[LogNode] {
+        let (s, n) = self.spans[px];
+        &self.nodes[s as usize..(s + n) as usize]
+    }
+
+    /// Recomputes a tile's summary from its pixels' nodes.
+    fn summarise(&mut self, t: usize, scene: &Scene) {
+        let mut sum = TileSummary::default();
+        let mut pts = Aabb::EMPTY;
+        for px in self.tile_pixels(t).collect::<Vec<_>>() {
+            if self.served[px] != NOT_SERVED {
+                sum.handles.push(self.served[px]);
+            }
+            if self.first[px] != BACKGROUND {
+                sum.objects.push(self.first[px]);
+            }
+            sum.objects.extend(self.pixel_nodes(px).iter().filter(|n| n.object != BACKGROUND).map(|n| n.object));
+            for (i, node) in self.pixel_nodes(px).iter().enumerate() {
+                match node.kind {
+                    NodeKind::Hit => {
+                        // The eye segment (the first node's) is culled by
+                        // the screen rectangle instead.
+                        if i > 0 {
+                            pts = pts.grow(node.origin);
+                        }
+                        pts = pts.grow(node.hit()).grow(node.shadow);
+                        sum.lights |= node.lights;
+                    }
+                    NodeKind::Background => {
+                        pts = pts.grow(node.origin);
+                        sum.escapes = true;
+                    }
+                    NodeKind::Filter => {}
+                }
+            }
+        }
+        for v in [&mut sum.handles, &mut sum.objects] {
+            v.sort_unstable();
+            v.dedup();
+        }
+        if !pts.is_empty() {
+            let pts = pad(&pts);
+            sum.points = Some(pts);
+            for (i, l) in scene.lights.iter().enumerate() {
+                if sum.lights & light_bit(i) != 0 {
+                    sum.shafts.push(Shaft::new(pts, Aabb::new(l.position, l.position)));
+                }
+            }
+        }
+        self.tiles[t] = sum;
+    }
+
+    /// Whether a traced pixel's tree (beyond its eye segment) may meet box
+    /// v: a quick test before the shapes one by one.
+    fn tree_near(&self, px: usize, v: &Aabb, scene: &Scene) -> bool {
+        self.pixel_nodes(px).iter().enumerate().any(|(i, n)| match n.kind {
+            NodeKind::Hit => {
+                (i > 0 && v.clip(&n.ray()).is_some())
+                    || scene.lights.iter().enumerate().any(|(l, light)| {
+                        n.lights & light_bit(l) != 0 && v.clip(&n.shadow_ray(light.position)).is_some()
+                    })
+            }
+            NodeKind::Background => v.clip(&n.ray()).is_some(),
+            NodeKind::Filter => false,
+        })
+    }
+
+    /// Whether a traced pixel's tree meets a shape (beyond its eye
+    /// segment): a node on the object, or one of its rays, as the tracer
+    /// cast it, hitting it.
+    fn tree_meets(&self, px: usize, shape: &Shape, scene: &Scene) -> bool {
+        self.pixel_nodes(px).iter().enumerate().any(|(i, n)| match n.kind {
+            NodeKind::Hit => {
+                (i > 0 && (n.object == shape.slot || shape.meets(&n.ray())))
+                    || scene
+                        .lights
+                        .iter()
+                        .enumerate()
+                        .any(|(l, light)| n.lights & light_bit(l) != 0 && shape.meets(&n.shadow_ray(light.position)))
+            }
+            NodeKind::Background => shape.meets(&n.ray()),
+            NodeKind::Filter => n.object == shape.slot,
+        })
+    }
+
+    /// The pixels whose eye segment may meet `v`: a rectangle of the image
+    /// holding v's projection (all of it if v reaches behind the eye).
+    fn screen_rect(&self, v: &Aabb) -> (u32, u32, u32, u32) {
+        let c = &self.camera;
+        let (w, h) = (c.width, c.height);
+        let fwd = (c.look_at - c.eye).normalize();
+        let right = fwd.cross(c.up).normalize();
+        let up = right.cross(fwd);
+        let half = (c.fov.to_radians() * 0.5).tan();
+        let aspect = w as f32 / h as f32;
+        let (mut x0, mut x1, mut y0, mut y1) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
+        for p in v.corners() {
+            let d = p - c.eye;
+            let z = d.dot(fwd);
+            if z <= 1e-6 * d.length().max(1e-6) {
+                return (0, w, 0, h);
+            }
+            let sx = d.dot(right) / (z * half * aspect);
+            let sy = d.dot(up) / (z * half);
+            let (px, py) = ((sx + 1.0) * 0.5 * w as f32, (1.0 - sy) * 0.5 * h as f32);
+            (x0, x1, y0, y1) = (x0.min(px), x1.max(px), y0.min(py), y1.max(py));
+        }
+        let clamp = |x: f32, hi: u32| (x.max(0.0).min(hi as f32)) as u32;
+        // One pixel of slack for the pixel centres and rounding.
+        (clamp(x0 - 1.0, w), clamp(x1 + 2.0, w), clamp(y0 - 1.0, h), clamp(y1 + 2.0, h))
+    }
+
+    /// Marks what an edit reaches, and updates in place what a multiply-add
+    /// can (`scene`: the scene after the edit).
+    pub fn note(&mut self, change: &Change, inv: &Invalidation, scene: &Scene) -> Marked {
+        let start = std::time::Instant::now();
+        let mut out = Marked::default();
+        let w = self.camera.width;
+        let n = self.rgb.len();
+        let eye = self.camera.rays();
+        if change.lights.iter().any(|l| l.2) {
+            // A moved light can reach anything.
+            for px in 0..n {
+                self.mark(px);
+            }
+            out.redo = self.dirty_count;
+            out.seconds = start.elapsed().as_secs_f64();
+            return out;
+        }
+        // Pixels of invalidated interpolants (tiles that hold them first).
+        if !inv.handles.is_empty() {
+            let max = inv.handles.iter().max().copied().unwrap_or(0) as usize;
+            let mut dead = vec![false; max + 1];
+            for &hd in &inv.handles {
+                dead[hd as usize] = true;
+            }
+            let is_dead = |h: u32| dead.get(h as usize).copied().unwrap_or(false);
+            for t in 0..self.tiles.len() {
+                if !self.tiles[t].handles.iter().any(|&h| is_dead(h)) {
+                    continue;
+                }
+                for px in self.tile_pixels(t).collect::<Vec<_>>() {
+                    let s = self.served[px];
+                    if s != NOT_SERVED && is_dead(s) {
+                        self.mark(px);
+                    }
+                }
+            }
+        }
+        // Objects that left or came: their old and new places.
+        let mut shapes: Vec<Shape> = Vec::new();
+        for (s, prim) in change.removed.iter().chain(&change.moved) {
+            shapes.push(Shape { slot: *s, bounds: pad(&prim.bounds()), prim });
+        }
+        for &s in change.added.iter().chain(change.moved.iter().map(|x| &x.0)) {
+            let prim = &scene.object(s).prim;
+            shapes.push(Shape { slot: s, bounds: pad(&prim.bounds()), prim });
+        }
+        shapes.retain(|x| !x.bounds.is_empty());
+        let all = shapes.iter().fold(Aabb::EMPTY, |a, b| a.union(b.bounds));
+        // Eye segments: pixels inside the screen rectangle of a shape whose
+        // eye segment crosses it, or that saw it first.
+        let rects: Vec<(u32, u32, u32, u32)> = shapes.iter().map(|v| self.screen_rect(&v.bounds)).collect();
+        if let Some(&first) = rects.first() {
+            let (x0, x1, y0, y1) =
+                rects.iter().fold(first, |a, b| (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)));
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let px = (y * w + x) as usize;
+                    if self.dirty[px] {
+                        continue;
+                    }
+                    // The eye ray as it was cast, up to its hit.
+                    let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
+                    let seg = Ray { tmax: self.t[px], ..ray };
+                    let inside = |r: &(u32, u32, u32, u32)| (r.0..r.1).contains(&x) && (r.2..r.3).contains(&y);
+                    let hit = shapes
+                        .iter()
+                        .zip(&rects)
+                        .any(|(v, r)| inside(r) && (self.first[px] == v.slot || v.meets(&seg)));
+                    if hit {
+                        self.mark(px);
+                    }
+                }
+            }
+        }
+        // The trees of traced pixels, tile by tile.
+        if !shapes.is_empty() {
+            for t in 0..self.tiles.len() {
+                let tile = &self.tiles[t];
+                let near = |v: &Aabb| {
+                    tile.escapes
+                        || tile.points.is_some_and(|p| p.overlaps(v))
+                        || tile.shafts.iter().any(|s| s.overlaps(v))
+                };
+                if tile.points.is_none() || !near(&all) {
+                    continue;
+                }
+                let close: Vec<&Shape> = shapes.iter().filter(|v| near(&v.bounds)).collect();
+                if close.is_empty() {
+                    continue;
+                }
+                for px in self.tile_pixels(t).collect::<Vec<_>>() {
+                    if !self.dirty[px]
+                        && (self.pixel_nodes(px).iter().any(|n| close.iter().any(|v| v.slot == n.object))
+                            || self.tree_near(px, &all, scene))
+                        && close.iter().any(|v| self.tree_meets(px, v, scene))
+                    {
+                        self.mark(px);
+                    }
+                }
+            }
+        }
+        // Materials.
+        for r in &change.restyled {
+            let s = r.slot;
+            let new = scene.material_of(s);
+            // Only the diffuse colour: a multiply-add on the pixels that
+            // see the object first and meet it nowhere else.
+            let delta = (r.diffuse_only && r.old.texture == new.texture).then(|| new.diffuse - r.old.diffuse);
+            let tiles: Vec<usize> =
+                (0..self.tiles.len()).filter(|&t| self.tiles[t].objects.binary_search(&s).is_ok()).collect();
+            let pxs: Vec<usize> = tiles.into_iter().flat_map(|t| self.tile_pixels(t)).collect();
+            for px in pxs {
+                if self.dirty[px] {
+                    continue;
+                }
+                let deeper = self.pixel_nodes(px).iter().skip(1).any(|nd| nd.object == s);
+                if deeper {
+                    self.mark(px);
+                } else if self.first[px] == s {
+                    match delta {
+                        Some(d) => {
+                            self.rgb[px] += d * self.basis[px];
+                            // The lights' parts held the old colour: a
+                            // later light edit redoes the pixel.
+                            self.known[px] = false;
+                            out.updated += 1;
+                        }
+                        None => self.mark(px),
+                    }
+                }
+            }
+        }
+        // Lights: a traced pixel's part scales; an interpolated pixel's
+        // interpolant was invalidated (it is dirty already) if it saw the
+        // light.
+        for &(l, old, _) in &change.lights {
+            let l = l as usize;
+            let new = scene.lights[l].emission();
+            let ratio = Vec3::select(old.cmpgt(Vec3::ZERO), new / old.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::NAN);
+            for px in 0..n {
+                if self.dirty[px] {
+                    continue;
+                }
+                let nodes = self.pixel_nodes(px);
+                let sees = nodes.iter().any(|nd| nd.kind == NodeKind::Hit && nd.lights & light_bit(l) != 0);
+                if !sees {
+                    continue;
+                }
+                if self.lights == 0 || !self.known[px] || !ratio.is_finite() {
+                    self.mark(px);
+                    continue;
+                }
+                let part = self.contrib[px * self.lights + l];
+                self.rgb[px] += (ratio - Vec3::ONE) * part;
+                self.contrib[px * self.lights + l] = part * ratio;
+                out.updated += 1;
+            }
+        }
+        out.redo = self.dirty_count;
+        out.seconds = start.elapsed().as_secs_f64();
+        out
+    }
+
+    /// Takes in the records of the pixels rendered again.
+    pub fn merge(&mut self, rgb: &[Vec3], classes: &[PixelClass], rec: FrameRecords, scene: &Scene) {
+        let mut touched: HashSet<usize> = HashSet::default();
+        let shift = self.nodes.len() as u32;
+        for (i, &px) in rec.pixels.iter().enumerate() {
+            let p = px as usize;
+            self.rgb[p] = rgb[p];
+            self.classes[p] = classes[p];
+            self.first[p] = rec.first[i];
+            self.t[p] = rec.t[i];
+            self.basis[p] = rec.basis[i];
+            self.served[p] = rec.served[i];
+            self.garbage += self.spans[p].1 as usize;
+            let (s, len) = rec.spans[i];
+            self.spans[p] = (s + shift, len);
+            if self.lights > 0 {
+                self.contrib[p * self.lights..(p + 1) * self.lights]
+                    .copy_from_slice(&rec.contrib[i * self.lights..(i + 1) * self.lights]);
+            }
+            self.known[p] = rec.known[i];
+            if self.dirty[p] {
+                self.dirty[p] = false;
+                self.dirty_count -= 1;
+            }
+            touched.insert(self.tile_of(p));
+        }
+        self.nodes.extend(rec.nodes);
+        if self.garbage * 2 > self.nodes.len() {
+            self.compact();
+        }
+        for t in touched {
+            self.summarise(t, scene);
+        }
+    }
+
+    /// Drops nodes no pixel points at.
+    fn compact(&mut self) {
+        let mut nodes = Vec::with_capacity(self.nodes.len() - self.garbage);
+        for sp in self.spans.iter_mut() {
+            let (s, n) = *sp;
+            *sp = (nodes.len() as u32, n);
+            nodes.extend_from_slice(&self.nodes[s as usize..(s + n) as usize]);
+        }
+        self.nodes = nodes;
+        self.garbage = 0;
+    }
+}

@@ -1,0 +1,75 @@
+//! What a traced pixel's value depends on, logged as it is traced
+//! (`Tracer::radiance_logged`): the nodes of its ray tree with the segment
+//! that led to each, the lights each cast a shadow ray to, the transparent
+//! objects those rays crossed, the contribution of every light to the pixel,
+//! and the light its first hit's texture multiplies. A frame whose camera
+//! stands still redoes a traced pixel only if an edit meets one of these
+//! (DESIGN.md, "Fixed viewpoint").
+
+use crate::math::Ray;
+use glam::Vec3;
+
+/// What a node is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeKind {
+    /// A hit of the ray that led to it; its shadow rays left `shadow`.
+    Hit,
+    /// A ray that left the scene.
+    Background,
+    /// A transparent object a shadow ray of the node before crossed.
+    Filter,
+}
+
+/// A node of a logged ray tree. The rays are kept as the tracer cast them,
+/// so that a test of whether an object lies on them agrees with the
+/// tracer's own hits, grazing ones included.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LogNode {
+    pub kind: NodeKind,
+    pub object: u32,
+    /// Lights a shadow ray went to from this node (bit i: light i; the last
+    /// bit stands for light 63 and every light after it).
+    pub lights: u64,
+    /// The ray that led to the node: origin, direction, distance of the
+    /// hit (infinite for the background).
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub t: f32,
+    /// Where the node's shadow rays left from.
+    pub shadow: Vec3,
+}
+
+impl LogNode {
+    /// The ray that led here, up to its hit.
+    pub fn ray(&self) -> Ray {
+        Ray { o: self.origin, d: self.dir, tmin: 0.0, tmax: self.t }
+    }
+
+    pub fn hit(&self) -> Vec3 {
+        self.origin + self.dir * self.t
+    }
+
+    /// The shadow ray to a light at `position`, as the tracer casts it.
+    pub fn shadow_ray(&self, position: Vec3) -> Ray {
+        let to = position - self.shadow;
+        let dist = to.length();
+        Ray::segment(self.shadow, to / dist, dist)
+    }
+}
+
+/// The bit of light `i` in `LogNode::lights`.
+#[inline]
+pub fn light_bit(i: usize) -> u64 {
+    1 << i.min(63)
+}
+
+/// A log being written: nodes appended to a shared list, the per-light
+/// contributions of the pixel (empty: not kept), and the first hit's
+/// diffuse basis.
+pub struct Log<'a> {
+    pub nodes: &'a mut Vec<LogNode>,
+    pub contrib: &'a mut [Vec3],
+    /// tex(uv) · D at the first hit: radiance grows by Δdiffuse · basis when
+    /// only the first object's diffuse colour changes.
+    pub basis: Vec3,
+}
