@@ -322,7 +322,7 @@ impl Interpolator {
             t.samples = Default::default();
             t.tests = HashMap::default();
         }
-        stats.evicted = self.enforce_memory_limit();
+        (stats.evicted, stats.evicted_handles) = self.enforce_memory_limit();
         let asked: Box<dyn Iterator<Item = usize>> = match &opts.pixels {
             Some(p) => Box::new(p.iter().map(|&x| x as usize)),
             None => Box::new(0..n),
@@ -512,11 +512,19 @@ impl Interpolator {
                 break;
             }
             let builds: Vec<Build> = waiting.iter().map(|g| Build { key: g.key, leaf: g.leaf }).collect();
+            // Rays to the background are clipped to the world box; with
+            // edits tracked, to the ray segment trees' box, which an edit
+            // never reaches past without every interpolant going (a box
+            // that shrank with a deletion would leave tunnels short).
+            let world = match &self.edits {
+                Some(e) => e.rsts.bounds(),
+                None => scene.bounds().padded(0.01, 1e-6),
+            };
             let ctx = predicate::Context {
                 scene,
                 index: &self.index,
                 interner: &self.interner,
-                world: scene.bounds().padded(0.01, 1e-6),
+                world,
                 epsilon: params.epsilon,
                 tau: params.tau,
                 scale: tracer.scale,

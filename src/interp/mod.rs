@@ -201,6 +201,10 @@ pub struct InterpStats {
     /// freed at its end.
     pub sample_bytes: usize,
     pub evicted: usize,
+    /// Handles of the interpolants evicted (their dependencies are gone:
+    /// pixels they served must be redone before an edit could reach them).
+    #[serde(skip)]
+    pub evicted_handles: Vec<u32>,
     /// Rays traced to build interpolants (vertex samples and test rays).
     pub sample_rays: crate::trace::RayCounts,
     pub seconds: PhaseSeconds,
@@ -241,6 +245,8 @@ pub struct Invalidation {
     pub handles: Vec<u32>,
     /// The trees were rebuilt over a larger world box.
     pub rebuilt_trees: bool,
+    /// Every interpolant went (`handles` is then empty).
+    pub all: bool,
     pub seconds: f64,
 }
 
@@ -399,6 +405,40 @@ impl Interpolator {
         self.edits.is_some()
     }
 
+    /// The dependency record of an interpolant, by handle.
+    pub fn deps_of(&self, h: u32) -> Option<&Deps> {
+        self.edits.as_ref()?.deps.get(h).map(|x| &x.1)
+    }
+
+    /// Tunnels recorded over all interpolants.
+    pub fn tunnel_count(&self) -> usize {
+        self.edits.as_ref().map_or(0, |e| e.deps.iter().map(|(_, _, d)| d.tunnels.len()).sum())
+    }
+
+    /// Handles whose tunnels meet box v, found through the ray segment
+    /// trees, and the trees' candidates (before each was tested against its
+    /// own tunnel).
+    pub fn meeting(&self, v: &Aabb) -> (Vec<u32>, usize) {
+        let Some(e) = &self.edits else { return (Vec::new(), 0) };
+        let (mut out, mut c, mut s) = (HashSet::default(), 0, 0);
+        e.meeting(v, &mut out, &mut c, &mut s);
+        let mut out: Vec<u32> = out.into_iter().collect();
+        out.sort_unstable();
+        (out, c)
+    }
+
+    /// The same by testing every tunnel of every interpolant.
+    pub fn meeting_by_brute_force(&self, v: &Aabb) -> Vec<u32> {
+        let Some(e) = &self.edits else { return Vec::new() };
+        e.deps
+            .iter()
+            .filter(|(_, _, d)| {
+                d.tunnels.iter().any(|t| t.from.union(t.to).overlaps(v) && Shaft::new(t.from, t.to).overlaps(v))
+            })
+            .map(|(h, _, _)| h)
+            .collect()
+    }
+
     pub fn interpolant_count(&self) -> usize {
         self.trees.values().map(|t| t.lines.interpolants()).sum()
     }
@@ -460,26 +500,31 @@ impl Interpolator {
 
     /// Drops every linetree of an object (and the records of their
     /// interpolants).
-    fn drop_object(&mut self, slot: u32) -> usize {
+    /// Drops every linetree of an object (and the records of their
+    /// interpolants); returns the handles of those.
+    fn drop_object(&mut self, slot: u32) -> Vec<u32> {
         let keys: Vec<TreeKey> = self.trees.keys().filter(|k| k.0 == slot).copied().collect();
-        let mut n = 0;
+        let mut gone = Vec::new();
         for k in keys {
             let t = self.trees.remove(&k).expect("listed");
-            n += t.lines.interpolants();
-            self.forget_tree(&t);
+            gone.extend(self.forget_tree(&t));
         }
-        n
+        gone
     }
 
-    /// Removes the dependency records of a linetree's interpolants.
-    fn forget_tree(&mut self, t: &Tree) {
+    /// Removes the dependency records of a linetree's interpolants; returns
+    /// their handles.
+    fn forget_tree(&mut self, t: &Tree) -> Vec<u32> {
+        let mut gone = Vec::new();
         if let Some(e) = &mut self.edits {
             for (_, it) in t.lines.all_interpolants() {
                 if let Some(h) = it.deps {
                     e.remove(h);
+                    gone.push(h);
                 }
             }
         }
+        gone
     }
 
     /// Applies an edit of the scene (`scene` is the scene after it): finds
@@ -508,10 +553,11 @@ impl Interpolator {
         // were clipped to the old box); so with a moved light, which can
         // newly face, reach or shadow anything; so without tracking.
         let grows = rst_bounds.is_some_and(|b| arrived.iter().any(|r| !r.is_empty() && b.union(*r) != b));
-        let moved_light = change.lights.iter().any(|l| l.2);
+        let moved_light = change.lights.iter().any(|l| l.2) || change.rescaled;
         let touches = change.geometry() || !change.restyled.is_empty() || !change.lights.is_empty();
         if (self.edits.is_none() && touches) || grows || moved_light {
             out.interpolants = self.interpolant_count();
+            out.all = true;
             self.trees.clear();
             if self.edits.is_some() {
                 self.edits = Some(EditIndex::new(scene));
@@ -579,8 +625,11 @@ impl Interpolator {
         }
         out.interpolants = out.handles.len();
         for s in left.iter().chain(&respaced) {
-            out.interpolants += self.drop_object(*s);
+            let gone = self.drop_object(*s);
+            out.interpolants += gone.len();
+            out.handles.extend(gone);
         }
+        out.handles.sort_unstable();
         for &s in change.added.iter().chain(change.moved.iter().map(|x| &x.0)).chain(&respaced) {
             self.spaces[s as usize] = space_of(scene, s);
         }
@@ -595,11 +644,12 @@ impl Interpolator {
     }
 
     /// Holds the memory cap: drops whole linetrees, least recently used
-    /// first, until the rest fits. Returns how many interpolants went.
-    fn enforce_memory_limit(&mut self) -> usize {
+    /// first, until the rest fits. Returns how many interpolants went, and
+    /// the handles of those that had dependency records.
+    fn enforce_memory_limit(&mut self) -> (usize, Vec<u32>) {
         let limit = self.params.memory_limit;
         if limit == 0 {
-            return 0;
+            return (0, Vec::new());
         }
         let mut order: Vec<(u64, TreeKey)> = self
             .trees
@@ -607,19 +657,19 @@ impl Interpolator {
             .map(|(k, t)| (t.lines.all_interpolants().map(|(_, i)| i.last_used()).max().unwrap_or(0), *k))
             .collect();
         order.sort_unstable();
-        let mut evicted = 0;
+        let (mut evicted, mut handles) = (0, Vec::new());
         for (_, k) in order {
             if self.memory().total() <= limit {
                 break;
             }
             let t = self.trees.remove(&k).expect("listed");
             evicted += t.lines.interpolants();
-            self.forget_tree(&t);
+            handles.extend(self.forget_tree(&t));
         }
         if let Some(e) = &mut self.edits {
             e.tidy();
         }
-        evicted
+        (evicted, handles)
     }
 }
 

@@ -358,3 +358,43 @@ fn a_shadow_is_one_whichever_occluder_stops_each_corner() {
     let filters = [(-3.0, 3.0, 2.0, "red"), (-3.0, 3.0, 1.0, "green")];
     assert_eq!(floor_cell_of(&filters), (Err(Reason::Shaft), 0));
 }
+
+#[test]
+fn the_segment_trees_never_miss_a_tunnel() {
+    // Interpolants of the museum (one view) and of the Cornell box: for
+    // random boxes, those the trees find are exactly those a test of every
+    // tunnel finds, and the trees prune (far fewer candidates than
+    // tunnels); and again after a light edit removed many of them.
+    for (name, round) in [("cornell.toml", 0), ("museum.toml", 0), ("museum.toml", 1)] {
+        let s = load(name);
+        let a = accel::build(&s, Backend::Embree).unwrap();
+        let mut ip = Interpolator::new(&s, Params::exhaustive(0.05)).unwrap().editable(&s);
+        ip.render(&s, a.as_ref(), 160, 120, 2);
+        if round == 1 {
+            let change =
+                crate::scene::Change { lights: vec![(0, s.lights[0].emission(), false)], ..Default::default() };
+            let inv = ip.invalidate(&change, &s);
+            assert!(inv.interpolants > 100, "{}", inv.interpolants);
+        }
+        ip.validate().unwrap();
+        let tunnels = ip.tunnel_count();
+        assert!(tunnels > 200, "{name}: {tunnels} tunnels");
+        let b = s.bounds();
+        let mut r = crate::testing::Rng::new(5 + round);
+        let (mut found, mut candidates) = (0, 0);
+        for q in 0..200 {
+            let c = b.min + b.extent() * Vec3::new(r.f32(), r.f32(), r.f32());
+            let e = b.extent().max_element() * r.range(0.005, 0.08);
+            let v = crate::math::Aabb::new(c - Vec3::splat(e), c + Vec3::splat(e));
+            let (rst, n) = ip.meeting(&v);
+            let mut brute = ip.meeting_by_brute_force(&v);
+            brute.sort_unstable();
+            assert_eq!(rst, brute, "{name}, box {q}: the trees and brute force disagree");
+            found += brute.len();
+            candidates += n;
+        }
+        assert!(found > 20, "{name}: boxes must meet some tunnels ({found})");
+        assert!(candidates < 200 * tunnels / 4, "{name}: {candidates} candidates for {tunnels} tunnels");
+        eprintln!("{name}: {tunnels} tunnels; {found} met over 200 boxes, {candidates} candidates");
+    }
+}

@@ -150,6 +150,9 @@ pub struct Change {
     /// Lights changed: index, old emission, whether it moved.
     pub lights: Vec<(u32, Vec3, bool)>,
     pub camera: bool,
+    /// The scene's scale changed (`Scene::scale`): spawn offsets moved
+    /// everywhere, so everything is redone.
+    pub rescaled: bool,
 }
 
 impl Change {
@@ -183,6 +186,7 @@ impl Change {
         self.restyled.extend(o.restyled);
         self.lights.extend(o.lights);
         self.camera |= o.camera;
+        self.rescaled |= o.rescaled;
     }
 }
 
@@ -250,6 +254,13 @@ impl Scene {
 
     /// Applies an edit, whole or not at all.
     pub fn apply(&mut self, edit: &Edit) -> Result<Change, EditError> {
+        let scale = self.scale();
+        let mut change = self.apply_edit(edit)?;
+        change.rescaled = self.scale() != scale;
+        Ok(change)
+    }
+
+    fn apply_edit(&mut self, edit: &Edit) -> Result<Change, EditError> {
         let mut change = Change::default();
         match edit {
             Edit::Delete(sel) => {
@@ -560,13 +571,13 @@ impl EditScript {
                 c.finish()?;
                 edits.push(Edit::Camera(change));
             }
+            t.finish()?;
             if edits.is_empty() {
                 return Err(t.err(
                     t.span.clone(),
                     format!("{what}: a step needs one of delete, insert, move, material, light, camera"),
                 ));
             }
-            t.finish()?;
             steps.push(Step { name, edits, line });
         }
         top.finish()?;

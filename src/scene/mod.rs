@@ -440,6 +440,16 @@ impl Scene {
         self.objects().fold(Aabb::EMPTY, |b, (_, o)| b.union(o.prim.bounds()))
     }
 
+    /// The scene's size for the tracer's spawn offsets: the largest
+    /// coordinate of its bounds, rounded up to a power of two, so that most
+    /// edits leave it (and every traced pixel) as it was; 0 for an empty
+    /// scene.
+    pub fn scale(&self) -> f32 {
+        let b = self.bounds();
+        let s = crate::math::max_abs(b.min).max(crate::math::max_abs(b.max));
+        if s.is_finite() && s > 0.0 { 2f32.powi(s.log2().ceil() as i32) } else { 0.0 }
+    }
+
     /// Primitives as an acceleration structure counts them (mesh triangles).
     pub fn primitive_count(&self) -> usize {
         self.objects().map(|(_, o)| o.prim.leaf_count()).sum()

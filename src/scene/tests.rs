@@ -1,4 +1,5 @@
 use super::*;
+use crate::scene::{Edit, EditScript, Selector};
 use std::path::Path;
 
 fn toml_err(text: &str) -> SceneError {
@@ -159,7 +160,15 @@ fn shipped_scenes_load() {
     let mut n = 0;
     for e in std::fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();
-        if matches!(p.extension().and_then(|e| e.to_str()), Some("toml" | "nff")) {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
+        if let Some(scene) = name.strip_suffix("_edits.toml") {
+            // An edit script: every step applies to its scene.
+            let mut s = Scene::load(&dir.join(format!("{scene}.toml"))).unwrap();
+            let script = EditScript::load(&p, &mut s).unwrap_or_else(|e| panic!("{e}"));
+            for i in 0..script.steps.len() {
+                script.apply(i, &mut s).unwrap_or_else(|e| panic!("{e}"));
+            }
+        } else if matches!(p.extension().and_then(|e| e.to_str()), Some("toml" | "nff")) {
             let s = Scene::load(&p).unwrap_or_else(|e| panic!("{e}"));
             assert!(s.object_count() != 0, "{}", p.display());
             n += 1;
@@ -201,4 +210,147 @@ fn obj_meshes_load_with_their_transform() {
     let e = Scene::from_toml(&bad, &dir.path().join("scene.toml")).unwrap_err();
     assert_eq!(e.line, 6, "{e}");
     assert!(e.message.contains("nope.obj"), "{e}");
+}
+
+fn museum() -> Scene {
+    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/museum.toml")).unwrap()
+}
+
+/// Equal up to where the scene came from and how texture paths are spelt.
+fn same_scene(a: &Scene, b: &Scene) {
+    assert_eq!(a.camera, b.camera);
+    assert_eq!(a.settings, b.settings);
+    assert_eq!(a.lights, b.lights);
+    // Materials and textures by name (a written scene lists them sorted).
+    let named = |s: &Scene| {
+        let mut v: Vec<(String, Material, Option<String>)> = s
+            .materials
+            .iter()
+            .filter(|m| m.name != "<default>")
+            .map(|m| {
+                (m.name.clone(), Material { texture: None, ..m.clone() }, m.texture.map(|t| s.texture_names[t].clone()))
+            })
+            .collect();
+        v.sort_by(|x, y| x.0.cmp(&y.0));
+        v
+    };
+    assert_eq!(named(a), named(b));
+    for (i, n) in a.texture_names.iter().enumerate() {
+        let j = b.texture_names.iter().position(|m| m == n).expect("every texture written");
+        match (&a.textures[i], &b.textures[j]) {
+            (Texture::Image { texels: p, .. }, Texture::Image { texels: q, .. }) => assert_eq!(p, q),
+            (x, y) => assert_eq!(x, y),
+        }
+    }
+    let objs = |s: &Scene| {
+        s.objects()
+            .map(|(_, o)| (o.name.clone(), o.prim.clone(), s.materials[o.material].name.clone()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(objs(a), objs(b));
+}
+
+#[test]
+fn scenes_written_back_read_back_equal() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = museum();
+    let script = EditScript::parse(
+        "[materials.green]\ndiffuse = [0.1, 0.5, 0.1]\n\
+         [[steps]]\ndelete = [\"sculpt1?\"]\n\
+         [[steps]]\ninsert = [{ name = \"cube\", material = \"green\", type = \"box\", size = [1, 2, 1], transform = { rotate = [10, 20, 30], translate = [30, 1, 9], scale = [1, 2, 0.5] } }]\n\
+         [[steps]]\nmove = { objects = [\"cube\", \"bench0_seat\"], translate = [0.5, 0, 1], rotate = [0, 33, 0], scale = 1.1 }\n\
+         [[steps]]\nmaterial = { objects = [\"col0_shaft\"], diffuse = [0.2, 0.3, 0.4], specular = 0.1 }\n\
+         [[steps]]\nlight = { name = \"north\", intensity = 0.3, color = [1, 0.9, 0.8], position = [10, 12, 9] }\n\
+         [[steps]]\ncamera = { pan = 2.5, step = 0.2 }\n",
+        &dir.path().join("e.toml"),
+        &mut s,
+    )
+    .unwrap();
+    for i in 0..script.steps.len() {
+        script.apply(i, &mut s).unwrap();
+        let text = s.to_toml(dir.path());
+        let path = dir.path().join(format!("step{i}.toml"));
+        std::fs::write(&path, &text).unwrap();
+        same_scene(&s, &Scene::load(&path).unwrap());
+    }
+    // The material edit copied the shared marble for the one column.
+    let col = s.object_id("col0_shaft").unwrap().slot;
+    assert_ne!(s.materials[s.object(col).material].name, "marble");
+    assert_eq!(s.materials[s.object(s.object_id("col1_shaft").unwrap().slot).material].name, "marble");
+}
+
+#[test]
+fn edit_script_errors_name_the_file_line_and_step() {
+    let parse = |body: &str| {
+        let mut s = Scene::default_scene();
+        EditScript::parse(body, Path::new("e.toml"), &mut s).map(|x| (x, s))
+    };
+    // Errors of form and value, located as scene files are.
+    for (body, line, needle) in [
+        ("[[steps]]\nmove = { objects = [\"red_ball\"], translate = [1, 2] }\n", 2, "3 numbers"),
+        ("[[steps]]\nlight = { name = \"key\", intensity = nan }\n", 2, "finite"),
+        ("[[steps]]\ninsert = [{ type = \"teapot\" }]\n", 2, "unknown object type"),
+        ("[[steps]]\ndelte = \"red_ball\"\n", 2, "unknown key `delte`"),
+        ("[[steps]]\nname = \"nothing\"\n", 1, "needs one of"),
+        ("[[steps]]\ndelete = []\n", 2, "is empty"),
+        ("[[steps]]\ninsert = [{ type = \"sphere\", radius = 1, material = \"nope\" }]\n", 2, "unknown material"),
+        ("[[steps]]\nmove = { translate = [1, 0, 0] }\n", 2, "missing `objects`"),
+    ] {
+        let e = parse(body).unwrap_err();
+        assert_eq!(e.line, line, "{body}: {e}");
+        assert!(e.to_string().starts_with("e.toml:"), "{e}");
+        assert!(e.message.contains(needle), "{body}: expected {needle:?} in {e}");
+    }
+    // Errors found when a step is applied: file, the step's line, the step;
+    // the scene is as before the step, every edit of it undone.
+    let (script, mut s) = parse(
+        "[[steps]]\nname = \"fine\"\ndelete = \"red_ball\"\n\
+         [[steps]]\nname = \"half\"\nmaterial = { objects = [\"blue_ball\"], diffuse = 0.2 }\nmove = { objects = [\"ghost\"], translate = [1, 0, 0] }\n\
+         [[steps]]\nname = \"bad light\"\nlight = { name = \"sun\", intensity = 2 }\n\
+         [[steps]]\nname = \"too bright\"\nmaterial = { objects = [\"blue_ball\"], diffuse = 0.9, reflect = 0.5 }\n\
+         [[steps]]\nname = \"far\"\nmove = { objects = [\"blue_ball\"], translate = [1e13, 0, 0] }\n\
+         [[steps]]\nname = \"flat\"\nmove = { objects = [\"blue_ball\"], scale = 0 }\n\
+         [[steps]]\nname = \"camera\"\ncamera = { look_at = [0, 2.2, -7.5] }\n",
+    )
+    .unwrap();
+    script.apply(0, &mut s).unwrap();
+    for (i, line, needle) in [
+        (1, 4, "no object named `ghost`"),
+        (2, 8, "no light named `sun`"),
+        (3, 11, "exceeds 1"),
+        (4, 14, "out of range"),
+        (5, 17, "scale"),
+        (6, 20, "differ"),
+    ] {
+        let before = s.clone();
+        let e = script.apply(i, &mut s).unwrap_err();
+        assert_eq!(e.line, line, "step {i}: {e}");
+        assert!(e.message.contains(&format!("step {}", i + 1)), "{e}");
+        assert!(e.message.contains(needle), "step {i}: expected {needle:?} in {e}");
+        assert_eq!(s, before, "a failed step leaves the scene as it was");
+    }
+    // Patterns: `?` one character, `*` any run; one that matches nothing
+    // is an error.
+    let mut m = museum();
+    let n = m.object_count();
+    m.apply(&Edit::Delete(vec![Selector("sculpt?".into()), Selector("sculpt4*".into())])).unwrap();
+    assert_eq!(m.object_count(), n - 18);
+    assert!(m.apply(&Edit::Delete(vec![Selector("statue*".into())])).unwrap_err().0.contains("statue*"));
+}
+
+#[test]
+fn ids_of_deleted_objects_are_never_reused() {
+    let mut s = Scene::default_scene();
+    let old = s.object_id("red_ball").unwrap();
+    s.apply(&Edit::Delete(vec![Selector("red_ball".into())])).unwrap();
+    assert!(s.get(old).is_none());
+    let prim = crate::geometry::Primitive::new(
+        crate::geometry::Shape::Sphere(crate::geometry::Sphere { center: glam::Vec3::Y, radius: 0.5 }),
+        None,
+    );
+    let new = s.add_object(Object { name: "green_ball".into(), prim, material: 0 }).unwrap();
+    assert_eq!(new.slot, old.slot, "the free slot is reused");
+    assert_ne!(new, old, "with the next generation");
+    assert!(s.get(old).is_none());
+    assert_eq!(s.get(new).unwrap().name, "green_ball");
 }

@@ -305,7 +305,9 @@ impl Session {
                 let opts = FrameOptions { record, ..FrameOptions::new(w, h, threads) };
                 let o = ip.render_with(&self.scene, accel, &opts);
                 if let Some(rec) = o.records {
-                    self.view = Some(FixedView::new(camera, o.frame.rgb.clone(), o.classes.clone(), rec, &self.scene));
+                    let mut v = FixedView::new(camera, o.frame.rgb.clone(), o.classes.clone(), rec, &self.scene);
+                    v.mark_served(&o.interp.evicted_handles);
+                    self.view = Some(v);
                 }
                 Rendered {
                     frame: o.frame,
@@ -354,6 +356,7 @@ impl Session {
                     };
                     let o = ip.render_with(&self.scene, accel, &opts);
                     view.merge(&o.frame.rgb, &o.classes, o.records.expect("recorded"), &self.scene);
+                    view.mark_served(&o.interp.evicted_handles);
                     stats.rays = o.stats.rays;
                     interp = Some(o.interp);
                 }
@@ -472,3 +475,6 @@ impl Session {
         self.last_interp.as_ref()
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -79,6 +79,12 @@ pub struct FixedView {
     /// Pixels to render again, and their count.
     dirty: Vec<bool>,
     dirty_count: usize,
+    /// Pixels updated in place since they were last rendered (equal to a
+    /// fresh render up to float rounding, not bit for bit).
+    patched: Vec<bool>,
+    /// Whether `basis` still holds: a light's part scaled in place changed
+    /// D, so a later change of the diffuse colour redoes the pixel.
+    basis_known: Vec<bool>,
 }
 
 /// What marking took and found.
@@ -135,6 +141,8 @@ impl FixedView {
             tiles_x,
             dirty: vec![false; n],
             dirty_count: 0,
+            patched: vec![false; n],
+            basis_known: vec![true; n],
         };
         for t in 0..v.tiles.len() {
             v.summarise(t, scene);
@@ -157,6 +165,15 @@ impl FixedView {
 
     pub fn dirty_count(&self) -> usize {
         self.dirty_count
+    }
+
+    pub fn served_of(&self, px: usize) -> u32 {
+        self.served[px]
+    }
+
+    /// Whether a pixel was updated in place since it was last rendered.
+    pub fn patched(&self, px: usize) -> bool {
+        self.patched[px]
     }
 
     fn mark(&mut self, px: usize) {
@@ -291,6 +308,20 @@ impl FixedView {
         (clamp(x0 - 1.0, w), clamp(x1 + 2.0, w), clamp(y0 - 1.0, h), clamp(y1 + 2.0, h))
     }
 
+    /// Marks the pixels the given interpolants served (evicted by the
+    /// memory cap: what they depended on is no longer tracked).
+    pub fn mark_served(&mut self, handles: &[u32]) {
+        if handles.is_empty() {
+            return;
+        }
+        let set: HashSet<u32> = handles.iter().copied().collect();
+        for px in 0..self.served.len() {
+            if self.served[px] != NOT_SERVED && set.contains(&self.served[px]) {
+                self.mark(px);
+            }
+        }
+    }
+
     /// Marks what an edit reaches, and updates in place what a multiply-add
     /// can (`scene`: the scene after the edit).
     pub fn note(&mut self, change: &Change, inv: &Invalidation, scene: &Scene) -> Marked {
@@ -299,8 +330,9 @@ impl FixedView {
         let w = self.camera.width;
         let n = self.rgb.len();
         let eye = self.camera.rays();
-        if change.lights.iter().any(|l| l.2) {
-            // A moved light can reach anything.
+        if change.lights.iter().any(|l| l.2) || change.rescaled {
+            // A moved light can reach anything; a new scale moves every
+            // spawn offset.
             for px in 0..n {
                 self.mark(px);
             }
@@ -309,6 +341,13 @@ impl FixedView {
             return out;
         }
         // Pixels of invalidated interpolants (tiles that hold them first).
+        if inv.all {
+            for px in 0..n {
+                if self.served[px] != NOT_SERVED {
+                    self.mark(px);
+                }
+            }
+        }
         if !inv.handles.is_empty() {
             let max = inv.handles.iter().max().copied().unwrap_or(0) as usize;
             let mut dead = vec![false; max + 1];
@@ -410,12 +449,13 @@ impl FixedView {
                 if deeper {
                     self.mark(px);
                 } else if self.first[px] == s {
-                    match delta {
+                    match delta.filter(|_| self.basis_known[px]) {
                         Some(d) => {
                             self.rgb[px] += d * self.basis[px];
                             // The lights' parts held the old colour: a
                             // later light edit redoes the pixel.
                             self.known[px] = false;
+                            self.patched[px] = true;
                             out.updated += 1;
                         }
                         None => self.mark(px),
@@ -446,6 +486,8 @@ impl FixedView {
                 let part = self.contrib[px * self.lights + l];
                 self.rgb[px] += (ratio - Vec3::ONE) * part;
                 self.contrib[px * self.lights + l] = part * ratio;
+                self.patched[px] = true;
+                self.basis_known[px] = false;
                 out.updated += 1;
             }
         }
@@ -474,6 +516,8 @@ impl FixedView {
                     .copy_from_slice(&rec.contrib[i * self.lights..(i + 1) * self.lights]);
             }
             self.known[p] = rec.known[i];
+            self.patched[p] = false;
+            self.basis_known[p] = true;
             if self.dirty[p] {
                 self.dirty[p] = false;
                 self.dirty_count -= 1;

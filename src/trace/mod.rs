@@ -58,7 +58,7 @@ pub struct Tracer<'a> {
     pub accel: &'a dyn Accel,
     /// Whether any material transmits: if none, shadow rays are any-hit.
     transparent: bool,
-    /// The scene's size (largest coordinate of its bounds), for offsets.
+    /// The scene's size (`Scene::scale`), for offsets.
     pub scale: f32,
 }
 
@@ -67,13 +67,7 @@ const MAX_SHADOW_CROSSINGS: usize = 32;
 
 impl<'a> Tracer<'a> {
     pub fn new(scene: &'a Scene, accel: &'a dyn Accel) -> Self {
-        let scale = max_abs(scene.bounds().min).max(max_abs(scene.bounds().max));
-        Tracer {
-            scene,
-            accel,
-            transparent: scene.has_transparency(),
-            scale: if scale.is_finite() { scale } else { 0.0 },
-        }
+        Tracer { scene, accel, transparent: scene.has_transparency(), scale: scene.scale() }
     }
 
     /// Radiance along a primary ray.

@@ -1,0 +1,233 @@
+use super::*;
+use crate::geometry::{Cuboid, Frustum, Primitive, Shape, Sphere};
+use crate::interp::PixelClass;
+use crate::scene::{LightChange, MaterialChange, Motion, Object, Selector};
+use crate::testing::Rng;
+use std::path::Path;
+
+const MATERIALS: &str = "\
+[textures.tiles]\nkind = \"checker\"\nscale = 4\na = 0.8\nb = 0.3\n\
+[materials.floor]\ntexture = \"tiles\"\ndiffuse = 0.8\n\
+[materials.matte]\ndiffuse = [0.6, 0.5, 0.3]\n\
+[materials.gloss]\ndiffuse = [0.3, 0.4, 0.6]\nspecular = 0.25\nroughness = 0.15\n\
+[materials.mirror]\ndiffuse = 0.1\nreflect = 0.7\n\
+[materials.glass]\ndiffuse = 0.05\ntransmit = [0.7, 0.8, 0.7]\nior = 1.4\n";
+
+/// A primitive of a random kind at a random place over the floor.
+fn random_prim(r: &mut Rng) -> Primitive {
+    let c = Vec3::new(r.range(-2.5, 2.5), r.range(0.3, 2.0), r.range(-2.0, 2.5));
+    let s = r.range(0.3, 0.8);
+    match r.below(4) {
+        0 => Primitive::new(Shape::Sphere(Sphere { center: c, radius: s }), None),
+        1 => {
+            let shape = Shape::Cuboid(Cuboid { min: -Vec3::splat(s), max: Vec3::splat(s) });
+            let m = crate::math::Xform::new(glam::Affine3A::from_rotation_translation(
+                glam::Quat::from_rotation_y(r.range(0.0, 1.5)),
+                c,
+            ));
+            Primitive::new(shape, m)
+        }
+        2 => {
+            let f = Frustum::new(c - Vec3::Y * s, s * 0.6, c + Vec3::Y * s, s * 0.6, true).expect("a cylinder");
+            Primitive::new(Shape::Frustum(f), None)
+        }
+        _ => {
+            let f = Frustum::new(c - Vec3::Y * s, s, c + Vec3::Y * s, s * 0.2, true).expect("a cone");
+            Primitive::new(Shape::Frustum(f), None)
+        }
+    }
+}
+
+fn material(scene: &Scene, r: &mut Rng) -> usize {
+    let names = ["matte", "matte", "gloss", "gloss", "mirror", "glass"];
+    let n = names[r.below(names.len())];
+    scene.materials.iter().position(|m| m.name == n).expect("defined")
+}
+
+/// A small random scene: a textured floor, a few objects of every kind
+/// and material (mirrors and glass among them), one or two lights.
+fn random_scene(r: &mut Rng) -> Scene {
+    let mut text = String::from(
+        "[camera]\neye = [0, 3, -8]\nlook_at = [0, 0.8, 0]\nfov = 45\n[settings]\nambient = 0.06\nmax_depth = 4\n",
+    );
+    for i in 0..1 + r.below(2) {
+        text += &format!(
+            "[[lights]]\nname = \"l{i}\"\nposition = [{}, {}, {}]\nintensity = {}\n",
+            r.range(-4.0, 4.0),
+            r.range(4.0, 7.0),
+            r.range(-5.0, 2.0),
+            r.range(0.6, 1.2)
+        );
+    }
+    text += MATERIALS;
+    text +=
+        "[[objects]]\nname = \"floor\"\nmaterial = \"floor\"\ntype = \"box\"\nmin = [-5, -0.2, -5]\nmax = [5, 0, 5]\n";
+    let mut s = Scene::from_toml(&text, Path::new("random.toml")).expect("a valid scene");
+    for i in 0..3 + r.below(4) {
+        let m = material(&s, r);
+        s.add_object(Object { name: format!("o{i}"), prim: random_prim(r), material: m }).expect("unique");
+    }
+    s
+}
+
+/// A random edit of any kind, of an object or light the scene has.
+fn random_edit(r: &mut Rng, s: &Scene, k: usize) -> Edit {
+    let names: Vec<String> = s.objects().map(|(_, o)| o.name.clone()).collect();
+    let pick = |r: &mut Rng| vec![Selector(names[r.below(names.len())].clone())];
+    let light = s.lights[r.below(s.lights.len())].name.clone();
+    match r.below(9) {
+        0 if names.len() > 2 => Edit::Delete(pick(r)),
+        0 | 1 => Edit::Insert(vec![Object { name: format!("new{k}"), prim: random_prim(r), material: material(s, r) }]),
+        2 | 3 => Edit::Move {
+            objects: pick(r),
+            motion: Motion {
+                translate: Vec3::new(r.range(-0.8, 0.8), r.range(-0.2, 0.4), r.range(-0.8, 0.8)),
+                rotate: Vec3::new(0.0, r.range(-30.0, 30.0), 0.0),
+                scale: Vec3::splat(r.range(0.85, 1.15)),
+                pivot: None,
+            },
+        },
+        4 | 5 => {
+            let c = Vec3::new(r.range(0.0, 0.7), r.range(0.0, 0.7), r.range(0.0, 0.7));
+            let change = if r.f32() < 0.6 {
+                MaterialChange { diffuse: Some(c), ..Default::default() }
+            } else {
+                MaterialChange {
+                    diffuse: Some(c * 0.5),
+                    specular: Some(Vec3::splat(r.range(0.0, 0.3))),
+                    roughness: Some(r.range(0.05, 0.4)),
+                    reflect: Some(Vec3::splat(if r.f32() < 0.5 { 0.0 } else { 0.15 })),
+                    ..Default::default()
+                }
+            };
+            Edit::Material { objects: pick(r), change }
+        }
+        6 => Edit::Light {
+            name: light,
+            change: if r.f32() < 0.7 {
+                LightChange { intensity: Some(r.range(0.3, 1.5)), ..Default::default() }
+            } else {
+                LightChange {
+                    position: Some(Vec3::new(r.range(-4.0, 4.0), r.range(4.0, 7.0), r.range(-5.0, 2.0))),
+                    ..Default::default()
+                }
+            },
+        },
+        _ => Edit::Camera(ViewChange {
+            pan: Some(r.range(-3.0, 3.0)),
+            tilt: Some(r.range(-2.0, 2.0)),
+            step: Some(r.range(-0.3, 0.3)),
+            ..Default::default()
+        }),
+    }
+}
+
+/// Holds a session's frame to a fresh base render of its edited scene:
+/// interpolated pixels within ε·max(L, τ), pixels updated in place equal
+/// up to float rounding, every other pixel equal bit for bit.
+fn check(s: &mut Session, r: &Rendered, what: &str) {
+    let mut fresh = Session::new(s.scene().clone());
+    let (w, h) = s.resolution();
+    fresh.set_resolution(w, h).unwrap();
+    let base = fresh.render().unwrap().frame;
+    let (eps, tau) = (s.params().epsilon, s.params().tau);
+    let classes = r.classes.clone();
+    for (i, (x, y)) in r.frame.rgb.iter().zip(&base.rgb).enumerate() {
+        let interpolated = classes.as_ref().is_some_and(|c| c[i] == PixelClass::Interpolated);
+        let patched = s.fixed_view().is_some_and(|v| v.patched(i));
+        let ok = if interpolated {
+            (*x - *y).abs().cmple(y.max(Vec3::splat(tau)) * eps * 1.001 + Vec3::splat(1e-5)).all()
+        } else if patched {
+            (*x - *y).abs().cmple(y.abs() * 1e-4 + Vec3::splat(1e-6)).all()
+        } else {
+            x == y
+        };
+        assert!(
+            ok,
+            "{what}: pixel {} {}: {x} against {y} (interpolated {interpolated}, patched {patched})",
+            i as u32 % w,
+            i as u32 / w
+        );
+    }
+}
+
+fn random_session(seed: u64, interpolate: bool, editable: bool, steps: usize) -> (usize, usize, usize) {
+    let mut r = Rng::new(seed);
+    let scene = random_scene(&mut r);
+    let mut s = Session::new(scene);
+    s.set_resolution(48, 36).unwrap();
+    s.set_interpolate(interpolate);
+    s.set_params(Params { min_pixels: 2, ..Params::default() }).unwrap();
+    s.set_editable(editable).unwrap();
+    let first = s.render().unwrap();
+    check(&mut s, &first, &format!("seed {seed}, first frame"));
+    let (mut applied, mut still, mut interpolated) = (0, 0, 0);
+    for k in 0..steps {
+        // Now and then several edits before a frame, and one that is refused.
+        let mut edits = vec![random_edit(&mut r, s.scene(), k)];
+        while r.f32() < 0.25 {
+            edits.push(random_edit(&mut r, s.scene(), 1000 * (k + 1) + edits.len()));
+        }
+        if r.f32() < 0.1 {
+            edits.push(Edit::Delete(vec![Selector("no such object".into())]));
+        }
+        for edit in &edits {
+            let before = s.scene().clone();
+            match s.apply(edit) {
+                Ok(_) => applied += 1,
+                Err(_) => {
+                    // A refused edit leaves the session as it was.
+                    assert_eq!(s.scene(), &before, "seed {seed}: a failed edit changed the scene");
+                }
+            }
+        }
+        let edit = &edits[0];
+        let out = s.render().unwrap();
+        still += out.redone.is_some() as usize;
+        interpolated +=
+            out.classes.as_ref().map_or(0, |c| c.iter().filter(|c| **c == PixelClass::Interpolated).count());
+        check(&mut s, &out, &format!("seed {seed}, step {k} ({edit:?})"));
+        if let Some(ip) = s.interpolator() {
+            ip.validate().unwrap_or_else(|e| panic!("seed {seed}, step {k}: {e}"));
+        }
+    }
+    (applied, still, interpolated)
+}
+
+#[test]
+fn incremental_frames_equal_fresh_renders_after_random_edits() {
+    // Hundreds of random edits of every kind, mixed with camera moves, over
+    // random scenes; every frame against a fresh render of the edited scene.
+    let (mut applied, mut still, mut interpolated) = (0, 0, 0);
+    // RETRACE_STRESS=N runs N times as many sessions.
+    let k: u64 = std::env::var("RETRACE_STRESS").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
+    for seed in 0..16 * k {
+        let (a, s, i) = random_session(seed, true, true, 30);
+        (applied, still, interpolated) = (applied + a, still + s, interpolated + i);
+    }
+    assert!(applied >= 450, "{applied} edits applied");
+    assert!(still >= 200, "the fixed-view path ran {still} times");
+    assert!(interpolated > 10_000, "interpolants served {interpolated} pixels");
+}
+
+#[test]
+fn sessions_without_edit_tracking_drop_what_edits_touch() {
+    // Not editable: no records, no trees; an edit of geometry, material or
+    // light drops every interpolant, and frames still match.
+    for seed in 200..204 {
+        let (applied, still, _) = random_session(seed, true, false, 15);
+        assert!(applied >= 10);
+        assert_eq!(still, 0, "no fixed view without edit tracking");
+    }
+}
+
+#[test]
+fn traced_sessions_redo_only_what_edits_reach() {
+    // The fixed view without interpolants: records of traced pixels alone.
+    let mut still = 0;
+    let k: u64 = std::env::var("RETRACE_STRESS").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
+    for seed in 100..100 + 4 * k {
+        still += random_session(seed, false, true, 25).1;
+    }
+    assert!(still >= 40, "{still}");
+}
