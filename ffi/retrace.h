@@ -31,6 +31,24 @@
 
 #define RETRACE_BACKEND_BVH 1
 
+#define RETRACE_MATERIAL_DIFFUSE 1
+
+#define RETRACE_MATERIAL_SPECULAR 2
+
+#define RETRACE_MATERIAL_ROUGHNESS 4
+
+#define RETRACE_MATERIAL_REFLECT 8
+
+#define RETRACE_MATERIAL_TRANSMIT 16
+
+#define RETRACE_MATERIAL_IOR 32
+
+#define RETRACE_LIGHT_COLOR 1
+
+#define RETRACE_LIGHT_INTENSITY 2
+
+#define RETRACE_LIGHT_POSITION 4
+
 // Result of every call.
 typedef enum retrace_status {
   RETRACE_OK = 0,
@@ -78,6 +96,44 @@ typedef struct retrace_stats {
   // Bytes of interpolants and linetrees held after the frame.
   uint64_t interpolant_bytes;
 } retrace_stats;
+
+// Object id of `retrace_session_object_id`: the object's generation in
+// the high 32 bits, its slot in the low; never reused after a delete.
+typedef uint64_t retrace_object_id;
+
+// What an edit did (any edit call fills it if given one).
+typedef struct retrace_edit_stats {
+  // Finding and removing the interpolants it affects.
+  double identify_seconds;
+  // Rebuilding the acceleration structure (geometry edits).
+  double accel_seconds;
+  uint64_t interpolants_invalidated;
+  // Pixels the next frame renders again (while the camera stands still
+  // in an editable session), and pixels updated in place.
+  uint64_t pixels_to_redo;
+  uint64_t pixels_updated;
+} retrace_edit_stats;
+
+// Attributes for `retrace_session_set_material`: `set` says which fields
+// apply (`RETRACE_MATERIAL_*` bits); the rest keep their values.
+typedef struct retrace_material {
+  uint32_t set;
+  float diffuse[3];
+  float specular[3];
+  float roughness;
+  float reflect[3];
+  float transmit[3];
+  float ior;
+} retrace_material;
+
+// A light's new values for `retrace_session_set_light`: `set` says which
+// apply (`RETRACE_LIGHT_*` bits).
+typedef struct retrace_light {
+  uint32_t set;
+  float color[3];
+  float intensity;
+  float position[3];
+} retrace_light;
 
 #ifdef __cplusplus
 extern "C" {
@@ -185,6 +241,122 @@ enum retrace_status retrace_session_find_object(struct retrace_session *session,
 // # Safety
 // `count` is NULL or writable.
 enum retrace_status retrace_session_object_count(struct retrace_session *session, uint32_t *count);
+
+// Expects edits from now on (nonzero) or not (0): interpolants keep their
+// dependencies in ray segment trees, and while the camera stands still
+// the next frame renders only the pixels edits reach. Turning it on or
+// off drops the interpolants built so far. Off by default.
+enum retrace_status retrace_session_set_editable(struct retrace_session *session, int32_t enabled);
+
+// The stable id of the object named `name` (see `retrace_object_id`).
+//
+// # Safety
+// `name` is NULL or NUL-terminated; `id` is NULL or writable.
+enum retrace_status retrace_session_object_id(struct retrace_session *session,
+                                              const char *name,
+                                              retrace_object_id *id);
+
+// Deletes the objects `name` names (an exact name, or a pattern with `*`
+// and `?`).
+//
+// # Safety
+// `name` is NULL or NUL-terminated; `stats` is NULL or writable.
+enum retrace_status retrace_session_delete(struct retrace_session *session,
+                                           const char *name,
+                                           struct retrace_edit_stats *stats);
+
+// Deletes the object with this id.
+//
+// # Safety
+// `stats` is NULL or writable.
+enum retrace_status retrace_session_delete_id(struct retrace_session *session,
+                                              retrace_object_id id,
+                                              struct retrace_edit_stats *stats);
+
+// Inserts the objects of scene text: `[[objects]]` tables as in a scene
+// file, and `[materials.NAME]` tables they may use.
+//
+// # Safety
+// `text` is NULL or NUL-terminated; `stats` is NULL or writable.
+enum retrace_status retrace_session_insert(struct retrace_session *session,
+                                           const char *text,
+                                           struct retrace_edit_stats *stats);
+
+// Moves the objects `name` names: scales by `scale` and rotates by
+// `rotate_deg` (x, y, z in turn; NULL: none) about the centre of their
+// bounds, then translates by `translate` (NULL: none).
+//
+// # Safety
+// `name` is NULL or NUL-terminated; `translate` and `rotate_deg` are NULL
+// or point to three floats; `stats` is NULL or writable.
+enum retrace_status retrace_session_move(struct retrace_session *session,
+                                         const char *name,
+                                         const float *translate,
+                                         const float *rotate_deg,
+                                         float scale,
+                                         struct retrace_edit_stats *stats);
+
+// `retrace_session_move` of the object with this id.
+//
+// # Safety
+// As `retrace_session_move`.
+enum retrace_status retrace_session_move_id(struct retrace_session *session,
+                                            retrace_object_id id,
+                                            const float *translate,
+                                            const float *rotate_deg,
+                                            float scale,
+                                            struct retrace_edit_stats *stats);
+
+// Changes material attributes of the objects `name` names (a material
+// shared with other objects is copied first, so only these change).
+//
+// # Safety
+// `name` is NULL or NUL-terminated; `material` is NULL or points to a
+// `retrace_material`; `stats` is NULL or writable.
+enum retrace_status retrace_session_set_material(struct retrace_session *session,
+                                                 const char *name,
+                                                 const struct retrace_material *material,
+                                                 struct retrace_edit_stats *stats);
+
+// `retrace_session_set_material` of the object with this id.
+//
+// # Safety
+// As `retrace_session_set_material`.
+enum retrace_status retrace_session_set_material_id(struct retrace_session *session,
+                                                    retrace_object_id id,
+                                                    const struct retrace_material *material,
+                                                    struct retrace_edit_stats *stats);
+
+// Changes a light, by name.
+//
+// # Safety
+// `name` is NULL or NUL-terminated; `light` is NULL or points to a
+// `retrace_light`; `stats` is NULL or writable.
+enum retrace_status retrace_session_set_light(struct retrace_session *session,
+                                              const char *name,
+                                              const struct retrace_light *light,
+                                              struct retrace_edit_stats *stats);
+
+// Moves the camera: turns left by `pan_deg` about its up vector, up by
+// `tilt_deg`, then steps forward by `step` (scene units). Interpolants
+// are kept: they do not depend on the view.
+//
+// # Safety
+// `stats` is NULL or writable.
+enum retrace_status retrace_session_move_camera(struct retrace_session *session,
+                                                float pan_deg,
+                                                float tilt_deg,
+                                                float step,
+                                                struct retrace_edit_stats *stats);
+
+// Applies every step of an edit script given as text (the format of
+// `retrace session --edits`), all or none.
+//
+// # Safety
+// `text` is NULL or NUL-terminated; `stats` is NULL or writable.
+enum retrace_status retrace_session_apply_edits(struct retrace_session *session,
+                                                const char *text,
+                                                struct retrace_edit_stats *stats);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -12,8 +12,8 @@
 #![allow(non_camel_case_types)]
 
 use crate::accel::Backend;
-use crate::scene::Scene;
-use crate::session::{Session, SessionError};
+use crate::scene::{Edit, EditScript, LightChange, MaterialChange, Motion, ObjectId, Scene, Selector, ViewChange};
+use crate::session::{EditReport, Session, SessionError};
 use glam::Vec3;
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -482,6 +482,406 @@ pub unsafe extern "C" fn retrace_session_object_count(
         // Safety: count is non-null and writable per the contract.
         unsafe { *count = n };
         Ok(())
+    })
+}
+
+/// Object id of `retrace_session_object_id`: the object's generation in
+/// the high 32 bits, its slot in the low; never reused after a delete.
+pub type retrace_object_id = u64;
+
+fn pack_id(id: ObjectId) -> retrace_object_id {
+    (id.generation as u64) << 32 | id.slot as u64
+}
+
+fn unpack_id(id: retrace_object_id) -> ObjectId {
+    ObjectId { slot: id as u32, generation: (id >> 32) as u32 }
+}
+
+/// Attributes for `retrace_session_set_material`: `set` says which fields
+/// apply (`RETRACE_MATERIAL_*` bits); the rest keep their values.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct retrace_material {
+    pub set: u32,
+    pub diffuse: [f32; 3],
+    pub specular: [f32; 3],
+    pub roughness: f32,
+    pub reflect: [f32; 3],
+    pub transmit: [f32; 3],
+    pub ior: f32,
+}
+
+pub const RETRACE_MATERIAL_DIFFUSE: u32 = 1;
+pub const RETRACE_MATERIAL_SPECULAR: u32 = 2;
+pub const RETRACE_MATERIAL_ROUGHNESS: u32 = 4;
+pub const RETRACE_MATERIAL_REFLECT: u32 = 8;
+pub const RETRACE_MATERIAL_TRANSMIT: u32 = 16;
+pub const RETRACE_MATERIAL_IOR: u32 = 32;
+
+/// A light's new values for `retrace_session_set_light`: `set` says which
+/// apply (`RETRACE_LIGHT_*` bits).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct retrace_light {
+    pub set: u32,
+    pub color: [f32; 3],
+    pub intensity: f32,
+    pub position: [f32; 3],
+}
+
+pub const RETRACE_LIGHT_COLOR: u32 = 1;
+pub const RETRACE_LIGHT_INTENSITY: u32 = 2;
+pub const RETRACE_LIGHT_POSITION: u32 = 4;
+
+/// What an edit did (any edit call fills it if given one).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct retrace_edit_stats {
+    /// Finding and removing the interpolants it affects.
+    pub identify_seconds: f64,
+    /// Rebuilding the acceleration structure (geometry edits).
+    pub accel_seconds: f64,
+    pub interpolants_invalidated: u64,
+    /// Pixels the next frame renders again (while the camera stands still
+    /// in an editable session), and pixels updated in place.
+    pub pixels_to_redo: u64,
+    pub pixels_updated: u64,
+}
+
+/// Runs an edit on a session and fills `stats` (if not NULL). A failed
+/// edit leaves the session as it was.
+fn edit_call(
+    session: *mut retrace_session,
+    stats: *mut retrace_edit_stats,
+    f: impl FnOnce(&mut Session) -> Result<EditReport, Failure>,
+) -> Result<(), Failure> {
+    let r = with_session(session, f)?;
+    if !stats.is_null() {
+        let st = retrace_edit_stats {
+            identify_seconds: r.identify_seconds,
+            accel_seconds: r.accel_seconds,
+            interpolants_invalidated: r.invalidation.interpolants as u64,
+            pixels_to_redo: r.marked.redo as u64,
+            pixels_updated: r.marked.updated as u64,
+        };
+        // Safety: stats is non-null and writable per the callers' contract.
+        unsafe { *stats = st };
+    }
+    Ok(())
+}
+
+fn edit_failure(e: SessionError) -> Failure {
+    match &e {
+        SessionError::Edit(m) if m.0.starts_with("no object") || m.0.starts_with("no light") => {
+            (RETRACE_UNKNOWN_OBJECT, e.to_string())
+        }
+        _ => session_failure(e),
+    }
+}
+
+/// The name of the object an id names, or an unknown-object failure.
+fn name_of(s: &Session, id: retrace_object_id) -> Result<String, Failure> {
+    s.scene()
+        .get(unpack_id(id))
+        .map(|o| o.name.clone())
+        .ok_or_else(|| (RETRACE_UNKNOWN_OBJECT, format!("no object has id {id:#x} (deleted, or never made)")))
+}
+
+/// Reads an optional array of three floats (NULL: None).
+///
+/// # Safety
+/// `p` is NULL or points to three floats.
+unsafe fn opt_vec3(p: *const f32) -> Option<Vec3> {
+    // Safety: per this function's contract.
+    (!p.is_null()).then(|| Vec3::from_slice(unsafe { std::slice::from_raw_parts(p, 3) }))
+}
+
+/// Expects edits from now on (nonzero) or not (0): interpolants keep their
+/// dependencies in ray segment trees, and while the camera stands still
+/// the next frame renders only the pixels edits reach. Turning it on or
+/// off drops the interpolants built so far. Off by default.
+#[unsafe(no_mangle)]
+pub extern "C" fn retrace_session_set_editable(session: *mut retrace_session, enabled: i32) -> retrace_status {
+    guard(|| with_session(session, |s| s.set_editable(enabled != 0).map_err(session_failure)))
+}
+
+/// The stable id of the object named `name` (see `retrace_object_id`).
+///
+/// # Safety
+/// `name` is NULL or NUL-terminated; `id` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_object_id(
+    session: *mut retrace_session,
+    name: *const c_char,
+    id: *mut retrace_object_id,
+) -> retrace_status {
+    guard(|| {
+        if id.is_null() {
+            return Err((RETRACE_NULL_POINTER, "id is NULL".into()));
+        }
+        // Safety: per this function's contract.
+        let n = unsafe { c_str(name, "name") }?;
+        let found = with_session(session, |s| {
+            s.scene().object_id(n).ok_or_else(|| (RETRACE_UNKNOWN_OBJECT, format!("no object named {n:?}")))
+        })?;
+        // Safety: id is non-null and writable per the contract.
+        unsafe { *id = pack_id(found) };
+        Ok(())
+    })
+}
+
+/// Deletes the objects `name` names (an exact name, or a pattern with `*`
+/// and `?`).
+///
+/// # Safety
+/// `name` is NULL or NUL-terminated; `stats` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_delete(
+    session: *mut retrace_session,
+    name: *const c_char,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let n = unsafe { c_str(name, "name") }?.to_string();
+        edit_call(session, stats, |s| s.apply(&Edit::Delete(vec![Selector(n)])).map_err(edit_failure))
+    })
+}
+
+/// Deletes the object with this id.
+///
+/// # Safety
+/// `stats` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_delete_id(
+    session: *mut retrace_session,
+    id: retrace_object_id,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        edit_call(session, stats, |s| {
+            let n = name_of(s, id)?;
+            s.apply(&Edit::Delete(vec![Selector(n)])).map_err(edit_failure)
+        })
+    })
+}
+
+/// Inserts the objects of scene text: `[[objects]]` tables as in a scene
+/// file, and `[materials.NAME]` tables they may use.
+///
+/// # Safety
+/// `text` is NULL or NUL-terminated; `stats` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_insert(
+    session: *mut retrace_session,
+    text: *const c_char,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let t = unsafe { c_str(text, "text") }?.to_string();
+        edit_call(session, stats, |s| s.insert_text(&t, Path::new("<insert>.toml")).map_err(session_failure))
+    })
+}
+
+fn motion(translate: Option<Vec3>, rotate: Option<Vec3>, scale: f32) -> Motion {
+    Motion {
+        translate: translate.unwrap_or(Vec3::ZERO),
+        rotate: rotate.unwrap_or(Vec3::ZERO),
+        scale: Vec3::splat(scale),
+        pivot: None,
+    }
+}
+
+/// Moves the objects `name` names: scales by `scale` and rotates by
+/// `rotate_deg` (x, y, z in turn; NULL: none) about the centre of their
+/// bounds, then translates by `translate` (NULL: none).
+///
+/// # Safety
+/// `name` is NULL or NUL-terminated; `translate` and `rotate_deg` are NULL
+/// or point to three floats; `stats` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_move(
+    session: *mut retrace_session,
+    name: *const c_char,
+    translate: *const f32,
+    rotate_deg: *const f32,
+    scale: f32,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let (n, t, r) = unsafe { (c_str(name, "name")?.to_string(), opt_vec3(translate), opt_vec3(rotate_deg)) };
+        let edit = Edit::Move { objects: vec![Selector(n)], motion: motion(t, r, scale) };
+        edit_call(session, stats, |s| s.apply(&edit).map_err(edit_failure))
+    })
+}
+
+/// `retrace_session_move` of the object with this id.
+///
+/// # Safety
+/// As `retrace_session_move`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_move_id(
+    session: *mut retrace_session,
+    id: retrace_object_id,
+    translate: *const f32,
+    rotate_deg: *const f32,
+    scale: f32,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let (t, r) = unsafe { (opt_vec3(translate), opt_vec3(rotate_deg)) };
+        edit_call(session, stats, |s| {
+            let edit = Edit::Move { objects: vec![Selector(name_of(s, id)?)], motion: motion(t, r, scale) };
+            s.apply(&edit).map_err(edit_failure)
+        })
+    })
+}
+
+fn material_change(m: &retrace_material) -> MaterialChange {
+    let v = |x: [f32; 3]| Vec3::from_array(x);
+    let on = |bit: u32| m.set & bit != 0;
+    MaterialChange {
+        diffuse: on(RETRACE_MATERIAL_DIFFUSE).then(|| v(m.diffuse)),
+        specular: on(RETRACE_MATERIAL_SPECULAR).then(|| v(m.specular)),
+        roughness: on(RETRACE_MATERIAL_ROUGHNESS).then_some(m.roughness),
+        reflect: on(RETRACE_MATERIAL_REFLECT).then(|| v(m.reflect)),
+        transmit: on(RETRACE_MATERIAL_TRANSMIT).then(|| v(m.transmit)),
+        ior: on(RETRACE_MATERIAL_IOR).then_some(m.ior),
+        texture: None,
+    }
+}
+
+fn read_material(m: *const retrace_material) -> Result<MaterialChange, Failure> {
+    if m.is_null() {
+        return Err((RETRACE_NULL_POINTER, "material is NULL".into()));
+    }
+    // Safety: non-null; the callers' contract says it points to a material.
+    let m = unsafe { *m };
+    if m.set & !63 != 0 || m.set == 0 {
+        return Err((RETRACE_INVALID_ARGUMENT, format!("material: `set` must name fields (1..=63), got {}", m.set)));
+    }
+    Ok(material_change(&m))
+}
+
+/// Changes material attributes of the objects `name` names (a material
+/// shared with other objects is copied first, so only these change).
+///
+/// # Safety
+/// `name` is NULL or NUL-terminated; `material` is NULL or points to a
+/// `retrace_material`; `stats` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_set_material(
+    session: *mut retrace_session,
+    name: *const c_char,
+    material: *const retrace_material,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let n = unsafe { c_str(name, "name") }?.to_string();
+        let change = read_material(material)?;
+        edit_call(session, stats, |s| {
+            s.apply(&Edit::Material { objects: vec![Selector(n)], change }).map_err(edit_failure)
+        })
+    })
+}
+
+/// `retrace_session_set_material` of the object with this id.
+///
+/// # Safety
+/// As `retrace_session_set_material`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_set_material_id(
+    session: *mut retrace_session,
+    id: retrace_object_id,
+    material: *const retrace_material,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        let change = read_material(material)?;
+        edit_call(session, stats, |s| {
+            let edit = Edit::Material { objects: vec![Selector(name_of(s, id)?)], change };
+            s.apply(&edit).map_err(edit_failure)
+        })
+    })
+}
+
+/// Changes a light, by name.
+///
+/// # Safety
+/// `name` is NULL or NUL-terminated; `light` is NULL or points to a
+/// `retrace_light`; `stats` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_set_light(
+    session: *mut retrace_session,
+    name: *const c_char,
+    light: *const retrace_light,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let n = unsafe { c_str(name, "name") }?.to_string();
+        if light.is_null() {
+            return Err((RETRACE_NULL_POINTER, "light is NULL".into()));
+        }
+        // Safety: non-null, a retrace_light per the contract.
+        let l = unsafe { *light };
+        if l.set & !7 != 0 || l.set == 0 {
+            return Err((RETRACE_INVALID_ARGUMENT, format!("light: `set` must name fields (1..=7), got {}", l.set)));
+        }
+        let on = |bit: u32| l.set & bit != 0;
+        let change = LightChange {
+            color: on(RETRACE_LIGHT_COLOR).then(|| Vec3::from_array(l.color)),
+            intensity: on(RETRACE_LIGHT_INTENSITY).then_some(l.intensity),
+            position: on(RETRACE_LIGHT_POSITION).then(|| Vec3::from_array(l.position)),
+        };
+        edit_call(session, stats, |s| s.apply(&Edit::Light { name: n, change }).map_err(edit_failure))
+    })
+}
+
+/// Moves the camera: turns left by `pan_deg` about its up vector, up by
+/// `tilt_deg`, then steps forward by `step` (scene units). Interpolants
+/// are kept: they do not depend on the view.
+///
+/// # Safety
+/// `stats` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_move_camera(
+    session: *mut retrace_session,
+    pan_deg: f32,
+    tilt_deg: f32,
+    step: f32,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        let v = ViewChange { pan: Some(pan_deg), tilt: Some(tilt_deg), step: Some(step), ..Default::default() };
+        edit_call(session, stats, |s| s.apply(&Edit::Camera(v)).map_err(edit_failure))
+    })
+}
+
+/// Applies every step of an edit script given as text (the format of
+/// `retrace session --edits`), all or none.
+///
+/// # Safety
+/// `text` is NULL or NUL-terminated; `stats` is NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn retrace_session_apply_edits(
+    session: *mut retrace_session,
+    text: *const c_char,
+    stats: *mut retrace_edit_stats,
+) -> retrace_status {
+    guard(|| {
+        // Safety: per this function's contract.
+        let t = unsafe { c_str(text, "text") }?.to_string();
+        edit_call(session, stats, |s| {
+            let mut scene = s.scene().clone();
+            let script = EditScript::parse(&t, Path::new("<edits>.toml"), &mut scene)
+                .map_err(|e| (RETRACE_SCENE_ERROR, e.to_string()))?;
+            s.apply_script_with(scene, &script).map_err(session_failure)
+        })
     })
 }
 

@@ -224,3 +224,103 @@ fn a_closed_stdout_is_no_panic() {
     let o = child.wait_with_output().unwrap();
     assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+const EDITS: &str = "[materials.green]\ndiffuse = [0.1, 0.6, 0.15]\n\
+[[steps]]\nname = \"redder\"\nmaterial = { objects = [\"blue_ball\"], diffuse = [0.6, 0.2, 0.2] }\n\
+[[steps]]\nname = \"a cube\"\ninsert = [{ name = \"cube\", material = \"green\", type = \"box\", center = [1.8, 0.4, -1.5], size = [0.8, 0.8, 0.8] }]\n\
+[[steps]]\nname = \"moved\"\nmove = { objects = [\"cube\"], translate = [-0.5, 0, 0.3], rotate = [0, 30, 0] }\n\
+[[steps]]\nname = \"dimmer\"\nlight = { name = \"key\", intensity = 0.6 }\n\
+[[steps]]\nname = \"no mirror\"\ndelete = \"mirror_ball\"\n\
+[[steps]]\nname = \"pan\"\ncamera = { pan = 2.5 }\n";
+
+#[test]
+fn session_runs_an_edit_script_step_by_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let edits = dir.path().join("edits.toml");
+    std::fs::write(&edits, EDITS).unwrap();
+    let out = dir.path().join("out");
+    let o = retrace(&[
+        "session",
+        &scene("three_spheres.toml"),
+        "--edits",
+        &edits.display().to_string(),
+        "--out-dir",
+        &out.display().to_string(),
+        "--save-scenes",
+        "--width",
+        "96",
+        "--height",
+        "72",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let steps = report.as_array().unwrap();
+    assert_eq!(steps.len(), 7, "step 0 and six edits");
+    for (i, s) in steps.iter().enumerate() {
+        assert_eq!(s["accuracy"]["over_bound"], 0, "step {i}: {s}");
+        for f in [format!("step-{i:02}.exr"), format!("step-{i:02}-errors.png"), format!("step-{i:02}.toml")] {
+            assert!(out.join(&f).exists(), "{f}");
+        }
+    }
+    // While the view stood still, only part of the frame was redone.
+    assert!(steps[4]["pixels_redone"].as_u64().unwrap() < 96 * 72, "{}", steps[4]);
+    assert_eq!(steps[6]["pixels_redone"], 96 * 72, "the pan renders it all");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("Table 1") && md.contains("no mirror"), "{md}");
+    // A saved step renders afresh to the session's frame, within ε.
+    let fresh = dir.path().join("fresh.exr");
+    let r = retrace(&[
+        "render",
+        &out.join("step-05.toml").display().to_string(),
+        "-o",
+        &fresh.display().to_string(),
+        "--width",
+        "96",
+        "--height",
+        "72",
+    ]);
+    assert!(r.status.success(), "{}", text(&r));
+    let c = retrace(&[
+        "compare",
+        &out.join("step-05.exr").display().to_string(),
+        &fresh.display().to_string(),
+        "--epsilon",
+        "0.05",
+        "--max-error",
+        "0.06",
+    ]);
+    assert!(c.status.success(), "{}", text(&c));
+}
+
+#[test]
+fn a_bad_edit_script_stops_before_any_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    for (body, needle) in [
+        (
+            "[[steps]]\ndelete = \"red_ball\"\n[[steps]]\nname = \"oops\"\nmove = { objects = [\"ghost\"], translate = [1, 0, 0] }\n",
+            ":3:1: step 2 (oops): no object named `ghost`",
+        ),
+        ("[[steps]]\nmove = { objects = [\"red_ball\"], translate = [1, 0] }\n", ":2:"),
+        ("[[steps]]\nlight = { name = \"key\", intensity = nan }\n", ":2:"),
+        ("[[steps]]\ninsert = [{ name = \"x\", type = \"torus\" }]\n", "unknown object type"),
+    ] {
+        let edits = dir.path().join("bad.toml");
+        std::fs::write(&edits, body).unwrap();
+        let o = retrace(&[
+            "session",
+            "--edits",
+            &edits.display().to_string(),
+            "--out-dir",
+            &out.display().to_string(),
+            "--width",
+            "32",
+            "--height",
+            "24",
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{body}: {}", text(&o));
+        assert!(text(&o).contains("bad.toml") && text(&o).contains(needle), "{body}: {}", text(&o));
+        assert!(!out.join("step-00.exr").exists(), "nothing rendered before the script was checked");
+    }
+}

@@ -630,11 +630,13 @@ impl Interpolator {
             out.handles.extend(gone);
         }
         out.handles.sort_unstable();
+        // Removed first: a slot freed and taken again by an insert of the
+        // same change holds the new object.
+        for (s, _) in &change.removed {
+            self.spaces[*s as usize] = None;
+        }
         for &s in change.added.iter().chain(change.moved.iter().map(|x| &x.0)).chain(&respaced) {
             self.spaces[s as usize] = space_of(scene, s);
-        }
-        for &(s, _) in &change.removed {
-            self.spaces[s as usize] = None;
         }
         if let Some(e) = &mut self.edits {
             e.tidy();

@@ -179,6 +179,40 @@ impl Change {
         self.added.iter().chain(self.moved.iter().map(|x| &x.0)).map(|&s| scene.object(s).prim.bounds()).collect()
     }
 
+    /// Fits a change merged over several edits to the scene after them: an
+    /// object added or moved and then removed is only removed (its places
+    /// all listed as left), restyles of removed objects go, and an object
+    /// restyled or a light changed twice appears once, with what it was
+    /// before the first edit.
+    pub fn settle(&mut self, scene: &Scene) {
+        let mut restyled: Vec<Restyled> = Vec::new();
+        for r in std::mem::take(&mut self.restyled) {
+            match restyled.iter_mut().find(|x| x.slot == r.slot) {
+                Some(x) => x.diffuse_only &= r.diffuse_only,
+                None => restyled.push(r),
+            }
+        }
+        self.restyled = restyled;
+        let mut lights: Vec<(u32, Vec3, bool)> = Vec::new();
+        for l in std::mem::take(&mut self.lights) {
+            match lights.iter_mut().find(|x| x.0 == l.0) {
+                Some(x) => x.2 |= l.2,
+                None => lights.push(l),
+            }
+        }
+        self.lights = lights;
+        let live = |s: &u32| scene.id(*s).is_some();
+        self.added.retain(live);
+        let (stay, gone): (Vec<_>, Vec<_>) = std::mem::take(&mut self.moved).into_iter().partition(|x| live(&x.0));
+        self.moved = stay;
+        self.removed.extend(gone);
+        // A slot removed (even if taken again since) has nothing to restyle.
+        let removed: Vec<u32> = self.removed.iter().map(|x| x.0).collect();
+        self.restyled.retain(|r| live(&r.slot) && !removed.contains(&r.slot));
+        self.added.sort_unstable();
+        self.added.dedup();
+    }
+
     pub fn merge(&mut self, o: Change) {
         self.removed.extend(o.removed);
         self.added.extend(o.added);
@@ -602,6 +636,28 @@ impl EditScript {
         }
         *scene = trial;
         Ok(change)
+    }
+}
+
+impl EditScript {
+    /// An insert from scene text: `[[objects]]` tables, and `[materials.X]`
+    /// they may use (added to `scene`).
+    pub fn parse_insert(text: &str, origin: &Path, scene: &mut Scene) -> Result<Edit, SceneError> {
+        let ctx = Ctx { text, file: origin };
+        let root = root(&ctx, text)?;
+        let top = Table::new(&ctx, root.get_ref(), root.span(), "insert".into());
+        let dir = origin.parent().unwrap_or(Path::new("."));
+        let mut names = Names::of(scene);
+        read_materials(&top, scene, &mut names)?;
+        let mut objects = Vec::new();
+        for (k, o) in top.tables("objects")?.iter().enumerate() {
+            objects.push(read_object(o, k, dir, scene, &names)?);
+        }
+        top.finish()?;
+        if objects.is_empty() {
+            return Err(top.missing("objects"));
+        }
+        Ok(Edit::Insert(objects))
     }
 }
 

@@ -401,27 +401,55 @@ impl Session {
     /// Applies an edit: the scene whole or not at all, then the layers
     /// below it. A failed edit leaves the session as it was.
     pub fn apply(&mut self, edit: &Edit) -> Result<EditReport, SessionError> {
-        let change = self.scene.apply(edit).map_err(SessionError::Edit)?;
-        self.follow(change)
+        let mut scene = self.scene.clone();
+        let change = scene.apply(edit).map_err(SessionError::Edit)?;
+        self.commit(scene, change)
+    }
+
+    /// Inserts the objects of scene text (`[[objects]]`, with any
+    /// `[materials.X]` they use), whole or not at all.
+    pub fn insert_text(&mut self, text: &str, origin: &Path) -> Result<EditReport, SessionError> {
+        let mut scene = self.scene.clone();
+        let edit = EditScript::parse_insert(text, origin, &mut scene).map_err(SessionError::Script)?;
+        let change = scene.apply(&edit).map_err(SessionError::Edit)?;
+        self.commit(scene, change)
+    }
+
+    /// Applies every step of an edit script, all or none.
+    pub fn apply_script(&mut self, script: &EditScript) -> Result<EditReport, SessionError> {
+        self.apply_script_with(self.scene.clone(), script)
+    }
+
+    /// `apply_script` on a copy of the session's scene that may hold more
+    /// (the materials a script defines, added as it was read).
+    pub fn apply_script_with(&mut self, mut scene: Scene, script: &EditScript) -> Result<EditReport, SessionError> {
+        let mut change = Change::default();
+        for i in 0..script.steps.len() {
+            change.merge(script.apply(i, &mut scene).map_err(SessionError::Script)?);
+        }
+        self.commit(scene, change)
     }
 
     /// Applies a step of an edit script, whole or not at all.
     pub fn apply_step(&mut self, script: &EditScript, step: usize) -> Result<EditReport, SessionError> {
         let mut scene = self.scene.clone();
         let change = script.apply(step, &mut scene).map_err(SessionError::Script)?;
-        self.scene = scene;
-        self.follow(change)
+        self.commit(scene, change)
     }
 
-    /// Brings the layers below the scene up to an edit already applied to
-    /// it.
-    fn follow(&mut self, change: Change) -> Result<EditReport, SessionError> {
+    /// Takes an edited scene, and brings the layers below it up to the
+    /// edit. The acceleration structure is built first: if that fails, the
+    /// session is as it was.
+    fn commit(&mut self, scene: Scene, mut change: Change) -> Result<EditReport, SessionError> {
+        change.settle(&scene);
         let mut report = EditReport::default();
         if change.geometry() && self.accel.is_some() {
             let t = Instant::now();
-            self.accel = Some(accel::build(&self.scene, self.backend).map_err(SessionError::Accel)?);
+            let accel = accel::build(&scene, self.backend).map_err(SessionError::Accel)?;
+            self.accel = Some(accel);
             report.accel_seconds = t.elapsed().as_secs_f64();
         }
+        self.scene = scene;
         let t = Instant::now();
         if let Some(ip) = &mut self.interp {
             report.invalidation = ip.invalidate(&change, &self.scene);

@@ -1,7 +1,7 @@
 use super::*;
 use crate::geometry::{Cuboid, Frustum, Primitive, Shape, Sphere};
 use crate::interp::PixelClass;
-use crate::scene::{LightChange, MaterialChange, Motion, Object, Selector};
+use crate::scene::{EditScript, LightChange, MaterialChange, Motion, Object, Selector};
 use crate::testing::Rng;
 use std::path::Path;
 
@@ -171,13 +171,26 @@ fn random_session(seed: u64, interpolate: bool, editable: bool, steps: usize) ->
         if r.f32() < 0.1 {
             edits.push(Edit::Delete(vec![Selector("no such object".into())]));
         }
-        for edit in &edits {
+        if edits.len() > 1 && r.f32() < 0.5 {
+            // Several edits as one step: one merged change, all or none.
+            let script = EditScript {
+                file: "random.toml".into(),
+                steps: vec![crate::scene::Step { name: "batch".into(), edits: edits.clone(), line: 1 }],
+            };
             let before = s.scene().clone();
-            match s.apply(edit) {
-                Ok(_) => applied += 1,
-                Err(_) => {
-                    // A refused edit leaves the session as it was.
-                    assert_eq!(s.scene(), &before, "seed {seed}: a failed edit changed the scene");
+            match s.apply_script(&script) {
+                Ok(_) => applied += edits.len(),
+                Err(_) => assert_eq!(s.scene(), &before, "seed {seed}: a failed step changed the scene"),
+            }
+        } else {
+            for edit in &edits {
+                let before = s.scene().clone();
+                match s.apply(edit) {
+                    Ok(_) => applied += 1,
+                    Err(_) => {
+                        // A refused edit leaves the session as it was.
+                        assert_eq!(s.scene(), &before, "seed {seed}: a failed edit changed the scene");
+                    }
                 }
             }
         }

@@ -10,6 +10,8 @@
 
 #define W 40
 #define H 30
+#define BW 160
+#define BH 120
 
 static int failures = 0;
 
@@ -46,6 +48,135 @@ static float max_diff(const float *a, const float *b, size_t n, size_t stride_a)
       if (d > m) m = d;
     }
   return m;
+}
+
+/* Pixels of an interpolated frame over |L - L_base| <= 0.05 max(L_base, 0.02). */
+static size_t over_bound(const float *a, const float *base, size_t n) {
+  size_t over = 0;
+  for (size_t i = 0; i < n * 3; i++) {
+    float tol = 0.05f * (base[i] > 0.02f ? base[i] : 0.02f) * 1.001f + 1e-5f;
+    if (fabsf(a[i] - base[i]) > tol) over++;
+  }
+  return over;
+}
+
+/* An editable session: every edit call, success and error, against fresh
+ * renders of the edited scene. */
+static void edits(const char *scene) {
+  const char *toml =
+      "[camera]\neye = [0, 2, -6]\nlook_at = [0, 0.5, 0]\nwidth = 64\nheight = 48\n"
+      "[[lights]]\nname = \"key\"\nposition = [-3, 6, -4]\n"
+      "[materials.red]\ndiffuse = [0.7, 0.1, 0.1]\n"
+      "[[objects]]\nname = \"floor\"\ntype = \"box\"\nmin = [-4, -0.2, -4]\nmax = [4, 0, 4]\n"
+      "[[objects]]\nname = \"ball\"\nmaterial = \"red\"\ntype = \"sphere\"\ncenter = [0, 0.8, 0]\nradius = 0.8\n";
+  const char *without_ball =
+      "[camera]\neye = [0, 2, -6]\nlook_at = [0, 0.5, 0]\nwidth = 64\nheight = 48\n"
+      "[[lights]]\nname = \"key\"\nposition = [-3, 6, -4]\n"
+      "[[objects]]\nname = \"floor\"\ntype = \"box\"\nmin = [-4, -0.2, -4]\nmax = [4, 0, 4]\n";
+  enum { N = 64 * 48 * 3 };
+  static float a[N], b[N], want[N];
+  retrace_session *s = NULL, *fresh = NULL;
+  EXPECT(retrace_session_new_from_toml(toml, ".", &s), RETRACE_OK);
+  EXPECT(retrace_session_set_editable(s, 1), RETRACE_OK);
+  EXPECT(retrace_session_set_interpolate(s, 1), RETRACE_OK);
+  EXPECT(retrace_session_render(s, a, N, 3), RETRACE_OK);
+
+  /* Delete by name: the next frame equals a fresh render of the scene
+   * without the ball, within epsilon where interpolated. */
+  retrace_edit_stats es;
+  memset(&es, 0, sizeof es);
+  EXPECT(retrace_session_delete(s, "ball", &es), RETRACE_OK);
+  CHECK(es.pixels_to_redo > 0 && es.pixels_to_redo < 64 * 48, "a deletion redoes part of the frame (%llu)",
+        (unsigned long long)es.pixels_to_redo);
+  EXPECT(retrace_session_render(s, b, N, 3), RETRACE_OK);
+  EXPECT(retrace_session_new_from_toml(without_ball, ".", &fresh), RETRACE_OK);
+  EXPECT(retrace_session_render(fresh, want, N, 3), RETRACE_OK);
+  CHECK(over_bound(b, want, 64 * 48) == 0, "after a delete the frame matches a fresh render");
+  EXPECT(retrace_session_free(fresh), RETRACE_OK);
+
+  /* Failed edits leave the session as it was. */
+  uint32_t count = 0;
+  EXPECT(retrace_session_delete(s, "ball", NULL), RETRACE_UNKNOWN_OBJECT);
+  EXPECT(retrace_session_delete(s, NULL, NULL), RETRACE_NULL_POINTER);
+  EXPECT(retrace_session_insert(s, "[[objects]]\ntype = \"sphere\"\nradius = -1\n", NULL), RETRACE_SCENE_ERROR);
+  CHECK(strstr(last_error(), ":3:") != NULL, "the line of the bad radius: %s", last_error());
+  EXPECT(retrace_session_insert(s, "[[objects]]\nname = \"floor\"\ntype = \"sphere\"\nradius = 1\n", NULL),
+         RETRACE_INVALID_ARGUMENT);
+  EXPECT(retrace_session_insert(s, NULL, NULL), RETRACE_NULL_POINTER);
+  EXPECT(retrace_session_object_count(s, &count), RETRACE_OK);
+  CHECK(count == 1, "failed inserts added nothing (%u)", count);
+  float nan3[3] = {NAN, 0.0f, 0.0f}, t[3] = {0.5f, 0.0f, 0.0f}, rot[3] = {0.0f, 30.0f, 0.0f};
+  EXPECT(retrace_session_move(s, "floor", nan3, NULL, 1.0f, NULL), RETRACE_INVALID_ARGUMENT);
+  EXPECT(retrace_session_move(s, "floor", t, rot, 0.0f, NULL), RETRACE_INVALID_ARGUMENT);
+  EXPECT(retrace_session_move(s, "nothing", t, rot, 1.0f, NULL), RETRACE_UNKNOWN_OBJECT);
+  retrace_material m;
+  memset(&m, 0, sizeof m);
+  EXPECT(retrace_session_set_material(s, "floor", &m, NULL), RETRACE_INVALID_ARGUMENT);
+  m.set = RETRACE_MATERIAL_DIFFUSE | RETRACE_MATERIAL_REFLECT;
+  m.diffuse[0] = m.diffuse[1] = m.diffuse[2] = 0.9f;
+  m.reflect[0] = m.reflect[1] = m.reflect[2] = 0.5f;
+  EXPECT(retrace_session_set_material(s, "floor", &m, NULL), RETRACE_INVALID_ARGUMENT);
+  EXPECT(retrace_session_set_material(s, "floor", NULL, NULL), RETRACE_NULL_POINTER);
+  retrace_light l;
+  memset(&l, 0, sizeof l);
+  l.set = RETRACE_LIGHT_INTENSITY;
+  l.intensity = -1.0f;
+  EXPECT(retrace_session_set_light(s, "key", &l, NULL), RETRACE_INVALID_ARGUMENT);
+  l.intensity = 0.5f;
+  EXPECT(retrace_session_set_light(s, "sun", &l, NULL), RETRACE_UNKNOWN_OBJECT);
+  EXPECT(retrace_session_move_camera(s, NAN, 0.0f, 0.0f, NULL), RETRACE_INVALID_ARGUMENT);
+  EXPECT(retrace_session_apply_edits(s, "[[steps]]\ndelete = \"nothing\"\n", NULL), RETRACE_SCENE_ERROR);
+  EXPECT(retrace_session_apply_edits(s, "[[steps]]\ndelete = [\n", NULL), RETRACE_SCENE_ERROR);
+  /* Nothing changed: the frame is still the fresh render's. */
+  EXPECT(retrace_session_render(s, b, N, 3), RETRACE_OK);
+  CHECK(over_bound(b, want, 64 * 48) == 0, "failed edits changed nothing");
+
+  /* Every kind of edit succeeds; ids are stable and never reused. */
+  EXPECT(retrace_session_insert(s, "[materials.blue]\ndiffuse = [0.1, 0.2, 0.7]\n"
+                                   "[[objects]]\nname = \"cube\"\nmaterial = \"blue\"\ntype = \"box\"\n"
+                                   "center = [0, 0.5, 0]\nsize = [1, 1, 1]\n", &es),
+         RETRACE_OK);
+  retrace_object_id cube = 0, again = 0;
+  EXPECT(retrace_session_object_id(s, "cube", &cube), RETRACE_OK);
+  EXPECT(retrace_session_object_id(s, "nothing", &again), RETRACE_UNKNOWN_OBJECT);
+  EXPECT(retrace_session_object_id(s, "cube", NULL), RETRACE_NULL_POINTER);
+  EXPECT(retrace_session_move_id(s, cube, t, rot, 1.2f, &es), RETRACE_OK);
+  m.set = RETRACE_MATERIAL_DIFFUSE;
+  m.diffuse[0] = 0.6f;
+  m.diffuse[1] = m.diffuse[2] = 0.3f;
+  EXPECT(retrace_session_set_material_id(s, cube, &m, &es), RETRACE_OK);
+  EXPECT(retrace_session_set_material(s, "floor", &m, &es), RETRACE_OK);
+  l.set = RETRACE_LIGHT_INTENSITY | RETRACE_LIGHT_COLOR;
+  l.color[0] = 1.0f, l.color[1] = 0.9f, l.color[2] = 0.8f;
+  EXPECT(retrace_session_set_light(s, "key", &l, &es), RETRACE_OK);
+  EXPECT(retrace_session_render(s, b, N, 3), RETRACE_OK);
+  EXPECT(retrace_session_move_camera(s, 2.5f, 0.0f, 0.2f, &es), RETRACE_OK);
+  EXPECT(retrace_session_apply_edits(s, "[[steps]]\nlight = { name = \"key\", position = [-2, 6, -4] }\n", &es),
+         RETRACE_OK);
+  EXPECT(retrace_session_render(s, b, N, 3), RETRACE_OK);
+  EXPECT(retrace_session_delete_id(s, cube, &es), RETRACE_OK);
+  EXPECT(retrace_session_delete_id(s, cube, &es), RETRACE_UNKNOWN_OBJECT);
+  EXPECT(retrace_session_insert(s, "[[objects]]\nname = \"cube\"\ntype = \"sphere\"\nradius = 0.5\n", NULL),
+         RETRACE_OK);
+  EXPECT(retrace_session_object_id(s, "cube", &again), RETRACE_OK);
+  CHECK(again != cube, "a new object never takes a deleted one's id");
+  EXPECT(retrace_session_move_id(s, cube, t, NULL, 1.0f, NULL), RETRACE_UNKNOWN_OBJECT);
+  EXPECT(retrace_session_render(s, b, N, 3), RETRACE_OK);
+
+  /* Forged handles. */
+  retrace_session *forged = (retrace_session *)(uintptr_t)0x4321;
+  EXPECT(retrace_session_set_editable(forged, 1), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_delete(forged, "ball", NULL), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_delete_id(forged, cube, NULL), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_insert(forged, "[[objects]]\ntype = \"sphere\"\nradius = 1\n", NULL), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_move(forged, "floor", t, NULL, 1.0f, NULL), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_set_material(forged, "floor", &m, NULL), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_set_light(forged, "key", &l, NULL), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_move_camera(forged, 1.0f, 0.0f, 0.0f, NULL), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_apply_edits(forged, "[[steps]]\ndelete = \"ball\"\n", NULL), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_object_id(forged, "floor", &again), RETRACE_INVALID_HANDLE);
+  EXPECT(retrace_session_free(s), RETRACE_OK);
+  (void)scene;
 }
 
 int main(int argc, char **argv) {
@@ -132,21 +263,20 @@ int main(int argc, char **argv) {
   d = max_diff(rgb, ref, W * H, 3);
   CHECK(d < 1e-3f, "BVH backend matches (max diff %g)", d);
 
-  /* Interpolation: within epsilon of the base tracer, and reused after a
-   * camera move. */
+  /* Interpolation, at a size where cells get built: within epsilon of the
+   * base tracer, with a good share of pixels interpolated. */
   EXPECT(retrace_session_set_backend(s, RETRACE_BACKEND_EMBREE), RETRACE_OK);
+  EXPECT(retrace_session_set_resolution(s, BW, BH), RETRACE_OK);
+  static float big_ref[BW * BH * 3], big[BW * BH * 3];
+  EXPECT(retrace_session_render(s, big_ref, BW * BH * 3, 3), RETRACE_OK);
   EXPECT(retrace_session_set_interpolate(s, 1), RETRACE_OK);
-  EXPECT(retrace_session_render(s, rgb, W * H * 3, 3), RETRACE_OK);
+  EXPECT(retrace_session_render(s, big, BW * BH * 3, 3), RETRACE_OK);
   EXPECT(retrace_session_stats(s, &st), RETRACE_OK);
-  CHECK(st.interpolated_fraction >= 0.0 && st.interpolated_fraction <= 1.0, "fraction %g", st.interpolated_fraction);
-  for (size_t i = 0; i < W * H * 3; i++) {
-    float tol = 0.05f * (ref[i] > 0.02f ? ref[i] : 0.02f) + 1e-5f;
-    if (fabsf(rgb[i] - ref[i]) > tol) {
-      CHECK(0, "interpolated pixel %zu off by %g", i / 3, fabsf(rgb[i] - ref[i]));
-      break;
-    }
-  }
+  CHECK(st.interpolated_fraction > 0.2, "interpolated fraction %g", st.interpolated_fraction);
+  CHECK(st.interpolants > 10 && st.interpolant_bytes > 0, "interpolants %llu", (unsigned long long)st.interpolants);
+  CHECK(over_bound(big, big_ref, BW * BH) == 0, "interpolated pixels within epsilon");
   EXPECT(retrace_session_set_interpolate(s, 0), RETRACE_OK);
+  EXPECT(retrace_session_set_resolution(s, W, H), RETRACE_OK);
   EXPECT(retrace_session_render(s, rgb, W * H * 3, 3), RETRACE_OK);
   EXPECT(retrace_session_stats(s, &st), RETRACE_OK);
   CHECK(st.interpolated_fraction == 0.0 && st.interpolants == 0, "interpolation off");
@@ -190,6 +320,8 @@ int main(int argc, char **argv) {
   EXPECT(retrace_session_stats(forged, &st), RETRACE_INVALID_HANDLE);
   EXPECT(retrace_session_find_object(forged, "x", &id), RETRACE_INVALID_HANDLE);
   EXPECT(retrace_session_object_count(forged, &count), RETRACE_INVALID_HANDLE);
+
+  edits(scene);
 
   if (failures) {
     fprintf(stderr, "%d C API checks failed\n", failures);
