@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job: renders the built-in default scene with both backends,
-# compares them, renders it again with radiance interpolants, renders the
-# museum, and writes images and a report to out/.
+# compares them, renders it again with radiance interpolants, runs an edit
+# session of it (scenes/three_spheres_edits.toml), renders the museum, and
+# writes images and a report to out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
@@ -12,6 +13,7 @@ $bin render -o out/default.png --stats out/default.embree.json
 $bin render -o out/default.exr --backend embree --stats out/default.embree.json
 $bin render -o out/default.bvh.exr --backend bvh --stats out/default.bvh.json
 $bin render -o out/default.interp.exr --interpolate --error-image out/default.error.png --stats out/default.interp.json
+$bin session --edits scenes/three_spheres_edits.toml --out-dir out/session --save-scenes
 $bin render scenes/museum.toml -o out/museum.png --stats out/museum.json
 {
   echo "# retrace report ($(date -u +%Y-%m-%dT%H:%M:%SZ), $(nproc) cores)"
@@ -26,6 +28,10 @@ $bin render scenes/museum.toml -o out/museum.png --stats out/museum.json
   echo '```'
   $bin compare out/default.exr out/default.interp.exr --epsilon 0.05
   echo '```'
+  echo
+  echo "## Default scene, an edit session (frames and error-coded images in out/session)"
+  echo
+  sed -n '/^| step/,/^$/p' out/session/report.md
   for f in out/default.embree.json out/default.bvh.json out/default.interp.json out/museum.json; do
     echo "### $f"; echo '```json'; cat "$f"; echo '```'
   done
