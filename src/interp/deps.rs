@@ -81,6 +81,8 @@ pub struct Owner {
 #[derive(Default)]
 pub struct DepStore {
     entries: Vec<Option<(Owner, Deps)>>,
+    /// Bytes the live records hold beyond their entries.
+    held: usize,
     free: Vec<u32>,
     /// Removed, but not yet reusable (their keys may still sit in the ray
     /// segment trees until they are purged).
@@ -95,6 +97,7 @@ impl DepStore {
     pub fn insert(&mut self, owner: Owner, deps: Deps) -> u32 {
         let mut named = deps.occluders.clone();
         named.extend(&deps.objects);
+        self.held += deps.bytes() - std::mem::size_of::<Deps>() + 4 * named.len();
         let h = match self.free.pop() {
             Some(h) => {
                 self.entries[h as usize] = Some((owner, deps));
@@ -119,6 +122,7 @@ impl DepStore {
     /// Removes a record; its handle is reused only after `release`.
     pub fn remove(&mut self, h: u32) -> Option<(Owner, Deps)> {
         let e = self.entries.get_mut(h as usize)?.take()?;
+        self.held -= e.1.bytes() - std::mem::size_of::<Deps>() + 4 * (e.1.occluders.len() + e.1.objects.len());
         self.retired.push(h);
         self.live -= 1;
         Some(e)
@@ -175,11 +179,13 @@ impl DepStore {
         self.live == 0
     }
 
+    /// Bytes held (kept up to date as records come and go, so that this
+    /// costs nothing to ask; the lists by object counted by what went in).
     pub fn bytes(&self) -> usize {
         self.entries.capacity() * std::mem::size_of::<Option<(Owner, Deps)>>()
-            + self.entries.iter().flatten().map(|(_, d)| d.bytes() - std::mem::size_of::<Deps>()).sum::<usize>()
+            + self.held
             + (self.free.capacity() + self.retired.capacity()) * 4
-            + self.by_object.values().map(|v| 24 + 4 * v.capacity()).sum::<usize>()
+            + self.by_object.len() * 48
     }
 }
 

@@ -42,6 +42,8 @@ pub struct FrameOptions {
     /// Report, per pixel, which interpolant served it.
     pub served: bool,
     /// Keep per-pixel records of what each pixel rests on (`records`).
+    /// Always kept with `pixels`: a partial frame's values are there, and
+    /// its frame and classes are empty.
     pub record: bool,
 }
 
@@ -205,6 +207,10 @@ impl Interpolator {
         camera.width = w;
         camera.height = h;
         let n = (w as usize) * (h as usize);
+        // A partial frame keeps its values in its records alone.
+        let compact = opts.pixels.is_some();
+        let record = opts.record || compact;
+        let full = if compact { 0 } else { n };
         let tracer = Tracer::new(scene, accel);
         let eye = camera.rays();
         // Cells too sparse to build are marked for one view: a new camera
@@ -216,21 +222,21 @@ impl Interpolator {
         }
         let mut stats = InterpStats { epsilon: self.params.epsilon, ..Default::default() };
         let mut fs = FrameStats::default();
-        let mut rgb = vec![Vec3::ZERO; n];
-        let mut class = vec![PixelClass::Never; n];
-        let mut served = if opts.served { vec![NOT_SERVED; n] } else { Vec::new() };
+        let mut rgb = vec![Vec3::ZERO; full];
+        let mut class = vec![PixelClass::Never; full];
+        let mut served = if opts.served { vec![NOT_SERVED; full] } else { Vec::new() };
 
         // 1. The image pass.
-        let runs = self.image_pass(scene, accel, &tracer, &eye, opts);
+        let runs = self.image_pass(scene, accel, &tracer, &eye, opts, record);
         let mut waiting = Vec::new();
-        let mut records = opts.record.then(|| FrameRecords::new(scene.lights.len()));
+        let mut records = record.then(|| FrameRecords::new(scene.lights.len()));
         for run in runs {
             fs.rays += run.counts;
             stats.interpolated_proven += run.proven;
             if let (Some(all), Some(r)) = (records.as_mut(), run.records) {
                 all.append(r);
             }
-            for (px, v, c, s) in run.settled {
+            for (px, v, c, s) in run.settled.into_iter().filter(|_| !compact) {
                 rgb[px as usize] = v;
                 class[px as usize] = c;
                 if opts.served {
@@ -263,23 +269,25 @@ impl Interpolator {
 
         // 4. Trace the pixels that waited and got no interpolant.
         let trace_start = Instant::now();
-        let mut to_trace: Vec<Job> = Vec::new();
+        let mut to_trace: Vec<(Job, PixelClass)> = Vec::new();
         let mut fresh = Vec::new();
         for s in &done {
             let px = s.job.px as usize;
-            class[px] = s.class;
-            rgb[px] = s.value;
+            if !compact {
+                class[px] = s.class;
+                rgb[px] = s.value;
+            }
             if s.class == PixelClass::Interpolated {
                 fs.rays.primary += 1;
                 fresh.push(s.job.px);
-                if opts.served {
+                if opts.served && !compact {
                     served[px] = s.served;
                 }
                 if let Some(r) = records.as_mut() {
-                    r.interpolated(s.job.px, s.job.hit, s.basis, s.served);
+                    r.interpolated(s.job.px, s.job.hit, s.value, s.basis, s.served);
                 }
             } else {
-                to_trace.push(s.job);
+                to_trace.push((s.job, s.class));
             }
         }
         drop(done);
@@ -288,13 +296,13 @@ impl Interpolator {
             .par_chunks(256)
             .map(|chunk| {
                 let mut counts = RayCounts::default();
-                let mut rec = opts.record.then(|| FrameRecords::new(lights));
+                let mut rec = record.then(|| FrameRecords::new(lights));
                 let v = chunk
                     .iter()
-                    .map(|j| {
+                    .map(|(j, c)| {
                         let ray = pixel_ray(&eye, w, j.px);
                         match rec.as_mut() {
-                            Some(r) => r.trace(&tracer, j.px, &ray, Some(j.hit), &mut counts),
+                            Some(r) => r.trace(&tracer, j.px, *c, &ray, Some(j.hit), &mut counts),
                             None => tracer.radiance_hit(&ray, Some(j.hit), &mut counts),
                         }
                     })
@@ -303,7 +311,7 @@ impl Interpolator {
             })
             .collect();
         for (chunk, (v, counts, rec)) in to_trace.chunks(256).zip(traced) {
-            for (j, v) in chunk.iter().zip(v) {
+            for ((j, _), v) in chunk.iter().zip(v).filter(|_| !compact) {
                 rgb[j.px as usize] = v;
             }
             fs.rays += counts;
@@ -317,19 +325,21 @@ impl Interpolator {
 
         // 5. Samples serve the builds of this frame only (their peak is
         // reported); the cap; statistics.
-        stats.sample_bytes = self.memory().samples;
-        for t in self.trees.values_mut() {
-            t.samples = Default::default();
-            t.tests = HashMap::default();
+        if opts.builds {
+            stats.sample_bytes = self.memory().samples;
+            for t in self.trees.values_mut() {
+                t.samples = Default::default();
+                t.tests = HashMap::default();
+            }
         }
         (stats.evicted, stats.evicted_handles) = self.enforce_memory_limit();
-        let asked: Box<dyn Iterator<Item = usize>> = match &opts.pixels {
-            Some(p) => Box::new(p.iter().map(|&x| x as usize)),
-            None => Box::new(0..n),
-        };
         let mut by_class: BTreeMap<PixelClass, usize> = BTreeMap::new();
-        for px in asked {
-            *by_class.entry(class[px]).or_default() += 1;
+        let classes: &[PixelClass] = match (&records, compact) {
+            (Some(r), true) => &r.classes,
+            _ => &class,
+        };
+        for c in classes {
+            *by_class.entry(*c).or_default() += 1;
             stats.pixels += 1;
         }
         stats.interpolated = by_class.get(&PixelClass::Interpolated).copied().unwrap_or(0);
@@ -368,6 +378,7 @@ impl Interpolator {
         tracer: &Tracer,
         eye: &EyeRays,
         opts: &FrameOptions,
+        record: bool,
     ) -> Vec<Run> {
         let w = opts.width;
         let runs = pixel_runs(w, opts.height, opts.pixels.as_deref());
@@ -385,13 +396,14 @@ impl Interpolator {
                     waiting: Vec::new(),
                     counts: RayCounts::default(),
                     proven: 0,
-                    records: opts.record.then(|| FrameRecords::new(lights)),
+                    records: record.then(|| FrameRecords::new(lights)),
                 };
                 // A pixel traced here, logged if records are kept.
-                let trace = |run: &mut Run, px: u32, ray: &Ray, hit: Option<Hit>| match run.records.as_mut() {
-                    Some(r) => r.trace(tracer, px, ray, hit, &mut run.counts),
-                    None => tracer.radiance_hit(ray, hit, &mut run.counts),
-                };
+                let trace =
+                    |run: &mut Run, px: u32, c: PixelClass, ray: &Ray, hit: Option<Hit>| match run.records.as_mut() {
+                        Some(r) => r.trace(tracer, px, c, ray, hit, &mut run.counts),
+                        None => tracer.radiance_hit(ray, hit, &mut run.counts),
+                    };
                 // Neighbouring pixels mostly share a linetree and most of
                 // the path down it: keep the last ones.
                 let mut last: Option<(TreeKey, Option<&Tree>)> = None;
@@ -400,7 +412,7 @@ impl Interpolator {
                     let px = y * w + x;
                     let located = hit.and_then(|h| locate(spaces, ray, h).map(|(k, q)| (k, q, h)));
                     let Some((key, q, hit)) = located else {
-                        let v = trace(&mut run, px, ray, hit);
+                        let v = trace(&mut run, px, PixelClass::Never, ray, hit);
                         run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
                         continue;
                     };
@@ -434,7 +446,7 @@ impl Interpolator {
                             let served = it.deps.unwrap_or(NOT_SERVED);
                             run.settled.push((px, v, PixelClass::Interpolated, served));
                             if let Some(r) = run.records.as_mut() {
-                                r.interpolated(px, hit, basis, served);
+                                r.interpolated(px, hit, v, basis, served);
                             }
                         }
                         other => {
@@ -442,7 +454,7 @@ impl Interpolator {
                                 State::Failed(r) | State::Sparse(_, Some(r)) => PixelClass::Failed(r),
                                 _ => PixelClass::Cheaper,
                             };
-                            let v = trace(&mut run, px, ray, Some(hit));
+                            let v = trace(&mut run, px, c, ray, Some(hit));
                             run.settled.push((px, v, c, NOT_SERVED));
                         }
                     }

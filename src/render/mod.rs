@@ -8,6 +8,7 @@ pub mod records;
 pub use records::FrameRecords;
 
 use crate::accel::{Accel, Hit};
+use crate::interp::PixelClass;
 use crate::math::Ray;
 use crate::scene::Scene;
 use crate::trace::{RayCounts, Tracer};
@@ -93,7 +94,8 @@ pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame,
 }
 
 /// Renders some pixels (all if None) with the base tracer, logging what
-/// each rests on. Pixels not asked for are black.
+/// each rests on. With `pixels`, the frame is empty: the values are in the
+/// records.
 pub fn render_logged(
     scene: &Scene,
     accel: &dyn Accel,
@@ -122,20 +124,23 @@ pub fn render_logged(
                     .iter()
                     .zip(&rays)
                     .zip(&hits)
-                    .map(|((&x, r), &hit)| rec.trace(&tracer, y * w + x, r, hit, &mut counts))
+                    .map(|((&x, r), &hit)| rec.trace(&tracer, y * w + x, PixelClass::Never, r, hit, &mut counts))
                     .collect();
                 (values, rec, counts)
             })
             .collect::<Vec<_>>()
     };
     let results = run_in_pool(opts.threads, work);
-    let mut frame = Frame { width: w, height: h, rgb: vec![Vec3::ZERO; (w as usize) * (h as usize)] };
+    let n = if pixels.is_some() { 0 } else { (w as usize) * (h as usize) };
+    let mut frame = Frame { width: w, height: h, rgb: vec![Vec3::ZERO; n] };
     let mut stats = FrameStats::default();
     let mut all = FrameRecords::new(scene.lights.len());
     for (values, rec, counts) in results {
         stats.rays += counts;
-        for (&px, v) in rec.pixels.iter().zip(values) {
-            frame.rgb[px as usize] = v;
+        if n > 0 {
+            for (&px, v) in rec.pixels.iter().zip(values) {
+                frame.rgb[px as usize] = v;
+            }
         }
         all.append(rec);
     }

@@ -10,6 +10,7 @@
 //! traced pixel the nodes of its ray tree (`crate::trace::log`).
 
 use crate::accel::Hit;
+use crate::interp::PixelClass;
 use crate::math::Ray;
 use crate::trace::log::{Log, LogNode};
 use crate::trace::ray_tree::BACKGROUND;
@@ -23,6 +24,9 @@ pub const NOT_SERVED: u32 = u32::MAX;
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameRecords {
     pub pixels: Vec<u32>,
+    /// Each pixel's value and class.
+    pub values: Vec<Vec3>,
+    pub classes: Vec<PixelClass>,
     /// Slot of the first hit (BACKGROUND for none) and its distance along
     /// the eye ray (infinite for none).
     pub first: Vec<u32>,
@@ -62,8 +66,16 @@ impl FrameRecords {
         self.t.push(hit.map_or(f32::INFINITY, |h| h.t));
     }
 
-    /// Traces a pixel, logging it; returns its radiance.
-    pub fn trace(&mut self, tracer: &Tracer, px: u32, ray: &Ray, hit: Option<Hit>, counts: &mut RayCounts) -> Vec3 {
+    /// Traces a pixel of a class, logging it; returns its radiance.
+    pub fn trace(
+        &mut self,
+        tracer: &Tracer,
+        px: u32,
+        class: PixelClass,
+        ray: &Ray,
+        hit: Option<Hit>,
+        counts: &mut RayCounts,
+    ) -> Vec3 {
         self.push_first(px, hit);
         let start = self.nodes.len() as u32;
         let mut parts = [Vec3::ZERO; MAX_KEPT_LIGHTS];
@@ -75,12 +87,16 @@ impl FrameRecords {
         self.spans.push((start, self.nodes.len() as u32 - start));
         self.contrib.extend_from_slice(&parts[..self.lights]);
         self.known.push(true);
+        self.values.push(v);
+        self.classes.push(class);
         v
     }
 
     /// Records an interpolated pixel.
-    pub fn interpolated(&mut self, px: u32, hit: Hit, basis: Vec3, served: u32) {
+    pub fn interpolated(&mut self, px: u32, hit: Hit, value: Vec3, basis: Vec3, served: u32) {
         self.push_first(px, Some(hit));
+        self.values.push(value);
+        self.classes.push(PixelClass::Interpolated);
         self.basis.push(basis);
         self.served.push(served);
         self.spans.push((self.nodes.len() as u32, 0));
@@ -91,7 +107,16 @@ impl FrameRecords {
     /// Appends another set of records (node ranges shifted).
     pub fn append(&mut self, mut o: FrameRecords) {
         let shift = self.nodes.len() as u32;
+        if self.is_empty() {
+            // The first piece is taken as it is.
+            let lights = self.lights;
+            *self = o;
+            self.lights = lights;
+            return;
+        }
         self.pixels.append(&mut o.pixels);
+        self.values.append(&mut o.values);
+        self.classes.append(&mut o.classes);
         self.first.append(&mut o.first);
         self.t.append(&mut o.t);
         self.basis.append(&mut o.basis);
@@ -111,6 +136,8 @@ impl FrameRecords {
         out.nodes = self.nodes;
         for i in order {
             out.pixels.push(self.pixels[i]);
+            out.values.push(self.values[i]);
+            out.classes.push(self.classes[i]);
             out.first.push(self.first[i]);
             out.t.push(self.t[i]);
             out.basis.push(self.basis[i]);

@@ -337,15 +337,12 @@ impl Rsts {
         self.entries == 0
     }
 
+    /// Bytes held: nodes, child blocks and entries (entries counted as
+    /// stored, so that this costs nothing to ask).
     pub fn bytes(&self) -> usize {
-        self.trees
-            .iter()
-            .map(|t| {
-                t.nodes.capacity() * std::mem::size_of::<Node>()
-                    + t.kids.capacity() * 128
-                    + t.nodes.iter().map(|n| n.entries.capacity() * std::mem::size_of::<Entry>()).sum::<usize>()
-            })
-            .sum()
+        let nodes: usize =
+            self.trees.iter().map(|t| t.nodes.capacity() * std::mem::size_of::<Node>() + t.kids.capacity() * 128).sum();
+        nodes + self.entries * std::mem::size_of::<Entry>() + self.dead.capacity() * 5
     }
 
     /// Indexes a tunnel under `key`. `tunnel_of` gives the tunnel of any key

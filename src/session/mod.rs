@@ -355,16 +355,15 @@ impl Session {
                         ..FrameOptions::new(w, h, threads)
                     };
                     let o = ip.render_with(&self.scene, accel, &opts);
-                    view.merge(&o.frame.rgb, &o.classes, o.records.expect("recorded"), &self.scene);
+                    view.merge(o.records.expect("a partial frame keeps records"), &self.scene);
                     view.mark_served(&o.interp.evicted_handles);
                     stats.rays = o.stats.rays;
                     interp = Some(o.interp);
                 }
                 None => {
                     let opts = RenderOptions { width: w, height: h, threads, progress: false };
-                    let (frame, s, rec) = render::render_logged(&self.scene, accel, &opts, Some(&pixels));
-                    let classes = vec![PixelClass::Never; frame.rgb.len()];
-                    view.merge(&frame.rgb, &classes, rec, &self.scene);
+                    let (_, s, rec) = render::render_logged(&self.scene, accel, &opts, Some(&pixels));
+                    view.merge(rec, &self.scene);
                     stats.rays = s.rays;
                 }
             }
@@ -486,6 +485,11 @@ impl Session {
     /// The per-pixel records of the view, if kept.
     pub fn fixed_view(&self) -> Option<&FixedView> {
         self.view.as_ref()
+    }
+
+    /// The same, to mark pixels by hand (benchmarks of the partial frame).
+    pub fn fixed_view_mut(&mut self) -> Option<&mut FixedView> {
+        self.view.as_mut()
     }
 
     /// Bytes of the per-pixel records kept while the view stands still.

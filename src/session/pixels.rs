@@ -34,6 +34,7 @@ use crate::scene::{Camera, Change, Scene};
 use crate::trace::log::{LogNode, NodeKind, light_bit};
 use crate::trace::ray_tree::BACKGROUND;
 use glam::Vec3;
+use rayon::prelude::*;
 use rustc_hash::FxHashSet as HashSet;
 
 /// Side of a culling tile, in pixels.
@@ -99,6 +100,15 @@ pub struct Marked {
 fn pad(b: &Aabb) -> Aabb {
     let m = 1e-4 * crate::math::max_abs(b.min).max(crate::math::max_abs(b.max)).max(1e-3);
     Aabb::new(b.min - Vec3::splat(m), b.max + Vec3::splat(m))
+}
+
+/// The slab test of a ray against a box, with the ray's inverse direction.
+#[inline]
+fn slab(b: &Aabb, r: &Ray, inv: Vec3) -> bool {
+    let t0 = (b.min - r.o) * inv;
+    let t1 = (b.max - r.o) * inv;
+    let (lo, hi) = (t0.min(t1), t0.max(t1));
+    lo.max_element().max(r.tmin) <= hi.min_element().min(r.tmax)
 }
 
 /// An object's old or new place: its padded box, for culling, and its
@@ -203,6 +213,11 @@ impl FixedView {
 
     /// Recomputes a tile's summary from its pixels' nodes.
     fn summarise(&mut self, t: usize, scene: &Scene) {
+        self.tiles[t] = self.summary(t, scene);
+    }
+
+    /// A tile's summary, from its pixels' nodes.
+    fn summary(&self, t: usize, scene: &Scene) -> TileSummary {
         let mut sum = TileSummary::default();
         let mut pts = Aabb::EMPTY;
         for px in self.tile_pixels(t).collect::<Vec<_>>() {
@@ -245,39 +260,53 @@ impl FixedView {
                 }
             }
         }
-        self.tiles[t] = sum;
+        sum
     }
 
-    /// Whether a traced pixel's tree (beyond its eye segment) may meet box
-    /// v: a quick test before the shapes one by one.
-    fn tree_near(&self, px: usize, v: &Aabb, scene: &Scene) -> bool {
-        self.pixel_nodes(px).iter().enumerate().any(|(i, n)| match n.kind {
-            NodeKind::Hit => {
-                (i > 0 && v.clip(&n.ray()).is_some())
-                    || scene.lights.iter().enumerate().any(|(l, light)| {
-                        n.lights & light_bit(l) != 0 && v.clip(&n.shadow_ray(light.position)).is_some()
-                    })
+    /// Whether a traced pixel's tree (beyond its eye segment) meets one of
+    /// the shapes: a node on one of the objects, or one of its rays, as the
+    /// tracer cast it, hitting one (each ray first against the shapes'
+    /// union `all`, then each shape's box, then its primitive).
+    fn tree_hits(&self, px: usize, shapes: &[&Shape], all: &Aabb, scene: &Scene) -> bool {
+        let nodes = self.pixel_nodes(px);
+        let mut rays: [Ray; 16] = [Ray::new(Vec3::ZERO, Vec3::X); 16];
+        let mut n_rays = 0;
+        let mut push = |r: Ray| -> bool {
+            if n_rays == rays.len() {
+                return false;
             }
-            NodeKind::Background => v.clip(&n.ray()).is_some(),
-            NodeKind::Filter => false,
-        })
-    }
-
-    /// Whether a traced pixel's tree meets a shape (beyond its eye
-    /// segment): a node on the object, or one of its rays, as the tracer
-    /// cast it, hitting it.
-    fn tree_meets(&self, px: usize, shape: &Shape, scene: &Scene) -> bool {
-        self.pixel_nodes(px).iter().enumerate().any(|(i, n)| match n.kind {
-            NodeKind::Hit => {
-                (i > 0 && (n.object == shape.slot || shape.meets(&n.ray())))
-                    || scene
-                        .lights
-                        .iter()
-                        .enumerate()
-                        .any(|(l, light)| n.lights & light_bit(l) != 0 && shape.meets(&n.shadow_ray(light.position)))
+            rays[n_rays] = r;
+            n_rays += 1;
+            true
+        };
+        for (i, n) in nodes.iter().enumerate() {
+            match n.kind {
+                NodeKind::Hit => {
+                    if i > 0 && (shapes.iter().any(|v| v.slot == n.object) || !push(n.ray())) {
+                        return true;
+                    }
+                    for (l, light) in scene.lights.iter().enumerate() {
+                        if n.lights & light_bit(l) != 0 && !push(n.shadow_ray(light.position)) {
+                            return true;
+                        }
+                    }
+                }
+                NodeKind::Background => {
+                    if !push(n.ray()) {
+                        return true;
+                    }
+                }
+                NodeKind::Filter => {
+                    if shapes.iter().any(|v| v.slot == n.object) {
+                        return true;
+                    }
+                }
             }
-            NodeKind::Background => shape.meets(&n.ray()),
-            NodeKind::Filter => n.object == shape.slot,
+        }
+        // (A tree with more rays than the array holds counted as hit above.)
+        rays[..n_rays].iter().any(|r| {
+            let inv = r.d.recip();
+            slab(all, r, inv) && shapes.iter().any(|v| slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some())
         })
     }
 
@@ -306,6 +335,13 @@ impl FixedView {
         let clamp = |x: f32, hi: u32| (x.max(0.0).min(hi as f32)) as u32;
         // One pixel of slack for the pixel centres and rounding.
         (clamp(x0 - 1.0, w), clamp(x1 + 2.0, w), clamp(y0 - 1.0, h), clamp(y1 + 2.0, h))
+    }
+
+    /// Marks pixels to render again.
+    pub fn mark_pixels(&mut self, pixels: &[u32]) {
+        for &p in pixels {
+            self.mark(p as usize);
+        }
     }
 
     /// Marks the pixels the given interpolants served (evicted by the
@@ -404,31 +440,29 @@ impl FixedView {
                 }
             }
         }
-        // The trees of traced pixels, tile by tile.
+        // The trees of traced pixels, tile by tile, the tiles in parallel.
         if !shapes.is_empty() {
-            for t in 0..self.tiles.len() {
-                let tile = &self.tiles[t];
-                let near = |v: &Aabb| {
-                    tile.escapes
-                        || tile.points.is_some_and(|p| p.overlaps(v))
-                        || tile.shafts.iter().any(|s| s.overlaps(v))
-                };
-                if tile.points.is_none() || !near(&all) {
-                    continue;
-                }
-                let close: Vec<&Shape> = shapes.iter().filter(|v| near(&v.bounds)).collect();
-                if close.is_empty() {
-                    continue;
-                }
-                for px in self.tile_pixels(t).collect::<Vec<_>>() {
-                    if !self.dirty[px]
-                        && (self.pixel_nodes(px).iter().any(|n| close.iter().any(|v| v.slot == n.object))
-                            || self.tree_near(px, &all, scene))
-                        && close.iter().any(|v| self.tree_meets(px, v, scene))
-                    {
-                        self.mark(px);
-                    }
-                }
+            let me: &FixedView = self;
+            let hit: Vec<usize> = (0..me.tiles.len())
+                .into_par_iter()
+                .flat_map_iter(|t| {
+                    let tile = &me.tiles[t];
+                    let near = |v: &Aabb| {
+                        tile.escapes
+                            || tile.points.is_some_and(|p| p.overlaps(v))
+                            || tile.shafts.iter().any(|s| s.overlaps(v))
+                    };
+                    let close: Vec<&Shape> = if tile.points.is_some() && near(&all) {
+                        shapes.iter().filter(|v| near(&v.bounds)).collect()
+                    } else {
+                        Vec::new()
+                    };
+                    let pixels: Vec<usize> = if close.is_empty() { Vec::new() } else { me.tile_pixels(t).collect() };
+                    pixels.into_iter().filter(move |&px| !me.dirty[px] && me.tree_hits(px, &close, &all, scene))
+                })
+                .collect();
+            for px in hit {
+                self.mark(px);
             }
         }
         // Materials.
@@ -496,14 +530,15 @@ impl FixedView {
         out
     }
 
-    /// Takes in the records of the pixels rendered again.
-    pub fn merge(&mut self, rgb: &[Vec3], classes: &[PixelClass], rec: FrameRecords, scene: &Scene) {
+    /// Takes in the records of the pixels rendered again (with their
+    /// values and classes).
+    pub fn merge(&mut self, rec: FrameRecords, scene: &Scene) {
         let mut touched: HashSet<usize> = HashSet::default();
         let shift = self.nodes.len() as u32;
         for (i, &px) in rec.pixels.iter().enumerate() {
             let p = px as usize;
-            self.rgb[p] = rgb[p];
-            self.classes[p] = classes[p];
+            self.rgb[p] = rec.values[i];
+            self.classes[p] = rec.classes[i];
             self.first[p] = rec.first[i];
             self.t[p] = rec.t[i];
             self.basis[p] = rec.basis[i];
@@ -528,8 +563,10 @@ impl FixedView {
         if self.garbage * 2 > self.nodes.len() {
             self.compact();
         }
-        for t in touched {
-            self.summarise(t, scene);
+        let me: &FixedView = self;
+        let sums: Vec<(usize, TileSummary)> = touched.into_par_iter().map(|t| (t, me.summary(t, scene))).collect();
+        for (t, s) in sums {
+            self.tiles[t] = s;
         }
     }
 
