@@ -123,11 +123,55 @@ impl LineSpace {
         self.bounds.contains(p)
     }
 
+    /// The coordinates of lines from one eye point, as a function of the
+    /// direction alone (`EyeLines`).
+    pub fn eye_lines(&self, fp: FacePair, eye: Vec3) -> EyeLines {
+        let (k, front, back, u, v) = self.frame(fp);
+        let (u0, v0, su, sv) = self.face(k, u, v);
+        EyeLines {
+            k,
+            u,
+            v,
+            a0: (eye[u] - u0) / su,
+            b0: (eye[v] - v0) / sv,
+            af: (front - eye[k]) / su,
+            bf: (front - eye[k]) / sv,
+            ab: (back - eye[k]) / su,
+            bb: (back - eye[k]) / sv,
+        }
+    }
+
     /// The planes of a face pair in world terms.
     pub fn planes(&self, fp: FacePair) -> Planes {
         let (k, front, back, u, v) = self.frame(fp);
         let (u0, v0, su, sv) = self.face(k, u, v);
         Planes { k, front, back, u, v, u0, v0, su, sv }
+    }
+}
+
+/// Line coordinates of rays from a fixed eye e, for directions of one face
+/// pair: with r = 1/d_k, (a, b, c, d) = (a0 + d_u·r·af, b0 + d_v·r·bf,
+/// a0 + d_u·r·ab, b0 + d_v·r·bb) — a projective function of the direction,
+/// so of the pixel (the direction is affine in it): one division a pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EyeLines {
+    k: usize,
+    u: usize,
+    v: usize,
+    a0: f32,
+    b0: f32,
+    af: f32,
+    bf: f32,
+    ab: f32,
+    bb: f32,
+}
+
+impl EyeLines {
+    #[inline]
+    pub fn coords(&self, d: Vec3) -> Coords {
+        let r = 1.0 / d[self.k];
+        let (p, q) = (d[self.u] * r, d[self.v] * r);
+        [self.a0 + p * self.af, self.b0 + q * self.bf, self.a0 + p * self.ab, self.b0 + q * self.bb]
     }
 }
 
@@ -272,6 +316,21 @@ mod tests {
         assert!(disk.space(disk.tile_of(Vec3::new(4.0, 0.0, 4.0))).bounds.contains(Vec3::new(4.0, 0.0, 4.0)));
         let bar = Tiles::new(Aabb::new(Vec3::ZERO, Vec3::new(100.0, 0.1, 0.1)), |b| b);
         assert_eq!(bar.len(), 16);
+    }
+
+    #[test]
+    fn eye_lines_agree_with_the_coordinates_of_rays() {
+        let ls = LineSpace::new(Aabb::new(Vec3::new(-1.0, 0.0, 2.0), Vec3::new(3.0, 0.5, 4.0)));
+        let mut s = 5;
+        for _ in 0..5000 {
+            let eye = Vec3::new(rng(&mut s) * 20.0 - 10.0, rng(&mut s) * 20.0 - 10.0, rng(&mut s) * 20.0 - 10.0);
+            let d = Vec3::new(rng(&mut s) - 0.5, rng(&mut s) - 0.5, rng(&mut s) - 0.5) * (0.5 + 3.0 * rng(&mut s));
+            let Some((fp, q)) = ls.coords(&Ray::new(eye, d)) else { continue };
+            let p = ls.eye_lines(fp, eye).coords(d);
+            for i in 0..4 {
+                assert!((p[i] - q[i]).abs() <= 1e-4 * (1.0 + q[i].abs()), "{p:?} vs {q:?}");
+            }
+        }
     }
 
     #[test]

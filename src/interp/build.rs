@@ -56,7 +56,7 @@ pub(super) fn build_cells(
     let mut counts = RayCounts::default();
     // Corners first; discontinuous cells stop there.
     counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells);
-    let first: Vec<Result<Option<Deps>, Reason>> = {
+    let first: Vec<Result<(crate::math::Aabb, Option<Deps>), Reason>> = {
         let trees = &*trees;
         builds
             .par_iter()
@@ -65,7 +65,7 @@ pub(super) fn build_cells(
                 let tree = &trees[&b.key];
                 let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
                 let mut deps = record.then(Deps::default);
-                predicate::discontinuities(ctx, b.key.0, &corners, deps.as_mut()).map(|()| deps)
+                predicate::discontinuities(ctx, b.key.0, &corners, deps.as_mut()).map(|hits| (hits, deps))
             })
             .collect()
     };
@@ -81,9 +81,9 @@ pub(super) fn build_cells(
             .map(|((b, cell), first)| {
                 let mut fresh = Vec::new();
                 let mut c = RayCounts::default();
-                let deps = match first {
+                let (hits, deps) = match first {
                     Err(r) => return Tested { outcome: Err(r), fresh, counts: c },
-                    Ok(d) => d,
+                    Ok(x) => x,
                 };
                 let o = b.key.0;
                 let tree = &trees[&b.key];
@@ -104,6 +104,7 @@ pub(super) fn build_cells(
                     {
                         let mut a = predicate::corner_values(&corners, true);
                         (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);
+                        a.hits = hits;
                         return Tested { outcome: Ok((a, deps)), fresh, counts: c };
                     }
                 }
@@ -118,7 +119,9 @@ pub(super) fn build_cells(
                     fresh.push((k, pi, v));
                     v
                 });
-                Tested { outcome: predicate::linearity(ctx, &corners, &tests).map(|a| (a, deps)), fresh, counts: c }
+                let outcome =
+                    predicate::linearity(ctx, &corners, &tests).map(|a| (predicate::Accepted { hits, ..a }, deps));
+                Tested { outcome, fresh, counts: c }
             })
             .collect()
     };

@@ -10,6 +10,7 @@
 //! 4. tracing the pixels that waited and got no interpolant;
 //! 5. the end: samples freed, the memory cap held, statistics.
 
+use super::blocks::BLOCK;
 use super::build::{Build, Outcome, build_cells};
 use super::deps::Owner;
 use super::linetree::{self, Cell, GRID, Interpolant, State};
@@ -45,11 +46,14 @@ pub struct FrameOptions {
     /// Always kept with `pixels`: a partial frame's values are there, and
     /// its frame and classes are empty.
     pub record: bool,
+    /// Interpolate blocks of pixels from their corners' eye rays where that
+    /// is proven safe (`try_block`); false: every pixel casts its own.
+    pub blocks: bool,
 }
 
 impl FrameOptions {
     pub fn new(width: u32, height: u32, threads: usize) -> Self {
-        FrameOptions { width, height, threads, pixels: None, builds: true, served: false, record: false }
+        FrameOptions { width, height, threads, pixels: None, builds: true, served: false, record: false, blocks: true }
     }
 }
 
@@ -100,14 +104,107 @@ struct Settled {
     served: u32,
 }
 
-/// What the image pass yields for one run of pixels of a row.
-struct Run {
+/// What the image pass yields for one run of pixels of a row, or a band.
+pub(super) struct Run {
     /// (pixel, value, class, server) of the pixels settled in the pass.
-    settled: Vec<(u32, Vec3, PixelClass, u32)>,
+    pub settled: Vec<(u32, Vec3, PixelClass, u32)>,
     waiting: Vec<(TreeKey, u32, Job)>,
-    counts: RayCounts,
-    proven: usize,
-    records: Option<FrameRecords>,
+    pub counts: RayCounts,
+    pub proven: usize,
+    pub records: Option<FrameRecords>,
+    /// Eye rays the blocks did not cast.
+    pub skipped: usize,
+}
+
+impl Run {
+    pub fn new(record: bool, lights: usize) -> Self {
+        Run {
+            settled: Vec::new(),
+            waiting: Vec::new(),
+            counts: RayCounts::default(),
+            proven: 0,
+            records: record.then(|| FrameRecords::new(lights)),
+            skipped: 0,
+        }
+    }
+
+    /// A pixel traced, logged if records are kept.
+    fn trace(&mut self, tracer: &Tracer, px: u32, c: PixelClass, ray: &Ray, hit: Option<Hit>) -> Vec3 {
+        match self.records.as_mut() {
+            Some(r) => r.trace(tracer, px, c, ray, hit, &mut self.counts),
+            None => tracer.radiance_hit(ray, hit, &mut self.counts),
+        }
+    }
+}
+
+/// The image pass's step for one pixel with its eye ray cast, for pixels in
+/// order: neighbours mostly share a linetree and most of the path down it,
+/// so the last ones are kept.
+pub(super) struct PixelStep<'a> {
+    ip: &'a Interpolator,
+    scene: &'a Scene,
+    tracer: &'a Tracer<'a>,
+    last: Option<(TreeKey, Option<&'a Tree>)>,
+    path: linetree::Path,
+}
+
+impl<'a> PixelStep<'a> {
+    pub fn new(ip: &'a Interpolator, scene: &'a Scene, tracer: &'a Tracer<'a>) -> Self {
+        PixelStep { ip, scene, tracer, last: None, path: linetree::Path::new() }
+    }
+
+    /// Interpolated at once, traced at once, or left waiting for a build.
+    pub fn pixel(&mut self, run: &mut Run, px: u32, ray: &Ray, hit: Option<Hit>) {
+        let ip = self.ip;
+        let located = hit.and_then(|h| locate(&ip.spaces, ray, h).map(|(k, q)| (k, q, h)));
+        let Some((key, q, hit)) = located else {
+            let v = run.trace(self.tracer, px, PixelClass::Never, ray, hit);
+            run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
+            return;
+        };
+        let tree = match self.last {
+            Some((k, t)) if k == key => t,
+            _ => {
+                self.path.clear();
+                ip.trees.get(&key)
+            }
+        };
+        self.last = Some((key, tree));
+        let Some(t) = tree else {
+            // No tree yet: its root.
+            run.waiting.push((key, 0, Job { px, q, hit }));
+            return;
+        };
+        let leaf = t.lines.find_from(&mut self.path, q);
+        let state = t.lines.state(leaf);
+        if waits(&state, ip.view) {
+            run.waiting.push((key, leaf, Job { px, q, hit }));
+            return;
+        }
+        match state {
+            State::Leaf(k) => {
+                let it = t.lines.interpolant(k);
+                it.touch(ip.frame);
+                run.counts.primary += 1;
+                run.proven += it.proven as usize;
+                let cell = self.path.last().expect("found").1;
+                let (v, basis) = interpolate(it, cell.local(q), self.scene, ray, hit);
+                let served = it.deps.unwrap_or(NOT_SERVED);
+                run.settled.push((px, v, PixelClass::Interpolated, served));
+                if let Some(r) = run.records.as_mut() {
+                    r.interpolated(px, hit, v, basis, served);
+                }
+            }
+            other => {
+                let c = match other {
+                    State::Failed(r) | State::Sparse(_, Some(r)) => PixelClass::Failed(r),
+                    _ => PixelClass::Cheaper,
+                };
+                let v = run.trace(self.tracer, px, c, ray, Some(hit));
+                run.settled.push((px, v, c, NOT_SERVED));
+            }
+        }
+    }
 }
 
 /// A built cell's outcome, with its pixels interpolated or partitioned.
@@ -142,7 +239,7 @@ fn waits(state: &State, view: u32) -> bool {
 
 /// The linetree and grid point of an eye ray's line, if its object takes
 /// interpolants and the eye is outside the line-space box.
-fn locate(spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f32; 4])> {
+pub(super) fn locate(spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f32; 4])> {
     let tiles = spaces.get(hit.object as usize)?.as_ref()?;
     let tile = tiles.tile_of(ray.at(hit.t));
     let space = tiles.space(tile);
@@ -156,7 +253,7 @@ fn locate(spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f3
 
 /// A pixel's own diffuse reflectance and texture factor (a texture stays
 /// sharp): ρd = diffuse · tex.
-fn diffuse_terms(scene: &Scene, ray: &Ray, h: Hit) -> (Vec3, Vec3) {
+pub(super) fn diffuse_terms(scene: &Scene, ray: &Ray, h: Hit) -> (Vec3, Vec3) {
     let o = scene.object(h.object);
     let m = &scene.materials[o.material];
     match m.texture {
@@ -218,6 +315,7 @@ impl Interpolator {
         if self.last_camera.as_ref() != Some(&camera) {
             // Wraps after 2^32 views; a mark that old is long overwritten.
             self.view = self.view.wrapping_add(1);
+            self.sight = self.sight.wrapping_add(1);
             self.last_camera = Some(camera.clone());
         }
         let mut stats = InterpStats { epsilon: self.params.epsilon, ..Default::default() };
@@ -233,6 +331,7 @@ impl Interpolator {
         for run in runs {
             fs.rays += run.counts;
             stats.interpolated_proven += run.proven;
+            stats.eye_rays_skipped += run.skipped;
             if let (Some(all), Some(r)) = (records.as_mut(), run.records) {
                 all.append(r);
             }
@@ -369,8 +468,10 @@ impl Interpolator {
         }
     }
 
-    /// Step 1: a parallel pass over runs of pixels (whole rows, or the
-    /// pixels asked for), their eye rays cast in 16-ray packets.
+    /// Step 1: on a whole frame with interpolants to reuse, bands of
+    /// blocks (`blocks`); otherwise a parallel pass over runs of pixels
+    /// (whole rows, or the pixels asked for), their eye rays cast in 16-ray
+    /// packets.
     fn image_pass(
         &self,
         scene: &Scene,
@@ -380,10 +481,15 @@ impl Interpolator {
         opts: &FrameOptions,
         record: bool,
     ) -> Vec<Run> {
-        let w = opts.width;
-        let runs = pixel_runs(w, opts.height, opts.pixels.as_deref());
+        let (w, h) = (opts.width, opts.height);
         let lights = scene.lights.len();
-        let (spaces, trees, view, frame_no) = (&self.spaces, &self.trees, self.view, self.frame);
+        if opts.blocks && opts.pixels.is_none() && self.interpolant_count() > 0 {
+            return (0..h.div_ceil(BLOCK))
+                .into_par_iter()
+                .map(|j| self.band(scene, accel, tracer, eye, (w, h), j, record))
+                .collect();
+        }
+        let runs = pixel_runs(w, h, opts.pixels.as_deref());
         runs.par_iter()
             .map(|(y, xs)| {
                 let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
@@ -391,73 +497,10 @@ impl Interpolator {
                 for (r, h) in rays.chunks(16).zip(hits.chunks_mut(16)) {
                     accel.intersect_many(r, h, true);
                 }
-                let mut run = Run {
-                    settled: Vec::with_capacity(xs.len()),
-                    waiting: Vec::new(),
-                    counts: RayCounts::default(),
-                    proven: 0,
-                    records: record.then(|| FrameRecords::new(lights)),
-                };
-                // A pixel traced here, logged if records are kept.
-                let trace =
-                    |run: &mut Run, px: u32, c: PixelClass, ray: &Ray, hit: Option<Hit>| match run.records.as_mut() {
-                        Some(r) => r.trace(tracer, px, c, ray, hit, &mut run.counts),
-                        None => tracer.radiance_hit(ray, hit, &mut run.counts),
-                    };
-                // Neighbouring pixels mostly share a linetree and most of
-                // the path down it: keep the last ones.
-                let mut last: Option<(TreeKey, Option<&Tree>)> = None;
-                let mut path = linetree::Path::new();
+                let mut run = Run::new(record, lights);
+                let mut step = PixelStep::new(self, scene, tracer);
                 for ((&x, ray), &hit) in xs.iter().zip(&rays).zip(&hits) {
-                    let px = y * w + x;
-                    let located = hit.and_then(|h| locate(spaces, ray, h).map(|(k, q)| (k, q, h)));
-                    let Some((key, q, hit)) = located else {
-                        let v = trace(&mut run, px, PixelClass::Never, ray, hit);
-                        run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
-                        continue;
-                    };
-                    let tree = match last {
-                        Some((k, t)) if k == key => t,
-                        _ => {
-                            path.clear();
-                            trees.get(&key)
-                        }
-                    };
-                    last = Some((key, tree));
-                    let Some(t) = tree else {
-                        // No tree yet: its root.
-                        run.waiting.push((key, 0, Job { px, q, hit }));
-                        continue;
-                    };
-                    let leaf = t.lines.find_from(&mut path, q);
-                    let state = t.lines.state(leaf);
-                    if waits(&state, view) {
-                        run.waiting.push((key, leaf, Job { px, q, hit }));
-                        continue;
-                    }
-                    match state {
-                        State::Leaf(k) => {
-                            let it = t.lines.interpolant(k);
-                            it.touch(frame_no);
-                            run.counts.primary += 1;
-                            run.proven += it.proven as usize;
-                            let cell = path.last().expect("found").1;
-                            let (v, basis) = interpolate(it, cell.local(q), scene, ray, hit);
-                            let served = it.deps.unwrap_or(NOT_SERVED);
-                            run.settled.push((px, v, PixelClass::Interpolated, served));
-                            if let Some(r) = run.records.as_mut() {
-                                r.interpolated(px, hit, v, basis, served);
-                            }
-                        }
-                        other => {
-                            let c = match other {
-                                State::Failed(r) | State::Sparse(_, Some(r)) => PixelClass::Failed(r),
-                                _ => PixelClass::Cheaper,
-                            };
-                            let v = trace(&mut run, px, c, ray, Some(hit));
-                            run.settled.push((px, v, c, NOT_SERVED));
-                        }
-                    }
+                    step.pixel(&mut run, y * w + x, ray, hit);
                 }
                 run
             })
@@ -608,6 +651,7 @@ fn judge(
                 Ok((a, deps)) => {
                     let mut it = Interpolant::new(a.diffuse, a.rest, frame_no);
                     it.proven = a.proven;
+                    it.hits = a.hits;
                     let px = g
                         .jobs
                         .iter()

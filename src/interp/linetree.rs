@@ -5,8 +5,9 @@
 //! integer grid, so neighbouring cells share vertex samples by key.
 
 use super::Reason;
+use crate::math::Aabb;
 use glam::Vec3;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 /// Grid resolution per axis: cells of depth d have side GRID >> d.
 pub const GRID_BITS: u8 = 12;
@@ -98,6 +99,14 @@ pub struct Interpolant {
     pub proven: bool,
     /// Its entry in the dependency store, when edits are tracked.
     pub deps: Option<u32>,
+    /// A box holding the hit points of every ray of the cell (the region
+    /// an eye must see clear to be spared its eye rays).
+    pub hits: Aabb,
+    /// What stands between the eye and `hits`, for the sight (view and
+    /// scene) last asked: its count shifted up two bits, with the number
+    /// of objects found (3: too many) below; the objects in `eye_objects`.
+    eye: AtomicU32,
+    eye_objects: [AtomicU32; 2],
 }
 
 impl Clone for Interpolant {
@@ -105,6 +114,7 @@ impl Clone for Interpolant {
         Interpolant {
             proven: self.proven,
             deps: self.deps,
+            hits: self.hits,
             ..Interpolant::new(self.diffuse, self.rest, self.last_used())
         }
     }
@@ -118,7 +128,42 @@ impl PartialEq for Interpolant {
 
 impl Interpolant {
     pub fn new(diffuse: [Vec3; 16], rest: [Vec3; 16], frame: u64) -> Self {
-        Interpolant { diffuse, rest, last_used: AtomicU64::new(frame), proven: false, deps: None }
+        Interpolant {
+            diffuse,
+            rest,
+            last_used: AtomicU64::new(frame),
+            proven: false,
+            deps: None,
+            hits: Aabb::EMPTY,
+            eye: AtomicU32::new(0),
+            eye_objects: [AtomicU32::new(0), AtomicU32::new(0)],
+        }
+    }
+
+    /// The objects (at most two; None: more) whose boxes meet the shaft
+    /// from the eye to the hit region in `sight`, as `find` lists them;
+    /// found once per sight (counts from 1 and wraps past 2^30).
+    pub fn eye_objects(&self, sight: u32, find: impl FnOnce() -> Option<([u32; 2], u32)>) -> Option<([u32; 2], u32)> {
+        let want = (sight & (u32::MAX >> 2)).max(1) << 2;
+        let stamp = self.eye.load(Ordering::Acquire);
+        if stamp & !3 == want {
+            let n = stamp & 3;
+            let objects = self.eye_objects.each_ref().map(|o| o.load(Ordering::Relaxed));
+            return (n < 3).then_some((objects, n));
+        }
+        let found = find();
+        let n = match found {
+            Some((objects, n)) => {
+                for (slot, o) in self.eye_objects.iter().zip(objects) {
+                    slot.store(o, Ordering::Relaxed);
+                }
+                n.min(2)
+            }
+            None => 3,
+        };
+        // The objects before the stamp that vouches for them.
+        self.eye.store(want | n, Ordering::Release);
+        found
     }
 
     pub fn last_used(&self) -> u64 {

@@ -21,6 +21,7 @@
 //! has an interpolant, a failed cell, or a cell too small to pay. A cell's
 //! verdict depends on the cell alone, never on the thread count or order.
 
+mod blocks;
 pub mod bound;
 mod build;
 pub mod deps;
@@ -183,6 +184,9 @@ pub struct InterpStats {
     pub interpolated_proven: usize,
     /// Cells accepted this frame by the interval bound.
     pub cells_proven: usize,
+    /// Eye rays not cast: pixels of blocks interpolated from their
+    /// corners' rays alone (`Interpolants::try_block`).
+    pub eye_rays_skipped: usize,
     /// Pixels by class.
     pub classes: BTreeMap<String, usize>,
     /// Cells that failed the predicate this frame, by reason (split or
@@ -355,6 +359,9 @@ pub struct Interpolator {
     /// resolution) that names the one sparse marks are valid for.
     last_camera: Option<crate::scene::Camera>,
     view: u32,
+    /// Counts views and changes of geometry: names the scene an
+    /// interpolant's eye-clear verdict (`Interpolant::eye_clear`) holds for.
+    sight: u32,
     /// Present when edits may come (`editable`): no dependency is kept
     /// and no tree indexed otherwise.
     edits: Option<EditIndex>,
@@ -388,6 +395,7 @@ impl Interpolator {
             frame: 0,
             last_camera: None,
             view: 0,
+            sight: 0,
             edits: None,
         })
     }
@@ -542,6 +550,10 @@ impl Interpolator {
     pub fn invalidate(&mut self, change: &Change, scene: &Scene) -> Invalidation {
         let start = Instant::now();
         let mut out = Invalidation::default();
+        if change.geometry() {
+            // What the eye sees past may have changed.
+            self.sight = self.sight.wrapping_add(1);
+        }
         if change.geometry() || !change.restyled.is_empty() {
             self.index = BoxIndex::new(scene);
             self.spaces.resize(scene.slot_count(), None);

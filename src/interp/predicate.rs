@@ -62,6 +62,8 @@ pub struct Accepted {
     pub diffuse: [Vec3; 16],
     pub rest: [Vec3; 16],
     pub proven: bool,
+    /// A box holding the hit points of every ray of the cell.
+    pub hits: Aabb,
     pub rho_lo: Vec3,
     pub rho_hi: Vec3,
 }
@@ -73,6 +75,7 @@ pub fn corner_values(corners: &[&Sample; 16], proven: bool) -> Accepted {
         diffuse: std::array::from_fn(|i| trees[i].diffuse_light),
         rest: std::array::from_fn(|i| corners[i].radiance - trees[i].rho_d * trees[i].diffuse_light),
         proven,
+        hits: Aabb::EMPTY,
         rho_lo: Vec3::INFINITY,
         rho_hi: Vec3::NEG_INFINITY,
     }
@@ -97,12 +100,13 @@ pub struct Context<'a> {
 /// Tests 1–3, which need the corner samples only: run them first so that a
 /// discontinuous cell costs no test rays. With `deps`, records what the
 /// proof rests on (tunnels, occluders, objects and lights of the tree).
+/// Returns the box holding every hit of the cell's rays (`start_region`).
 pub fn discontinuities(
     ctx: &Context,
     object: u32,
     corners: &[&Sample; 16],
     mut deps: Option<&mut Deps>,
-) -> Result<(), Reason> {
+) -> Result<Aabb, Reason> {
     // 1. Silhouette.
     let trees: Vec<&RayTree> =
         corners.iter().map(|s| s.tree.as_ref()).collect::<Option<_>>().ok_or(Reason::Silhouette)?;
@@ -120,7 +124,7 @@ pub fn discontinuities(
     if let Some(d) = deps {
         d.finish();
     }
-    Ok(())
+    Ok(start)
 }
 
 /// Test 4, on a cell that passed tests 1–3: interpolation within ε (with

@@ -60,11 +60,21 @@ fn frames_are_deterministic_and_reuse_interpolants() {
     assert_eq!(c1, c2);
     assert_eq!(st1.interpolants, st2.interpolants);
     assert!(st1.interpolated > 0);
-    // The same view again: every interpolant reused, nothing built.
-    let (f3, _, st3, _) = one.render(&s, a.as_ref(), 120, 90, 2);
-    assert_eq!(st3.cells_built, 0);
-    assert_eq!(st3.sample_rays, RayCounts::default());
-    assert_eq!(f3, f1);
+    // The same view again: every interpolant reused, nothing built. Pixel
+    // by pixel it is the first frame bit for bit; the block pass finds line
+    // coordinates by another formula (`EyeLines`), so equal to rounding.
+    let opts = FrameOptions::new(120, 90, 2);
+    let pixels = one.render_with(&s, a.as_ref(), &FrameOptions { blocks: false, ..opts.clone() });
+    assert_eq!(pixels.interp.cells_built, 0);
+    assert_eq!(pixels.interp.sample_rays, RayCounts::default());
+    assert_eq!(pixels.frame, f1);
+    let blocks = one.render_with(&s, a.as_ref(), &opts);
+    assert_eq!(blocks.interp.cells_built, 0);
+    assert!(blocks.interp.eye_rays_skipped > 0);
+    assert_eq!(blocks.classes, c1);
+    for (b, p) in blocks.frame.rgb.iter().zip(&f1.rgb) {
+        assert!((*b - *p).abs().max_element() <= 1e-3 * (1.0 + p.max_element()), "{b} against {p}");
+    }
     // A moved camera reuses them too (interpolants are view-independent).
     let mut moved = s.clone();
     moved.camera.eye += Vec3::new(0.3, 0.1, 0.0);
@@ -335,7 +345,7 @@ fn floor_cell_of(boxes: &[(f32, f32, f32, &str)]) -> (Result<(), Reason>, usize)
         samples.iter().flat_map(|x| x.tree.as_ref().unwrap().blockers.iter().copied()).collect();
     blockers.sort_unstable();
     blockers.dedup();
-    (predicate::discontinuities(&ctx, 0, &corners, None), blockers.len())
+    (predicate::discontinuities(&ctx, 0, &corners, None).map(|_| ()), blockers.len())
 }
 
 #[test]
@@ -397,4 +407,89 @@ fn the_segment_trees_never_miss_a_tunnel() {
         assert!(candidates < 200 * tunnels / 4, "{name}: {candidates} candidates for {tunnels} tunnels");
         eprintln!("{name}: {tunnels} tunnels; {found} met over 200 boxes, {candidates} candidates");
     }
+}
+
+/// Pixels over the bound among the interpolated, asserting traced pixels
+/// equal the base tracer's.
+fn over_bound(out: &FrameOutput, base: &crate::render::Frame, eps: f32, tau: f32) -> usize {
+    let mut over = 0;
+    for (i, c) in out.classes.iter().enumerate() {
+        let (x, y) = (out.frame.rgb[i], base.rgb[i]);
+        if *c == PixelClass::Interpolated {
+            let bound = y.max(Vec3::splat(tau)) * eps * 1.001 + Vec3::splat(1e-5);
+            over += (x - y).abs().cmpgt(bound).any() as usize;
+        } else {
+            assert_eq!(x, y, "pixel {i}: a traced pixel equals the base tracer's");
+        }
+    }
+    over
+}
+
+/// One scene's frames with blocks and without, against the base tracer,
+/// over `steps` random moves of the eye: (eye rays skipped, interpolated).
+fn blocks_against_pixels(name: &str, mut s: Scene, steps: usize, rng: &mut crate::testing::Rng) -> (usize, usize) {
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let (w, h) = (200, 150);
+    let eps = 0.05;
+    let mut ip = Interpolator::new(&s, Params::new(eps)).unwrap();
+    ip.render(&s, a.as_ref(), w, h, 2);
+    let (mut skipped, mut interpolated) = (0, 0);
+    for step in 0..steps {
+        if step > 0 {
+            let d = Vec3::new(rng.range(-1.0, 1.0), rng.range(-0.3, 0.3), rng.range(-1.0, 1.0));
+            s.camera.eye += d * 0.02 * s.bounds().extent().max_element();
+        }
+        let (base, _) = render(&s, a.as_ref(), &RenderOptions { width: w, height: h, threads: 2, progress: false });
+        let with = ip.render_with(&s, a.as_ref(), &FrameOptions::new(w, h, 2));
+        let without = ip.render_with(&s, a.as_ref(), &FrameOptions { blocks: false, ..FrameOptions::new(w, h, 2) });
+        assert_eq!(without.interp.eye_rays_skipped, 0);
+        skipped += with.interp.eye_rays_skipped;
+        interpolated += with.interp.interpolated;
+        let over = over_bound(&with, &base, eps, ip.params.tau);
+        assert_eq!(over, 0, "{name} step {step}: {over} pixels over the bound with blocks");
+        assert_eq!(over_bound(&without, &base, eps, ip.params.tau), 0);
+        // A block's pixel is one the pixel pass interpolates too, from the
+        // same interpolant (to rounding).
+        let mut differ = 0;
+        for i in 0..with.classes.len() {
+            let (cw, co) = (with.classes[i], without.classes[i]);
+            if (cw == PixelClass::Interpolated) != (co == PixelClass::Interpolated) {
+                eprintln!(
+                    "{name} step {step} pixel {} {}: {cw:?} with blocks, {co:?} without",
+                    i as u32 % w,
+                    i as u32 / w
+                );
+                differ += 1;
+            } else if cw == PixelClass::Interpolated {
+                let d = (with.frame.rgb[i] - without.frame.rgb[i]).abs().max_element();
+                assert!(d <= 1e-3 * (1.0 + without.frame.rgb[i].max_element()), "{name} pixel {i}: {d}");
+            }
+        }
+        assert_eq!(differ, 0, "{name} step {step}: {differ} pixels differ in class");
+    }
+    ip.validate().unwrap();
+    (skipped, interpolated)
+}
+
+#[test]
+fn blocks_interpolated_from_their_corners_match_pixels_done_one_by_one() {
+    let mut rng = crate::testing::Rng::new(71);
+    let (mut skipped, mut interpolated) = (0, 0);
+    for name in ["three_spheres.toml", "cornell.toml", "museum.toml"] {
+        let (s, i) = blocks_against_pixels(name, load(name), 4, &mut rng);
+        eprintln!("{name}: {s} eye rays skipped for {i} interpolated pixels");
+        (skipped, interpolated) = (skipped + s, interpolated + i);
+    }
+    // Random scenes (every kind of shape and material), random cameras.
+    let runs = 6 * crate::testing::stress() as usize;
+    for k in 0..runs {
+        let mut s = crate::testing::random_scene(&mut rng);
+        let look = Vec3::new(rng.range(-1.5, 1.5), rng.range(0.3, 1.2), rng.range(-1.5, 1.5));
+        s.camera.eye = look + Vec3::new(rng.range(-7.0, 7.0), rng.range(1.0, 5.0), rng.range(-8.0, -3.0));
+        s.camera.look_at = look;
+        let (sk, i) = blocks_against_pixels(&format!("random scene {k}"), s, 3, &mut rng);
+        (skipped, interpolated) = (skipped + sk, interpolated + i);
+    }
+    eprintln!("{skipped} eye rays skipped for {interpolated} interpolated pixels");
+    assert!(skipped * 3 > interpolated, "blocks skipped {skipped} eye rays for {interpolated} interpolated pixels");
 }

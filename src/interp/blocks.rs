@@ -1,0 +1,329 @@
+//! The block pass: pixels interpolated without their own eye rays, where
+//! that is proven safe (beyond the paper, which casts every eye ray).
+//!
+//! The image is cut into BLOCK × BLOCK blocks over a lattice of eye rays at
+//! their corners (the lattice runs one step past the image's right and
+//! bottom edges: a corner needs no pixel of its own). In a block whose four
+//! corner rays all first hit object o and are located in one linetree of o
+//! (tile T, face pair F), each pixel proven to see o first along a line of
+//! an accepted cell is interpolated without an eye ray of its own. A block
+//! whose corners disagree is cut in four, its new corners cast, down to
+//! single pixels, which the pixel pass takes with the rays already cast,
+//! together with the pixels a block could not prove. No ray is cast twice:
+//! the corners of a cut block are pixels of the blocks below it.
+//!
+//! Why it is safe. A pixel of the block has its centre in the convex hull
+//! of the corners' image points, and eye directions are affine in the image
+//! point, so its ray from the eye E lies in the cone the corner rays span.
+//! 1. The rays from E that hit a convex o form a convex cone: the pixel's
+//!    ray hits o.
+//! 2. Belonging to F is a set of linear conditions on the direction (its
+//!    principal axis and sign), so the pixel's ray belongs to F. Its line
+//!    coordinates in T's box are found directly (`EyeLines`, one division);
+//!    if they lie in the box's range, a descent finds the leaf holding
+//!    them, and if that leaf is an accepted cell C, the pixel's line is one
+//!    of C's lines.
+//! 3. That line's first hit on o lies in C's hit region H (a box holding
+//!    the first hits on o of all of C's lines), so the segment from E to it
+//!    lies in the shaft from E to H, and in the cone: an object whose box
+//!    misses either cannot hide o. The shaft's objects are found once per
+//!    view and interpolant (at most two kept); each is then tested against
+//!    the block's cone.
+//! 4. E lies outside T's line-space box (`locate`), and the ray crosses
+//!    T's front face where its line does: so on its way there it meets
+//!    nothing of o inside T's box. With o cut into several tiles, o may
+//!    reach outside T's box there, so each pixel's hit on o (one analytic
+//!    intersection, no traversal) must lie in T, as the pixel pass asks.
+//!
+//! So the pixel sees o first, along a line of C, and C's interpolant gives
+//! its radiance within ε. A pixel that fails any step (coordinates out of
+//! range, a leaf not accepted, an occluder in the cone, a hit outside T) is
+//! left to the pixel pass. Tested against the pixel pass on random scenes
+//! and views (`blocks_interpolated_from_their_corners_match_pixels_done_one_by_one`).
+
+use super::frame::{Run, locate};
+use super::linetree::{self, GRID, State};
+use super::{Interpolator, PixelClass, TreeKey};
+use crate::accel::{Accel, Hit};
+use crate::math::{Aabb, Ray};
+use crate::scene::{EyeRays, Scene};
+use glam::Vec3;
+
+/// Side of a top-level block, in pixels (a power of two).
+pub(super) const BLOCK: u32 = 8;
+
+/// A block's outcome.
+enum Outcome {
+    Done,
+    /// Some corner lies in an accepted cell: smaller blocks may succeed.
+    Split,
+    /// None does: no block below can succeed.
+    Stop,
+}
+
+/// The eye rays cast for one band of BLOCK rows: the band's lattice, with
+/// its top and bottom rows, and whatever the cut blocks added.
+struct Lattice<'a> {
+    eye: &'a EyeRays,
+    accel: &'a dyn Accel,
+    y0: u32,
+    cols: usize,
+    /// None: not cast; Some(hit) once cast.
+    hits: Vec<Option<Option<Hit>>>,
+    /// A cast point's linetree (object, tile and face pair) once a block
+    /// asked: corners serve up to four blocks, on every level.
+    keys: Vec<Option<Option<TreeKey>>>,
+}
+
+impl Lattice<'_> {
+    fn index(&self, x: u32, y: u32) -> usize {
+        (y - self.y0) as usize * self.cols + x as usize
+    }
+
+    fn at(&self, x: u32, y: u32) -> Option<Option<Hit>> {
+        self.hits[self.index(x, y)]
+    }
+
+    /// Casts the points not cast yet, in packets.
+    fn cast(&mut self, points: &[(u32, u32)]) {
+        let todo: Vec<(u32, u32)> = points.iter().copied().filter(|&(x, y)| self.at(x, y).is_none()).collect();
+        let rays: Vec<Ray> = todo.iter().map(|&(x, y)| self.eye.ray(x as f32 + 0.5, y as f32 + 0.5)).collect();
+        let mut hits = vec![None; rays.len()];
+        for (r, h) in rays.chunks(16).zip(hits.chunks_mut(16)) {
+            self.accel.intersect_many(r, h, true);
+        }
+        for ((x, y), h) in todo.into_iter().zip(hits) {
+            let i = self.index(x, y);
+            self.hits[i] = Some(h);
+        }
+    }
+
+    /// The linetree a cast point's ray is located in, if any (`locate`).
+    fn key(&mut self, ip: &Interpolator, (x, y): (u32, u32)) -> Option<TreeKey> {
+        let i = self.index(x, y);
+        if let Some(k) = self.keys[i] {
+            return k;
+        }
+        let hit = self.hits[i].expect("cast");
+        let key =
+            hit.and_then(|hit| locate(&ip.spaces, &self.eye.ray(x as f32 + 0.5, y as f32 + 0.5), hit)).map(|k| k.0);
+        self.keys[i] = Some(key);
+        key
+    }
+}
+
+/// The cone of rays from an eye through a block's four corner directions
+/// (top left, top right, bottom left, bottom right): four planes through
+/// the eye.
+struct Cone {
+    eye: Vec3,
+    planes: [Vec3; 4],
+}
+
+impl Cone {
+    fn new(eye: Vec3, [tl, tr, bl, br]: [Vec3; 4]) -> Self {
+        let inside = tl + tr + bl + br;
+        let planes = [(tl, tr), (tr, br), (br, bl), (bl, tl)].map(|(a, b)| {
+            let n = a.cross(b);
+            if n.dot(inside) < 0.0 { -n } else { n }
+        });
+        Cone { eye, planes }
+    }
+
+    /// False only if the box lies wholly outside one of the planes (by a
+    /// margin for rounding), so misses every ray of the cone.
+    fn meets(&self, b: &Aabb) -> bool {
+        let (c, half) = (b.center() - self.eye, b.extent() * 0.5);
+        let margin = 1e-5 * (c.length() + half.length());
+        self.planes.iter().all(|n| n.dot(c) + n.abs().dot(half) >= -margin * n.length())
+    }
+}
+
+impl Interpolator {
+    /// One band of the image (rows j·BLOCK up to BLOCK of them): blocks
+    /// first, then the pixel pass over the pixels they left.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn band(
+        &self,
+        scene: &Scene,
+        accel: &dyn Accel,
+        tracer: &crate::trace::Tracer,
+        eye: &EyeRays,
+        (w, h): (u32, u32),
+        j: u32,
+        record: bool,
+    ) -> Run {
+        let y0 = j * BLOCK;
+        let bx = w.div_ceil(BLOCK);
+        let cols = (bx * BLOCK + 1) as usize;
+        let n = cols * (BLOCK as usize + 1);
+        let mut lattice = Lattice { eye, accel, y0, cols, hits: vec![None; n], keys: vec![None; n] };
+        let mut run = Run::new(record, scene.lights.len());
+        let top: Vec<(u32, u32)> =
+            [y0, y0 + BLOCK].into_iter().flat_map(|y| (0..=bx).map(move |i| (i * BLOCK, y))).collect();
+        lattice.cast(&top);
+        let rows = BLOCK.min(h - y0);
+        let mut done = vec![false; (rows * w) as usize];
+        // Level by level, so that each level's new corners go out in long
+        // packets.
+        let mut level: Vec<(u32, u32)> = (0..bx).map(|i| (i * BLOCK, y0)).filter(|b| b.0 < w).collect();
+        let mut s = BLOCK;
+        let mut path = (None, linetree::Path::new());
+        while s > 1 && !level.is_empty() {
+            let mut split = Vec::new();
+            for &(x, y) in &level {
+                if let Outcome::Split =
+                    self.try_block(scene, &mut lattice, (w, h), (x, y, s), &mut run, &mut path, &mut done)
+                {
+                    split.push((x, y));
+                }
+            }
+            let hs = s / 2;
+            let fresh: Vec<(u32, u32)> = split
+                .iter()
+                .flat_map(|&(x, y)| [(x + hs, y), (x, y + hs), (x + hs, y + hs), (x + s, y + hs), (x + hs, y + s)])
+                .collect();
+            lattice.cast(&fresh);
+            level = split
+                .iter()
+                .flat_map(|&(x, y)| [(x, y), (x + hs, y), (x, y + hs), (x + hs, y + hs)])
+                .filter(|&(x, y)| x < w && y < h)
+                .collect();
+            s = hs;
+        }
+        // The pixel pass over what is left, in pixel order.
+        let left: Vec<(u32, u32)> = (0..rows)
+            .flat_map(|dy| (0..w).map(move |x| (x, y0 + dy)))
+            .filter(|&(x, y)| !done[((y - y0) * w + x) as usize])
+            .collect();
+        lattice.cast(&left);
+        let in_image = (0..=BLOCK).flat_map(|dy| (0..w).map(move |x| (x, y0 + dy))).filter(|&(_, y)| y < y0 + rows);
+        let cast = in_image.filter(|&(x, y)| lattice.at(x, y).is_some()).count();
+        run.skipped = (rows * w) as usize - cast;
+        // Rays of the pixels left count where those pixels settle; the
+        // blocks' corners here.
+        let total = lattice.hits.iter().filter(|h| h.is_some()).count();
+        run.counts.primary += (total - left.len()) as u64;
+        let mut pixels = super::frame::PixelStep::new(self, scene, tracer);
+        for (x, y) in left {
+            let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
+            let hit = lattice.at(x, y).expect("cast");
+            pixels.pixel(&mut run, y * w + x, &ray, hit);
+        }
+        run
+    }
+
+    /// The block with top left (x0, y0) and side s: those of its pixels in
+    /// the image that are proven to see an accepted cell's object first
+    /// (see the module doc) interpolated from the corners' rays alone, and
+    /// marked done; the rest left to the pixel pass.
+    #[allow(clippy::too_many_arguments)]
+    fn try_block(
+        &self,
+        scene: &Scene,
+        lattice: &mut Lattice,
+        (w, h): (u32, u32),
+        (x0, y0, s): (u32, u32, u32),
+        run: &mut Run,
+        path: &mut (Option<TreeKey>, linetree::Path),
+        done: &mut [bool],
+    ) -> Outcome {
+        let eye = lattice.eye;
+        // Top left, top right, bottom left, bottom right.
+        let corners = [(x0, y0), (x0 + s, y0), (x0, y0 + s), (x0 + s, y0 + s)];
+        let keys = corners.map(|c| lattice.key(self, c));
+        let Some(key) = keys[0].filter(|k| keys.iter().all(|x| *x == Some(*k))) else {
+            // Corners in several linetrees: smaller blocks may share one.
+            let located = keys.iter().any(|k| k.is_some_and(|k| self.trees.contains_key(&k)));
+            return if located { Outcome::Split } else { Outcome::Stop };
+        };
+        let Some(tree) = self.trees.get(&key) else { return Outcome::Stop };
+        if path.0 != Some(key) {
+            *path = (Some(key), linetree::Path::new());
+        }
+        let o = key.0;
+        let e = eye.eye();
+        let (space, fp) = super::build::tile_space(&self.spaces, key);
+        let lines = space.eye_lines(fp, e);
+        let cone = Cone::new(e, corners.map(|(x, y)| eye.direction(x as f32 + 0.5, y as f32 + 0.5)));
+        let obj = scene.object(o);
+        let m = &scene.materials[obj.material];
+        let tiles = self.spaces[o as usize].as_ref().expect("located");
+        let tiled = tiles.len() > 1;
+        // The hit itself only where a texture, the tiles or the records need
+        // it: one analytic intersection, no traversal.
+        let exact = tiled || m.texture.is_some() || run.records.is_some();
+        // Whether the eye sees each interpolant met so far clear (3).
+        let mut seen: Vec<(u32, bool)> = Vec::new();
+        let (x1, y1) = ((x0 + s).min(w), (y0 + s).min(h));
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let q = lines.coords(eye.direction(x as f32 + 0.5, y as f32 + 0.5)).map(|c| c * GRID as f32);
+                if !q.iter().all(|c| (0.0..=GRID as f32).contains(c)) {
+                    continue;
+                }
+                let leaf = tree.lines.find_from(&mut path.1, q);
+                let State::Leaf(k) = tree.lines.state(leaf) else { continue };
+                let it = tree.lines.interpolant(k);
+                let clear = match seen.iter().find(|v| v.0 == k) {
+                    Some(v) => v.1,
+                    None => {
+                        let c = self.sees_clear(it, o, &cone);
+                        seen.push((k, c));
+                        c
+                    }
+                };
+                if !clear {
+                    continue;
+                }
+                let cell = path.1.last().expect("found").1;
+                let (d, r) = it.eval_parts(cell.local(q));
+                let px = y * w + x;
+                let served = it.deps.unwrap_or(super::frame::NOT_SERVED);
+                let v = if exact {
+                    let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
+                    let Some((t, part)) = obj.prim.intersect(&ray) else { continue };
+                    if tiled && tiles.tile_of(ray.at(t)) != key.1 / 6 {
+                        continue;
+                    }
+                    let hit = Hit { t, object: o, part };
+                    let (rho, tex) = super::frame::diffuse_terms(scene, &ray, hit);
+                    let v = rho * d + r;
+                    if let Some(rec) = run.records.as_mut() {
+                        rec.interpolated(px, hit, v, tex * d, served);
+                    }
+                    v
+                } else {
+                    m.diffuse * d + r
+                };
+                it.touch(self.frame);
+                run.proven += it.proven as usize;
+                run.settled.push((px, v, PixelClass::Interpolated, served));
+                done[(px - lattice.y0 * w) as usize] = true;
+            }
+        }
+        Outcome::Done
+    }
+
+    /// Whether nothing but o can stand between the eye and the part of an
+    /// interpolant's hit region inside the cone (3): the objects whose boxes
+    /// meet the shaft from the eye to the region, found once per sight (at
+    /// most two kept), each tested against the cone.
+    fn sees_clear(&self, it: &linetree::Interpolant, o: u32, cone: &Cone) -> bool {
+        let near = it.eye_objects(self.sight, || {
+            let shaft = crate::geometry::Shaft::new(Aabb::new(cone.eye, cone.eye), it.hits);
+            let (mut objects, mut n) = ([0; 2], 0u32);
+            self.index.query(&shaft.bounds, |b| {
+                if b != o && shaft.overlaps(&self.index.bounds(b)) {
+                    if n < 2 {
+                        objects[n as usize] = b;
+                    }
+                    n += 1;
+                }
+                n <= 2
+            });
+            (n <= 2).then_some((objects, n))
+        });
+        near.is_some_and(|(near, n)| !near[..n as usize].iter().any(|&b| cone.meets(&self.index.bounds(b))))
+    }
+}
