@@ -3,7 +3,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
-if cargo fmt --version >/dev/null 2>&1; then cargo fmt --all -- --check; fi
-if cargo clippy --version >/dev/null 2>&1; then cargo clippy --all-targets --quiet -- -D warnings; fi
+# Lints are part of the suite: a machine without them gets them, or fails.
+for c in fmt:rustfmt clippy:clippy; do
+  if ! cargo "${c%%:*}" --version >/dev/null 2>&1; then
+    rustup component add "${c##*:}" || { echo "cargo ${c%%:*} is missing and cannot be installed" >&2; exit 1; }
+  fi
+done
+cargo fmt --all -- --check
+cargo clippy --all-targets --quiet -- -D warnings
 cargo build --quiet   # the static library the C tests link
 cargo test --quiet

@@ -1,7 +1,7 @@
 //! Time against error (`retrace bench`): the base frame and, per ε, an
 //! interpolated first frame, a second frame of the same view (every
-//! interpolant reused) and a frame after a small camera step (interpolants
-//! reused where the new eye rays fall in them), side by side in one run;
+//! interpolant reused) and frames after a camera step and a camera pan
+//! (interpolants reused where the new eye rays fall in them), side by side in one run;
 //! speed-ups as ratios to the base frame of the same view, each time the
 //! least of a few runs, errors measured against it.
 
@@ -14,6 +14,18 @@ use crate::session::{Session, SessionError};
 use std::fmt::Write;
 use std::path::Path;
 
+/// A frame after a camera move, against the base frame of the new view.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Moved {
+    pub seconds: f64,
+    pub base_seconds: f64,
+    /// base / moved frame.
+    pub speedup: f64,
+    pub fraction_over_bound: f64,
+    pub interpolated_fraction: f64,
+    pub p999_error: f32,
+}
+
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Row {
     pub epsilon: f32,
@@ -24,14 +36,12 @@ pub struct Row {
     pub speedup_first: f64,
     /// base / second frame of the same view.
     pub speedup_reuse: f64,
-    /// The frame after the camera step, its base frame, and their ratio.
-    pub step_seconds: f64,
-    pub step_base_seconds: f64,
-    pub speedup_step: f64,
-    /// Pixels of the step frame over the bound, against its base frame.
-    pub step_fraction_over_bound: f64,
-    pub step_interpolated_fraction: f64,
-    pub step_p999_error: f32,
+    /// Eye rays the block pass skipped in the second frame, per
+    /// interpolated pixel.
+    pub reuse_eye_rays_skipped: f64,
+    /// After the camera step, and after the pan.
+    pub step: Moved,
+    pub pan: Moved,
     pub max_error: f32,
     pub mean_error: f32,
     pub p999_error: f32,
@@ -43,8 +53,11 @@ pub struct Row {
 }
 
 /// The camera step: eye and target move forward by this fraction of the
-/// scene's diagonal (a walk through the scene at a few frames a second).
-pub const STEP: f32 = 0.002;
+/// scene's diagonal, 0.2 ft in the museum (the paper's step).
+pub const STEP: f32 = 0.0036;
+
+/// The camera pan, in degrees (the paper's).
+pub const PAN: f32 = 2.5;
 
 /// The scene seen after one camera step forward.
 pub fn stepped(scene: &Scene) -> Scene {
@@ -53,6 +66,15 @@ pub fn stepped(scene: &Scene) -> Scene {
     let d = (c.look_at - c.eye).normalize_or_zero() * (STEP * scene.bounds().extent().length());
     c.eye += d;
     c.look_at += d;
+    s
+}
+
+/// The scene seen after the camera turns by PAN degrees about its up axis.
+pub fn panned(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    let c = &mut s.camera;
+    let turn = glam::Quat::from_axis_angle(c.up.normalize_or_zero(), PAN.to_radians());
+    c.look_at = c.eye + turn * (c.look_at - c.eye);
     s
 }
 
@@ -110,34 +132,55 @@ fn base_frame(setup: &Setup, scene: &Scene) -> Result<(Frame, f64), SessionError
 
 pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, SessionError> {
     let scene = &setup.scene;
-    // Warm up once, then time the base frames of both views.
+    // Warm up once, then time the base frames of every view.
     base_frame(setup, scene)?;
     let (base, bs) = base_frame(setup, scene)?;
-    let step = stepped(scene);
-    let (step_base, ss) = base_frame(setup, &step)?;
+    let moves = [stepped(scene), panned(scene)];
+    let bases = moves.iter().map(|m| base_frame(setup, m)).collect::<Result<Vec<_>, _>>()?;
     epsilons
         .iter()
         .map(|&eps| {
             let params = Params { epsilon: eps, ..params };
-            // Each run: a first frame, the same view again, the step. Frames
-            // do not depend on the run (tested), so the last run's are kept.
-            let (mut fs, mut rs, mut sf) = (f64::MAX, f64::MAX, f64::MAX);
+            // Each run: a first frame, the same view again, the step; then
+            // in a fresh session a first frame and the pan, so that neither
+            // move gains from the other's interpolants. Frames do not depend
+            // on the run (tested), so the last run's are kept.
+            let (mut fs, mut rs) = (f64::MAX, f64::MAX);
+            let mut ms = [f64::MAX; 2];
             let mut last = None;
             for _ in 0..RUNS {
                 let mut s = setup.session(scene, Some(params))?;
                 let first = s.render()?;
                 let again = s.render()?;
                 let memory = s.memory();
-                s.set_camera(step.camera.eye, step.camera.look_at, step.camera.up, step.camera.fov)?;
-                let stepped = s.render()?;
-                (fs, rs, sf) =
-                    (fs.min(first.stats.seconds), rs.min(again.stats.seconds), sf.min(stepped.stats.seconds));
-                last = Some((first, memory, stepped, params.tau));
+                let mut moved = Vec::new();
+                for (i, m) in moves.iter().enumerate() {
+                    if i > 0 {
+                        s = setup.session(scene, Some(params))?;
+                        s.render()?;
+                    }
+                    let c = &m.camera;
+                    s.set_camera(c.eye, c.look_at, c.up, c.fov)?;
+                    let f = s.render()?;
+                    ms[i] = ms[i].min(f.stats.seconds);
+                    moved.push(f);
+                }
+                (fs, rs) = (fs.min(first.stats.seconds), rs.min(again.stats.seconds));
+                last = Some((first, again, memory, moved));
             }
-            let (first, memory, stepped, tau) = last.expect("RUNS > 0");
+            let (first, again, memory, moved) = last.expect("RUNS > 0");
             let (frame, st) = (first.frame, first.interp.expect("interpolated"));
-            let (step_frame, sst) = (stepped.frame, stepped.interp.expect("interpolated"));
+            let again = again.interp.expect("interpolated");
             let e = error_stats(&base.rgb, &frame.rgb, eps);
+            let mut m = moved.into_iter().zip(&bases).zip(ms).map(|((f, (b, bs)), t)| Moved {
+                seconds: t,
+                base_seconds: *bs,
+                speedup: bs / t,
+                fraction_over_bound: over_bound(&b.rgb, &f.frame.rgb, eps, params.tau),
+                interpolated_fraction: f.interp.as_ref().expect("interpolated").interpolated_fraction,
+                p999_error: error_stats(&b.rgb, &f.frame.rgb, eps).p999,
+            });
+            let (step, pan) = (m.next().expect("a step"), m.next().expect("a pan"));
             Ok(Row {
                 epsilon: eps,
                 base_seconds: bs,
@@ -145,16 +188,13 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
                 reuse_seconds: rs,
                 speedup_first: bs / fs,
                 speedup_reuse: bs / rs,
-                step_seconds: sf,
-                step_base_seconds: ss,
-                speedup_step: ss / sf,
-                step_fraction_over_bound: over_bound(&step_base.rgb, &step_frame.rgb, eps, tau),
-                step_interpolated_fraction: sst.interpolated_fraction,
-                step_p999_error: error_stats(&step_base.rgb, &step_frame.rgb, eps).p999,
+                reuse_eye_rays_skipped: again.eye_rays_skipped as f64 / again.interpolated.max(1) as f64,
+                step,
+                pan,
                 max_error: e.max,
                 mean_error: e.mean,
                 p999_error: e.p999,
-                fraction_over_bound: over_bound(&base.rgb, &frame.rgb, eps, tau),
+                fraction_over_bound: over_bound(&base.rgb, &frame.rgb, eps, params.tau),
                 interpolated_fraction: st.interpolated_fraction,
                 interpolants: st.interpolants,
                 memory_bytes: memory.total(),
@@ -165,18 +205,24 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
 
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "epsilon,base_s,first_s,reuse_s,speedup_first,speedup_reuse,max_error,mean_error,p999_error,fraction_over_bound,interpolated_fraction,interpolants,memory_bytes,step_base_s,step_s,speedup_step,step_fraction_over_bound,step_interpolated_fraction,step_p999_error\n",
+        "epsilon,base_s,first_s,reuse_s,speedup_first,speedup_reuse,reuse_eye_rays_skipped,max_error,mean_error,p999_error,fraction_over_bound,interpolated_fraction,interpolants,memory_bytes",
     );
+    for m in ["step", "pan"] {
+        write!(s, ",{m}_base_s,{m}_s,speedup_{m},{m}_fraction_over_bound,{m}_interpolated_fraction,{m}_p999_error")
+            .expect("writing to a String");
+    }
+    s.push('\n');
     for r in rows {
-        writeln!(
+        write!(
             s,
-            "{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.6},{:.5},{:.6},{:.4},{},{},{:.4},{:.4},{:.3},{:.6},{:.4},{:.5}",
+            "{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.5},{:.6},{:.5},{:.6},{:.4},{},{}",
             r.epsilon,
             r.base_seconds,
             r.first_seconds,
             r.reuse_seconds,
             r.speedup_first,
             r.speedup_reuse,
+            r.reuse_eye_rays_skipped,
             r.max_error,
             r.mean_error,
             r.p999_error,
@@ -184,14 +230,17 @@ pub fn csv(rows: &[Row]) -> String {
             r.interpolated_fraction,
             r.interpolants,
             r.memory_bytes,
-            r.step_base_seconds,
-            r.step_seconds,
-            r.speedup_step,
-            r.step_fraction_over_bound,
-            r.step_interpolated_fraction,
-            r.step_p999_error
         )
         .expect("writing to a String");
+        for m in [&r.step, &r.pan] {
+            write!(
+                s,
+                ",{:.4},{:.4},{:.3},{:.6},{:.4},{:.5}",
+                m.base_seconds, m.seconds, m.speedup, m.fraction_over_bound, m.interpolated_fraction, m.p999_error
+            )
+            .expect("writing to a String");
+        }
+        s.push('\n');
     }
     s
 }
@@ -201,8 +250,14 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<(), String> {
     use plotters::prelude::*;
     let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let xmax = rows.iter().map(|r| r.p999_error.max(r.step_p999_error) as f64).fold(1e-4, f64::max) * 1.2;
-    let ymax = rows.iter().map(|r| r.speedup_reuse.max(r.speedup_first).max(r.speedup_step)).fold(1.0, f64::max) * 1.2;
+    let xmax =
+        rows.iter().map(|r| r.p999_error.max(r.step.p999_error).max(r.pan.p999_error) as f64).fold(1e-4, f64::max)
+            * 1.2;
+    let ymax = rows
+        .iter()
+        .map(|r| r.speedup_reuse.max(r.speedup_first).max(r.step.speedup).max(r.pan.speedup))
+        .fold(1.0, f64::max)
+        * 1.2;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(12)
@@ -222,7 +277,8 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<(), String> {
     for (label, color, f) in [
         ("first frame", RED, (|r: &Row| (r.p999_error as f64, r.speedup_first)) as Point),
         ("same view again", BLUE, |r: &Row| (r.p999_error as f64, r.speedup_reuse)),
-        ("after a camera step", GREEN, |r: &Row| (r.step_p999_error as f64, r.speedup_step)),
+        ("after a camera step", GREEN, |r: &Row| (r.step.p999_error as f64, r.step.speedup)),
+        ("after a camera pan", MAGENTA, |r: &Row| (r.pan.p999_error as f64, r.pan.speedup)),
     ] {
         let pts: Vec<(f64, f64)> = rows.iter().map(f).collect();
         chart

@@ -39,12 +39,12 @@ struct View {
     #[arg(long, default_value_t = Backend::Embree)]
     backend: Backend,
     /// Image width (default: the scene's camera).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     width: Option<u32>,
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     height: Option<u32>,
     /// Worker threads (default: all cores; at most 256). The image does not depend on it.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     threads: usize,
 }
 
@@ -78,7 +78,7 @@ struct Cells {
     #[arg(long, allow_negative_numbers = true)]
     epsilon: Option<f32>,
     /// Build a cell only if at least this many eye rays land in it [default: 12].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     min_pixels: Option<usize>,
     /// Depth limit of linetree cells, 2 to 10 [default: 9].
     #[arg(long, allow_negative_numbers = true)]
@@ -408,6 +408,7 @@ fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fra
     say!("p99.9       {:.6}", s.p999);
     say!("psnr        {:.2} dB", s.psnr);
     say!("over        {} ({:.4}% of pixels > {epsilon})", s.over, 100.0 * s.fraction_over);
+    say!("non-finite  {}", s.non_finite);
     let mut ok = true;
     // A NaN maximum (NaN pixels) fails any bound.
     if let Some(m) = max_error.filter(|&m| s.max.is_nan() || s.max > m) {

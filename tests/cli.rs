@@ -1,6 +1,6 @@
 //! The `retrace` command line, end to end.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn retrace(args: &[&str]) -> Output {
@@ -126,12 +126,11 @@ fn nff_scenes_render() {
 
 #[test]
 fn the_binary_links_embree() {
-    let o = Command::new("ldd").arg(env!("CARGO_BIN_EXE_retrace")).output();
-    if let Ok(o) = o {
-        let libs = String::from_utf8_lossy(&o.stdout);
-        assert!(libs.contains("libembree3"), "{libs}");
-    }
-    let _ = PathBuf::new();
+    // ldd comes with Debian's libc: its absence is a failure, not a pass.
+    let o = Command::new("ldd").arg(env!("CARGO_BIN_EXE_retrace")).output().expect("ldd runs");
+    assert!(o.status.success(), "{}", text(&o));
+    let libs = String::from_utf8_lossy(&o.stdout);
+    assert!(libs.contains("libembree3"), "{libs}");
 }
 
 #[test]
@@ -194,11 +193,11 @@ fn bench_writes_csv_and_plot() {
     let csv = std::fs::read_to_string(out.join("bench.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "{csv}");
     assert!(csv.starts_with("epsilon,"));
-    // The bound holds on the first frame and after the camera step.
+    // The bound holds on the first frame and after the camera moves.
     let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     for row in csv.lines().skip(1) {
         let cells: Vec<&str> = row.split(',').collect();
-        for col in ["fraction_over_bound", "step_fraction_over_bound"] {
+        for col in ["fraction_over_bound", "step_fraction_over_bound", "pan_fraction_over_bound"] {
             let i = head.iter().position(|h| *h == col).unwrap_or_else(|| panic!("no {col} in {csv}"));
             assert_eq!(cells[i].parse::<f64>().unwrap(), 0.0, "{col} in {row}");
         }
@@ -223,6 +222,8 @@ fn a_closed_stdout_is_no_panic() {
     drop(child.stdout.take()); // the reader goes away at once
     let o = child.wait_with_output().unwrap();
     assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"), "{}", String::from_utf8_lossy(&o.stderr));
+    // 141, as a shell reports a process ended by SIGPIPE; not a panic's 101.
+    assert_eq!(o.status.code(), Some(141), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 const EDITS: &str = "[materials.green]\ndiffuse = [0.1, 0.6, 0.15]\n\

@@ -4,37 +4,28 @@ use crate::math::Ray;
 use glam::Vec3;
 use proptest::prelude::*;
 
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((self.0 >> 40) as f32) / (1u64 << 24) as f32
-    }
-    fn v(&mut self, s: f32) -> Vec3 {
-        Vec3::new(self.f() - 0.5, self.f() - 0.5, self.f() - 0.5) * 2.0 * s
-    }
-}
+use crate::testing::Rng;
 
 /// A few hundred mixed primitives, overlapping, with a mesh among them.
 fn random_scene(seed: u64, n: usize) -> Vec<Primitive> {
-    let mut r = Rng(seed);
+    let mut r = Rng::new(seed);
     let mut prims = Vec::new();
     for i in 0..n {
-        let c = r.v(10.0);
-        let s = 0.2 + r.f();
+        let c = r.vec3(10.0);
+        let s = 0.2 + r.f32();
         let shape = match i % 6 {
             0 => Shape::Sphere(Sphere { center: c, radius: s }),
-            1 => Shape::Cuboid(Cuboid { min: c - s, max: c + r.v(1.0).abs() + s }),
-            2 => Shape::Frustum(Frustum::new(c, s, c + r.v(2.0), s * r.f(), i % 4 == 0).unwrap()),
-            3 => Shape::Disk(Disk::new(c, r.v(1.0) + Vec3::X * 0.1, s).unwrap()),
+            1 => Shape::Cuboid(Cuboid { min: c - s, max: c + r.vec3(1.0).abs() + s }),
+            2 => Shape::Frustum(Frustum::new(c, s, c + r.vec3(2.0), s * r.f32(), i % 4 == 0).unwrap()),
+            3 => Shape::Disk(Disk::new(c, r.vec3(1.0) + Vec3::X * 0.1, s).unwrap()),
             4 => Shape::Polygon(
                 Polygon::new(vec![c, c + Vec3::X * s, c + Vec3::new(s, s, 0.3), c + Vec3::Y * s]).unwrap(),
             ),
             _ => Shape::Mesh(Mesh {
                 triangles: (0..8)
                     .map(|_| {
-                        let a = c + r.v(s);
-                        Triangle { p: [a, a + r.v(s), a + r.v(s)], n: None, uv: None }
+                        let a = c + r.vec3(s);
+                        Triangle { p: [a, a + r.vec3(s), a + r.vec3(s)], n: None, uv: None }
                     })
                     .collect(),
             }),
@@ -51,11 +42,11 @@ fn check_backend(backend: Backend, seed: u64) {
         Backend::Embree => Box::new(EmbreeAccel::new(geometry.clone()).unwrap()),
         Backend::Bvh => Box::new(BvhAccel::new(geometry.clone())),
     };
-    let mut r = Rng(seed ^ 0xABCD);
+    let mut r = Rng::new(seed ^ 0xABCD);
     let mut rays = Vec::new();
     for _ in 0..3000 {
-        let o = r.v(15.0);
-        let d = (r.v(10.0) - o).normalize();
+        let o = r.vec3(15.0);
+        let d = (r.vec3(10.0) - o).normalize();
         rays.push(Ray::new(o, d));
     }
     let mut hits = 0;

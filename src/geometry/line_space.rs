@@ -292,9 +292,10 @@ impl Tiles {
 mod tests {
     use super::*;
 
-    fn rng(seed: &mut u64) -> f32 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((*seed >> 40) as f32) / (1u64 << 24) as f32
+    use crate::testing::Rng;
+
+    fn rng(seed: &mut Rng) -> f32 {
+        seed.f32()
     }
 
     #[test]
@@ -303,7 +304,7 @@ mod tests {
         let t = Tiles::new(floor, |b| b);
         // Tiles of side max(16 · 0.5, 45 / 16) = 8.
         assert_eq!(t.len(), 6 * 4);
-        let mut s = 11;
+        let mut s = Rng::new(11);
         for _ in 0..2000 {
             let p = floor.min + floor.extent() * Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s));
             let b = t.space(t.tile_of(p)).bounds;
@@ -321,7 +322,7 @@ mod tests {
     #[test]
     fn eye_lines_agree_with_the_coordinates_of_rays() {
         let ls = LineSpace::new(Aabb::new(Vec3::new(-1.0, 0.0, 2.0), Vec3::new(3.0, 0.5, 4.0)));
-        let mut s = 5;
+        let mut s = Rng::new(5);
         for _ in 0..5000 {
             let eye = Vec3::new(rng(&mut s) * 20.0 - 10.0, rng(&mut s) * 20.0 - 10.0, rng(&mut s) * 20.0 - 10.0);
             let d = Vec3::new(rng(&mut s) - 0.5, rng(&mut s) - 0.5, rng(&mut s) - 0.5) * (0.5 + 3.0 * rng(&mut s));
@@ -336,7 +337,7 @@ mod tests {
     #[test]
     fn coordinates_round_trip() {
         let ls = LineSpace::new(Aabb::new(Vec3::new(-1.0, 0.0, 2.0), Vec3::new(3.0, 0.5, 4.0)));
-        let mut s = 3;
+        let mut s = Rng::new(3);
         for _ in 0..10_000 {
             let fp = FacePair::ALL[(rng(&mut s) * 6.0) as usize % 6];
             let q = [rng(&mut s), rng(&mut s), rng(&mut s), rng(&mut s)];
@@ -358,7 +359,7 @@ mod tests {
     fn every_ray_through_the_box_lands_in_the_unit_cube_of_one_pair() {
         let b = Aabb::new(Vec3::new(0.0, 0.0, 0.0), Vec3::new(2.0, 1.0, 0.25));
         let ls = LineSpace::new(b);
-        let mut s = 11;
+        let mut s = Rng::new(11);
         let mut n = 0;
         for _ in 0..20_000 {
             let p = b.min + (b.max - b.min) * Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s));

@@ -90,24 +90,25 @@ impl Shaft {
 mod tests {
     use super::*;
 
-    fn rng(s: &mut u64) -> f32 {
-        *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((*s >> 40) as f32) / (1u64 << 24) as f32
+    use crate::testing::Rng;
+
+    fn rng(s: &mut Rng) -> f32 {
+        s.f32()
     }
 
-    fn rbox(s: &mut u64, scale: f32) -> Aabb {
+    fn rbox(s: &mut Rng, scale: f32) -> Aabb {
         let c = Vec3::new(rng(s), rng(s), rng(s)) * 10.0;
         let e = Vec3::new(rng(s), rng(s), rng(s)) * scale;
         Aabb::new(c - e, c + e)
     }
 
-    fn lerp_in(s: &mut u64, b: &Aabb) -> Vec3 {
+    fn lerp_in(s: &mut Rng, b: &Aabb) -> Vec3 {
         b.min + (b.max - b.min) * Vec3::new(rng(s), rng(s), rng(s))
     }
 
     #[test]
     fn never_misses_an_occluder_randomised_against_brute_force() {
-        let mut s = 12111;
+        let mut s = Rng::new(12111);
         let (mut culled, mut hits) = (0, 0);
         for _ in 0..3000 {
             let a = rbox(&mut s, 1.0);

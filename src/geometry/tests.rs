@@ -303,11 +303,8 @@ fn bounds_contain_every_hit() {
         prim(Shape::Frustum(Frustum::new(Vec3::ZERO, 0.5, Vec3::new(1.0, 1.0, 0.0), 0.2, true).unwrap())),
         prim(Shape::Disk(Disk::new(Vec3::ONE, Vec3::new(1.0, 2.0, 3.0), 0.7).unwrap())),
     ];
-    let mut seed = 12111u32;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-        (seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
-    };
+    let mut r = crate::testing::Rng::new(12111);
+    let mut rnd = || r.range(-1.0, 1.0);
     for s in &shapes {
         let b = s.bounds().padded(1e-5, 1e-5);
         for _ in 0..2000 {

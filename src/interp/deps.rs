@@ -236,11 +236,8 @@ mod tests {
     #[test]
     fn feasible_intervals_match_a_scan() {
         // |ρ a + b| ≤ c · max(ρ d + r, τ) for assorted coefficients.
-        let mut s = 99u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 40) as f64) / (1u64 << 24) as f64
-        };
+        let mut r = crate::testing::Rng::new(99);
+        let mut rnd = || r.f32() as f64;
         let mut checked = 0;
         for _ in 0..2000 {
             let (a, b, c, d, r, tau) = ((rnd() - 0.5) * 0.1, (rnd() - 0.5) * 0.01, 0.05, rnd(), rnd() * 0.2, 0.02);

@@ -515,12 +515,9 @@ mod tests {
             )
         };
         let v: [Vec3; 16] = std::array::from_fn(|c| f(std::array::from_fn(|i| (c >> i & 1) as f32)));
-        let mut s = 7u32;
+        let mut r = crate::testing::Rng::new(7);
         for _ in 0..1000 {
-            let t: [f32; 4] = std::array::from_fn(|_| {
-                s = s.wrapping_mul(1664525).wrapping_add(1013904223);
-                (s >> 8) as f32 / (1u32 << 24) as f32
-            });
+            let t: [f32; 4] = std::array::from_fn(|_| r.f32());
             assert!((quadrilinear(&v, t) - f(t)).abs().max_element() < 1e-5);
         }
     }

@@ -213,22 +213,23 @@ fn the_interval_bound_is_sound_by_a_near_light() {
     }
 }
 
-/// Checks the bound against 100 sampled rays in each of up to 2000 random
-/// cells of object 0's face pair `fp`; returns (accepted, rejected) cells.
+/// Checks the bound against 100 sampled rays in each of 1000 random cells
+/// of object 0's face pair `fp` that qualify (drawn from at most 20 000);
+/// returns (accepted, rejected) cells.
 fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
     let a = accel::build(s, Backend::Embree).unwrap();
     let tr = Tracer::new(s, a.as_ref());
     let it = Interner::new();
     let space = LineSpace::new(s.object(0).prim.bounds().padded(0.05, 1e-6));
     let (eps, tau) = (0.01f32, 0.02f32);
-    let mut seed = 99u64;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut r = crate::testing::Rng::new(99);
+    let mut rnd = || r.f32();
     let (mut accepted, mut rejected, mut c) = (0, 0, RayCounts::default());
     let (mut worst_d, mut worst_r) = (0.0f64, 0.0f64);
-    for _ in 0..2000 {
+    for _ in 0..20_000 {
+        if accepted + rejected == 1000 {
+            break;
+        }
         let depth = 3 + (rnd() * 8.0) as u8;
         let cells = 1u32 << depth;
         let size = GRID >> depth;
@@ -492,4 +493,47 @@ fn blocks_interpolated_from_their_corners_match_pixels_done_one_by_one() {
     }
     eprintln!("{skipped} eye rays skipped for {interpolated} interpolated pixels");
     assert!(skipped * 3 > interpolated, "blocks skipped {skipped} eye rays for {interpolated} interpolated pixels");
+}
+#[test]
+fn zero_sized_frames_are_empty_not_a_panic() {
+    let s = load("three_spheres.toml");
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let mut ip = Interpolator::new(&s, Params::default()).unwrap();
+    for (w, h) in [(0, 0), (0, 10), (10, 0)] {
+        let (f, _, st, c) = ip.render(&s, a.as_ref(), w, h, 2);
+        assert!(f.rgb.is_empty() && c.is_empty());
+        assert_eq!(st.pixels, 0);
+        let (f, _) = render(&s, a.as_ref(), &RenderOptions { width: w, height: h, threads: 2, progress: false });
+        assert!(f.rgb.is_empty());
+    }
+}
+
+#[test]
+fn the_memory_cap_evicts_least_recently_used_linetrees_first() {
+    let s = load("cornell.toml");
+    let a = accel::build(&s, Backend::Embree).unwrap();
+    let mut ip = Interpolator::new(&s, Params::default()).unwrap();
+    ip.render(&s, a.as_ref(), 160, 160, 2);
+    // A turned view uses some of the trees again, and builds others.
+    let mut turned = s.clone();
+    turned.camera.look_at += Vec3::new(1.5, 0.0, 0.0);
+    ip.render(&turned, a.as_ref(), 160, 160, 2);
+    let last = |ip: &Interpolator| -> Vec<(TreeKey, u64)> {
+        ip.trees
+            .iter()
+            .map(|(k, t)| (*k, t.lines.all_interpolants().map(|(_, i)| i.last_used()).max().unwrap_or(0)))
+            .collect()
+    };
+    let before = last(&ip);
+    let frames: std::collections::BTreeSet<u64> = before.iter().map(|x| x.1).collect();
+    assert!(frames.len() >= 2, "trees of both frames: {frames:?}");
+    let m = ip.memory();
+    ip.params.memory_limit = m.total() / 2;
+    let (evicted, _) = ip.enforce_memory_limit();
+    assert!(evicted > 0 && ip.memory().total() <= ip.params.memory_limit);
+    let kept: std::collections::BTreeSet<TreeKey> = ip.trees.keys().copied().collect();
+    let newest_gone = before.iter().filter(|x| !kept.contains(&x.0)).map(|x| x.1).max().unwrap();
+    let oldest_kept = before.iter().filter(|x| kept.contains(&x.0)).map(|x| x.1).min().unwrap();
+    assert!(newest_gone <= oldest_kept, "evicted a tree used in frame {newest_gone}, kept one of {oldest_kept}");
+    ip.validate().unwrap();
 }

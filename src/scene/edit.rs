@@ -11,7 +11,7 @@
 //! `*` matches any run of characters and `?` one character.
 
 use super::toml::{Ctx, Names, Table, euler_transform, kind, read_materials, read_object, root};
-use super::{Camera, Object, Scene, SceneError, line_col, utf8};
+use super::{Camera, MAX_COORD, Object, Scene, SceneError, line_col, utf8};
 use crate::geometry::Primitive;
 use crate::math::Aabb;
 use glam::{Affine3A, Vec3};
@@ -249,16 +249,6 @@ fn err<T>(m: impl Into<String>) -> Result<T, EditError> {
     Err(EditError(m.into()))
 }
 
-/// Coordinates an edit may produce: the scene format's limit.
-const MAX_COORD: f32 = 1e12;
-
-fn finite_box(b: &Aabb) -> bool {
-    b.min.is_finite()
-        && b.max.is_finite()
-        && b.min.abs().max_element() <= MAX_COORD
-        && b.max.abs().max_element() <= MAX_COORD
-}
-
 impl Scene {
     /// The slots the selectors name, in slot order; an exact name that is
     /// missing, or a pattern that matches nothing, is an error.
@@ -312,7 +302,7 @@ impl Scene {
                     if o.material >= self.materials.len() {
                         return err(format!("object `{}` has no material", o.name));
                     }
-                    if !finite_box(&o.prim.bounds()) {
+                    if !super::within_limits(&o.prim.bounds()) {
                         return err(format!("object `{}` lies beyond {MAX_COORD:e} of the origin", o.name));
                     }
                 }
@@ -336,7 +326,7 @@ impl Scene {
                 for &s in &slots {
                     let o = self.object(s);
                     match o.prim.transformed(m) {
-                        Some(p) if finite_box(&p.bounds()) => moved.push(p),
+                        Some(p) if super::within_limits(&p.bounds()) => moved.push(p),
                         _ => return err(format!("move: object `{}` would be singular or out of range", o.name)),
                     }
                 }
@@ -411,16 +401,11 @@ impl Scene {
                 let Some(i) = self.lights.iter().position(|l| &l.name == name) else {
                     return err(format!("no light named `{name}`"));
                 };
-                if lc.intensity.is_some_and(|x| !(x.is_finite() && (0.0..=MAX_INTENSITY).contains(&x))) {
-                    return err(format!("light: `intensity` must be in [0, {MAX_INTENSITY:e}]"));
-                }
-                if lc.color.is_some_and(|c| !c.is_finite() || c.min_element() < 0.0 || c.max_element() > MAX_INTENSITY)
-                {
-                    return err("light: `color` must be finite and non-negative");
-                }
-                if lc.position.is_some_and(|p| !p.is_finite() || p.abs().max_element() > MAX_COORD) {
-                    return err(format!("light: `position` must be finite and within {MAX_COORD:e} of the origin"));
-                }
+                let mut changed = self.lights[i].clone();
+                changed.intensity = lc.intensity.unwrap_or(changed.intensity);
+                changed.color = lc.color.unwrap_or(changed.color);
+                changed.position = lc.position.unwrap_or(changed.position);
+                changed.check().map_err(EditError)?;
                 let l = &mut self.lights[i];
                 let old = l.emission();
                 l.intensity = lc.intensity.unwrap_or(l.intensity);
@@ -449,9 +434,6 @@ impl Scene {
 }
 
 use super::Material;
-
-/// The largest light intensity or colour component.
-pub const MAX_INTENSITY: f32 = 1e6;
 
 impl Camera {
     /// The camera after a view change.

@@ -108,6 +108,12 @@ impl Camera {
         if !(self.eye.is_finite() && self.look_at.is_finite() && self.up.is_finite() && self.fov.is_finite()) {
             return Err("camera values must be finite".into());
         }
+        if self.eye.abs().max_element() > MAX_COORD || self.look_at.abs().max_element() > MAX_COORD {
+            return Err(format!("camera: `eye` and `look_at` must lie within {MAX_COORD:e} of the origin"));
+        }
+        if self.up.abs().max_element() > MAX_COORD {
+            return Err(format!("camera: `up` must be within {MAX_COORD:e} in each component"));
+        }
         let view = self.look_at - self.eye;
         if view.length().is_nan() || view.length() <= 1e-12 || !view.normalize().is_finite() {
             return Err("camera: `eye` and `look_at` must differ".into());
@@ -172,6 +178,27 @@ pub struct Light {
 }
 
 impl Light {
+    /// Why the light cannot be used, if it cannot (every path that sets a
+    /// light checks it here).
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.position.is_finite() && self.position.abs().max_element() <= MAX_COORD) {
+            return Err(format!("light `position` must be finite and within {MAX_COORD:e} of the origin"));
+        }
+        if !(self.intensity.is_finite() && (0.0..=MAX_INTENSITY).contains(&self.intensity)) {
+            return Err(format!("light `intensity` must be in [0, {MAX_INTENSITY:e}], got {}", self.intensity));
+        }
+        if !(self.color.is_finite() && self.color.min_element() >= 0.0 && self.color.max_element() <= MAX_INTENSITY) {
+            return Err(format!("light `color` must be in [0, {MAX_INTENSITY:e}]"));
+        }
+        let a = Vec3::from_array(self.attenuation);
+        if !(a.is_finite() && a.min_element() >= 0.0 && a.max_element() > 0.0 && a.max_element() <= MAX_INTENSITY) {
+            return Err(format!(
+                "light `attenuation` = [constant, linear, quadratic] must be in [0, {MAX_INTENSITY:e}] and not all zero"
+            ));
+        }
+        Ok(())
+    }
+
     pub fn falloff(&self, r: f32) -> f32 {
         let [c, l, q] = self.attenuation;
         1.0 / (c + l * r + q * r * r)
@@ -230,8 +257,18 @@ impl Material {
         if self.texture.is_none() && total.max_element() > 1.0 + 1e-6 {
             return Err(format!("diffuse + specular + reflect + transmit exceeds 1 ({total})"));
         }
-        if !(self.roughness > 0.0 && self.roughness <= 1.0) {
-            return Err(format!("roughness must be in (0, 1], got {}", self.roughness));
+        self.check_ranges()
+    }
+
+    /// Each term within its range, without the energy rule (NFF files
+    /// break it: their Ks weights both the highlight and the mirror).
+    pub fn check_ranges(&self) -> Result<(), String> {
+        let parts = [self.diffuse, self.specular, self.reflect, self.transmit];
+        if parts.iter().any(|c| !c.is_finite() || c.min_element() < 0.0 || c.max_element() > MAX_INTENSITY) {
+            return Err(format!("diffuse, specular, reflect and transmit must be in [0, {MAX_INTENSITY:e}]"));
+        }
+        if !(self.roughness >= MIN_ROUGHNESS && self.roughness <= 1.0) {
+            return Err(format!("roughness must be in [{MIN_ROUGHNESS}, 1], got {}", self.roughness));
         }
         if !(self.ior >= 1.0 && self.ior <= MAX_IOR) {
             return Err(format!("ior must be in [1, {MAX_IOR}], got {}", self.ior));
@@ -240,8 +277,32 @@ impl Material {
     }
 }
 
+// The magnitudes a scene may hold, decided once: every reader (TOML, NFF,
+// OBJ), every edit and the C API check them here, so that no ray with an
+// absurd origin or direction reaches a backend and no shading overflows.
+
 /// The largest index of refraction a material may have.
 pub const MAX_IOR: f32 = 10.0;
+
+/// The smallest Ward roughness: below it α² underflows and the lobe's
+/// peak is not a number.
+pub const MIN_ROUGHNESS: f32 = 1e-3;
+
+/// Every coordinate (object extents, lights, the camera) lies within this
+/// distance of the origin.
+pub const MAX_COORD: f32 = 1e12;
+
+/// The largest light intensity, colour component or attenuation
+/// coefficient.
+pub const MAX_INTENSITY: f32 = 1e6;
+
+/// Whether a box lies within MAX_COORD of the origin, with finite corners.
+pub fn within_limits(b: &crate::math::Aabb) -> bool {
+    b.min.is_finite()
+        && b.max.is_finite()
+        && b.min.abs().max_element() <= MAX_COORD
+        && b.max.abs().max_element() <= MAX_COORD
+}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Object {
@@ -359,9 +420,13 @@ impl Scene {
     }
 
     /// Adds an object in a free slot; fails if the name is taken.
+    /// Fails too if it reaches beyond MAX_COORD of the origin.
     pub fn add_object(&mut self, obj: Object) -> Result<ObjectId, String> {
         if self.names.contains_key(&obj.name) {
             return Err(format!("an object named {:?} already exists", obj.name));
+        }
+        if !within_limits(&obj.prim.bounds()) {
+            return Err(format!("object {:?} reaches beyond {MAX_COORD:e} of the origin", obj.name));
         }
         let slot = match self.free.pop() {
             Some(s) => {

@@ -88,7 +88,7 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
     let mut t = Tokens::new(text, file);
     let mut camera = None;
     let mut settings = Settings { ambient: Vec3::ZERO, ..Settings::default() };
-    let mut lights: Vec<(Vec3, Option<Vec3>)> = Vec::new();
+    let mut lights: Vec<(Vec3, Option<Vec3>, usize)> = Vec::new();
     let mut materials: Vec<Material> = Vec::new();
     let mut objects: Vec<(Primitive, usize, usize)> = Vec::new(); // prim, material, token
     let mut patch: Vec<Triangle> = Vec::new();
@@ -133,30 +133,36 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
                 t.keyword("resolution")?;
                 let ri = t.pos;
                 let (w, h) = (t.count("x resolution")?, t.count("y resolution")?);
-                if w == 0 || h == 0 || w > 16384 || h > 16384 {
-                    return Err(t.err_at(ri, format!("resolution must be within 1..=16384, got {w} {h}")));
-                }
-                if (look_at - eye).length() <= 0.0 || up.length() <= 0.0 || (look_at - eye).cross(up).length() <= 0.0 {
-                    return Err(
-                        t.err_at(at, "view: `from` and `at` must differ and `up` must not be parallel to the view")
-                    );
-                }
-                camera = Some(Camera { eye, look_at, up, fov, width: w as u32, height: h as u32 });
+                let side = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+                let cam = Camera { eye, look_at, up, fov, width: side(w), height: side(h) };
+                super::check_image_size(cam.width, cam.height).map_err(|e| t.err_at(ri, e))?;
+                cam.check().map_err(|e| t.err_at(at, format!("view: {e}")))?;
+                camera = Some(cam);
             }
             "b" => settings.background = t.vec3("background r g b")?.max(Vec3::ZERO),
             "l" => {
+                let li = t.pos;
                 let p = t.vec3("light x y z")?;
                 let c = if t.peek_is_number() { Some(t.vec3("light r g b")?.max(Vec3::ZERO)) } else { None };
-                lights.push((p, c));
+                lights.push((p, c, li));
             }
             "f" => {
-                let color = t.vec3("f r g b")?.max(Vec3::ZERO);
-                let kd = t.num("Kd")?.max(0.0);
-                let ks = t.num("Ks")?.max(0.0);
+                let unit = |t: &mut Tokens, what: &str| {
+                    let i = t.pos;
+                    let x = t.num(what)?;
+                    if (0.0..=1.0).contains(&x) {
+                        Ok(x)
+                    } else {
+                        Err(t.err_at(i, format!("{what} must be in [0, 1], got {x}")))
+                    }
+                };
+                let color = Vec3::new(unit(&mut t, "f red")?, unit(&mut t, "f green")?, unit(&mut t, "f blue")?);
+                let kd = unit(&mut t, "Kd")?;
+                let ks = unit(&mut t, "Ks")?;
                 let shine = t.num("Shine")?.max(0.0);
-                let tr = t.num("T")?.max(0.0);
+                let tr = unit(&mut t, "T")?;
                 let ior = t.num("index of refraction")?;
-                materials.push(Material {
+                let m = Material {
                     name: format!("f{}", materials.len()),
                     diffuse: color * kd,
                     specular: Vec3::splat(ks),
@@ -165,7 +171,9 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
                     transmit: Vec3::splat(tr),
                     ior: if tr > 0.0 && ior >= 1.0 { ior } else { 1.0 },
                     texture: None,
-                });
+                };
+                m.check_ranges().map_err(|e| t.err_at(at, format!("material: {e}")))?;
+                materials.push(m);
             }
             "s" => {
                 let m = need_material(&t, &materials)?;
@@ -196,6 +204,9 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
             "p" => {
                 let m = need_material(&t, &materials)?;
                 let n = t.count("vertex count")?;
+                if n < 3 {
+                    return Err(t.err_at(at, format!("a polygon needs at least 3 vertices, got {n}")));
+                }
                 let vs = (0..n).map(|_| t.vec3("polygon vertex")).collect::<R<Vec<_>>>()?;
                 // Degenerate polygons occur in generated files: skip, don't fail.
                 if let Some(p) = Polygon::new(vs) {
@@ -209,7 +220,9 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
                     patch_start = at;
                 }
                 let n = t.count("vertex count")?;
-                let mut vs = Vec::with_capacity(n);
+                // The count is the file's word: reserve no more than the
+                // tokens left could fill (6 a vertex).
+                let mut vs = Vec::with_capacity(n.min((t.toks.len() - t.pos) / 6));
                 for _ in 0..n {
                     let p = t.vec3("patch vertex")?;
                     let nn = t.vec3("patch normal")?;
@@ -245,19 +258,22 @@ pub(super) fn parse(text: &str, file: &Path) -> R<Scene> {
     let mut scene = Scene::new(file.to_path_buf(), camera, settings);
     let n = lights.len().max(1) as f32;
     let intensity = n.sqrt() / (2.0 * n);
-    for (i, (p, c)) in lights.into_iter().enumerate() {
-        scene.lights.push(Light {
+    for (i, (p, c, at)) in lights.into_iter().enumerate() {
+        let light = Light {
             name: format!("l{i}"),
             position: p,
             color: c.unwrap_or(Vec3::ONE),
             intensity,
             attenuation: [1.0, 0.0, 0.0],
-        });
+        };
+        light.check().map_err(|e| t.err_at(at, e))?;
+        scene.lights.push(light);
     }
     scene.materials = materials;
-    for (i, (prim, material, _)) in objects.into_iter().enumerate() {
+    for (i, (prim, material, at)) in objects.into_iter().enumerate() {
         let name = format!("{}{i}", prim.kind());
-        scene.add_object(Object { name, prim, material }).expect("generated names are unique");
+        // Generated names are unique: only the limits can refuse it.
+        scene.add_object(Object { name, prim, material }).map_err(|e| t.err_at(at, e))?;
     }
     Ok(scene)
 }

@@ -354,3 +354,69 @@ fn ids_of_deleted_objects_are_never_reused() {
     assert!(s.get(old).is_none());
     assert_eq!(s.get(new).unwrap().name, "green_ball");
 }
+
+/// Hostile input found by mutating scenes (issue 12's list): each a located
+/// error, not a panic, an abort inside a backend or a frame of NaN.
+#[test]
+fn hostile_magnitudes_and_partial_meshes_are_located_errors() {
+    let light = "[[lights]]\nposition = [3, 5, -4]\n";
+    let sphere = "[[objects]]\ntype = \"sphere\"\nradius = 1\n";
+    let cases: &[(String, &str)] = &[
+        (
+            format!("{CAMERA}{light}[[objects]]\ntype = \"sphere\"\ncenter = [3.4e38, 0, 0]\nradius = 1\n"),
+            "beyond 1e12",
+        ),
+        ("[camera]\neye = [0, 0, -3.4e38]\nlook_at = [0, 0, 0]\n".to_string(), "within 1e12"),
+        ("[camera]\neye = [0, 2, 1e30]\nlook_at = [0, 0, 0]\n".to_string(), "within 1e12"),
+        (format!("{CAMERA}[[lights]]\nposition = [3, 5, -4]\nintensity = 3e38\n{sphere}"), "`intensity`"),
+        (format!("{CAMERA}[[lights]]\nposition = [3, 5, -4]\ncolor = [1e30, 1, 1]\n{sphere}"), "`color`"),
+        (format!("{CAMERA}[[lights]]\nposition = [3e38, 5, -4]\n{sphere}"), "`position`"),
+        (
+            format!(
+                "{CAMERA}{light}[materials.m]\ndiffuse = 0.4\nspecular = 0.5\nroughness = 1e-25\n{sphere}material = \"m\"\n"
+            ),
+            "roughness",
+        ),
+        (format!("{CAMERA}{light}{sphere}transform = {{ scale = 1e13 }}\n"), "determinant overflows"),
+        (
+            format!(
+                "{CAMERA}{light}[[objects]]\ntype = \"polygon\"\nvertices = [[0, 0, 0], [3e38, 0, 0], [0, 3e38, 0]]\n"
+            ),
+            "polygon vertices must lie within",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = toml_err(text);
+        assert!(e.message.contains(want), "{text}: {e}");
+        assert!(e.line > 0, "{e}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // Normals, or texture coordinates, on some faces only.
+    for (obj, want) in [
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\nf 2 4 3\n", "normals on some faces"),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/1\nf 2 4 3\n", "texture coordinates on some faces"),
+    ] {
+        std::fs::write(dir.path().join("m.obj"), obj).unwrap();
+        let text = format!("{CAMERA}[[objects]]\ntype = \"mesh\"\nfile = \"m.obj\"\n");
+        let e = Scene::from_toml(&text, &dir.path().join("scene.toml")).unwrap_err();
+        assert!(e.message.contains(want), "{e}");
+        assert_eq!(e.line, 6, "{e}");
+    }
+    // NFF: the same limits, its ranges, and counts that would reserve
+    // gigabytes.
+    let head = "v\nfrom 0 0 -5\nat 0 0 0\nup 0 1 0\nangle 40\nhither 1\nresolution 40 30\n";
+    let f = "f 0.5 0.5 0.5 0.5 0 0 0 1\n";
+    for (body, want, line) in [
+        (format!("l 3 5 -4\n{f}s 3.4e38 0 0 1\n"), "beyond 1e12", 10),
+        (format!("l 3 5 -4\n{f}pp 4294967297\n"), "end of file", 10),
+        ("l 3 5 -4\nf 0.5 0.5 0.5 0.5 0 0 0.9 1e10\ns 0 0 0 1\n".to_string(), "ior", 9),
+        ("l 3 5 -4\nf 0.5 0.5 0.5 1e30 0 0 0 1\ns 0 0 0 1\n".to_string(), "Kd must be in [0, 1]", 9),
+        ("l 3 5 -4\nf 0.5 0.5 0.5 0.5 0 0 1e30 1\ns 0 0 0 1\n".to_string(), "T must be in [0, 1]", 9),
+        (format!("l 3 5 -4 1e30 1 1\n{f}s 0 0 0 1\n"), "`color`", 8),
+        (format!("l 3 5 -4\n{f}p 2\n0 0 0\n1 0 0\n"), "at least 3 vertices", 10),
+    ] {
+        let e = Scene::from_nff(&format!("{head}{body}"), Path::new("x.nff")).unwrap_err();
+        assert!(e.message.contains(want), "{body}: {e}");
+        assert_eq!(e.line, line, "{body}: {e}");
+    }
+}

@@ -414,7 +414,9 @@ fn read_light(i: usize, t: &Table) -> R<Light> {
     };
     let name = t.string("name")?.map_or(format!("light{i}"), |(n, _)| n.to_string());
     t.finish()?;
-    Ok(Light { name, position, color, intensity, attenuation })
+    let light = Light { name, position, color, intensity, attenuation };
+    light.check().map_err(|m| t.err(t.span.clone(), format!("lights[{i}]: {m}")))?;
+    Ok(light)
 }
 
 fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
@@ -530,7 +532,11 @@ pub(super) fn read_transform(t: &Table) -> R<Option<Xform>> {
         euler_transform(translate, rotate, scale)
     };
     x.finish()?;
-    Xform::new(m).map(Some).ok_or_else(|| x.err(x.span.clone(), "transform is singular"))
+    let det = m.matrix3.determinant();
+    Xform::new(m).map(Some).ok_or_else(|| {
+        let why = if det.is_finite() { "singular" } else { "too large: its determinant overflows" };
+        x.err(x.span.clone(), format!("transform is {why} (determinant {det:e})"))
+    })
 }
 
 /// Scale, then rotate about x, y and z in turn (degrees), then translate.
@@ -595,6 +601,12 @@ fn read_primitive(t: &Table, dir: &Path) -> R<Primitive> {
                 return Err(t.err(v.span(), format!("{what}: `vertices` must be an array of [x, y, z]")));
             };
             let vs: Vec<Vec3> = a.iter().map(|p| t.vec3_value("vertices", p)).collect::<R<_>>()?;
+            if vs.iter().any(|p| p.abs().max_element() > super::MAX_COORD) {
+                return Err(t.err(
+                    v.span(),
+                    format!("{what}: polygon vertices must lie within {:e} of the origin", super::MAX_COORD),
+                ));
+            }
             let poly = Polygon::new(vs).ok_or_else(|| {
                 t.err(v.span(), format!("{what}: a polygon needs at least 3 vertices enclosing some area"))
             })?;
@@ -709,6 +721,22 @@ pub(crate) fn load_obj(path: &Path, xform: Option<&Xform>) -> Result<Mesh, Strin
             let n = Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2]);
             xform.map_or(n, |x| x.normal(n))
         };
+        // With one index per vertex, normals and texture coordinates come
+        // one per position or not at all: some faces with them and some
+        // without cannot be told apart.
+        let per_vertex = |len: usize, k: usize| len == 0 || len == mesh.positions.len() / 3 * k;
+        if !per_vertex(mesh.normals.len(), 3) {
+            return Err(format!(
+                "{}: vertex normals on some faces only (give them on every face or none)",
+                path.display()
+            ));
+        }
+        if !per_vertex(mesh.texcoords.len(), 2) {
+            return Err(format!(
+                "{}: texture coordinates on some faces only (give them on every face or none)",
+                path.display()
+            ));
+        }
         for f in mesh.indices.chunks_exact(3) {
             let p = [pos(f[0]), pos(f[1]), pos(f[2])];
             if p.iter().any(|v| !v.is_finite()) {

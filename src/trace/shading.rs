@@ -83,11 +83,8 @@ mod tests {
     #[test]
     fn ward_is_reciprocal() {
         let n = Vec3::new(0.1, 0.2, 1.0).normalize();
-        let mut seed = 12111u32;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-            (seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut r = crate::testing::Rng::new(12111);
+        let mut rnd = || r.range(-1.0, 1.0);
         for _ in 0..1000 {
             let l = (Vec3::new(rnd(), rnd(), rnd().abs() + 0.1)).normalize();
             let v = (Vec3::new(rnd(), rnd(), rnd().abs() + 0.1)).normalize();
