@@ -1,5 +1,5 @@
-//! Builds the Embree shim (cc + bindgen) and, with feature `oiio`, the
-//! OpenImageIO bridge (cxx). Every probe fails with one line naming the
+//! Builds, with feature `embree`, the Embree shim (cc + bindgen) and, with
+//! feature `oiio`, the OpenImageIO bridge (cxx). Every probe fails with one line naming the
 //! Debian package to install, never a bare link error later.
 
 use std::env;
@@ -100,36 +100,43 @@ fn build_embree_shim(out: &Path) {
     bindings.write_to_file(out.join("embree_shim.rs")).unwrap_or_else(|e| fail(&format!("cannot write bindings: {e}")));
 }
 
-fn build_oiio() {
+/// Returns the libraries it links, for the C link line.
+fn build_oiio() -> Vec<String> {
     println!("cargo:rerun-if-changed=ffi/oiio_bridge.h");
     println!("cargo:rerun-if-changed=ffi/oiio_bridge.cc");
     println!("cargo:rerun-if-changed=src/io/oiio.rs");
-    let probe = Command::new("pkg-config").args(["--cflags", "--libs", "OpenImageIO"]).output();
-    let flags = match probe {
-        Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout).into_owned(),
-        Ok(_) => fail(
-            "OpenImageIO not found by pkg-config: apt-get install libopenimageio-dev (or build with --no-default-features)",
-        ),
-        Err(_) => fail("pkg-config not found: apt-get install pkg-config"),
-    };
-    let mut build = cxx_build::bridge("src/io/oiio.rs");
-    build.file("ffi/oiio_bridge.cc").flag_if_supported("-std=c++17");
-    for f in flags.split_whitespace() {
-        if let Some(dir) = f.strip_prefix("-I") {
-            build.include(dir);
-        } else if let Some(dir) = f.strip_prefix("-L") {
-            println!("cargo:rustc-link-search=native={dir}");
-        }
+    if Command::new("pkg-config").arg("--version").output().is_err() {
+        fail("pkg-config not found: apt-get install pkg-config");
     }
+    // Emits the link flags for cargo as well.
+    let lib = pkg_config::Config::new().probe("OpenImageIO").unwrap_or_else(|e| {
+        fail(&format!(
+            "OpenImageIO not found by pkg-config ({}): apt-get install libopenimageio-dev (or build with --no-default-features)",
+            e.to_string().lines().next().unwrap_or_default()
+        ))
+    });
+    let mut build = cxx_build::bridge("src/io/oiio.rs");
+    build.file("ffi/oiio_bridge.cc").flag_if_supported("-std=c++17").includes(&lib.include_paths);
     build.compile("retrace_oiio");
-    println!("cargo:rustc-link-lib=dylib=OpenImageIO");
-    println!("cargo:rustc-link-lib=dylib=OpenImageIO_Util");
+    lib.libs.iter().map(|l| format!("-l{l}")).collect()
 }
 
 fn main() {
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
-    build_embree_shim(&out);
-    if env::var_os("CARGO_FEATURE_OIIO").is_some() {
-        build_oiio();
+    // The C link line of libretrace.a: what this build links, in order.
+    let mut libs = Vec::new();
+    if env::var_os("CARGO_FEATURE_EMBREE").is_some() {
+        build_embree_shim(&out);
+        libs.push("-lembree3".to_string());
     }
+    if env::var_os("CARGO_FEATURE_OIIO").is_some() {
+        libs.extend(build_oiio());
+    }
+    // The shim and the bridge are C++.
+    if !libs.is_empty() {
+        libs.push("-lstdc++".into());
+    }
+    // What Rust's standard library needs (`rustc --print native-static-libs`).
+    libs.extend(["-lgcc_s", "-lutil", "-lrt", "-lpthread", "-lm", "-ldl", "-lc"].map(String::from));
+    println!("cargo:rustc-env=RETRACE_LINK_LIBS={}", libs.join(" "));
 }

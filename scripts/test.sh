@@ -13,3 +13,6 @@ cargo fmt --all -- --check
 cargo clippy --all-targets --quiet -- -D warnings
 cargo build --quiet   # the static library the C tests link
 cargo test --quiet
+# The pure-Rust build (BVH backend, `image` crate): no Embree, no OpenImageIO.
+cargo clippy --all-targets --quiet --no-default-features -- -D warnings
+cargo test --quiet --no-default-features

@@ -886,5 +886,5 @@ pub unsafe extern "C" fn retrace_session_apply_edits(
 }
 
 /// The link line a C program needs after `libretrace.a`.
-pub const LINK_LIBS: &str =
-    "-lembree3 -lOpenImageIO -lOpenImageIO_Util -lstdc++ -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc";
+/// Set by build.rs from the features this build has.
+pub const LINK_LIBS: &str = env!("RETRACE_LINK_LIBS");

@@ -36,6 +36,7 @@ pub mod accel;
 pub mod bench;
 pub mod capi;
 pub mod compare;
+#[cfg(feature = "embree")]
 pub mod ffi;
 pub mod geometry;
 pub mod interp;

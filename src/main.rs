@@ -36,7 +36,7 @@ struct Cli {
 struct View {
     /// A TOML or NFF scene (default: the built-in three-sphere scene).
     scene: Option<PathBuf>,
-    #[arg(long, default_value_t = Backend::Embree)]
+    #[arg(long, default_value_t = Backend::default())]
     backend: Backend,
     /// Image width (default: the scene's camera).
     #[arg(long, allow_negative_numbers = true)]
@@ -200,7 +200,11 @@ enum Command {
         cells: Cells,
     },
     /// Print the compiler flags that link a C program against libretrace.a.
-    LinkFlags,
+    LinkFlags {
+        /// Print a pkg-config file (retrace.pc) instead.
+        #[arg(long)]
+        pc: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -217,7 +221,7 @@ fn main() -> ExitCode {
             cmd_compare(&a, &b, epsilon, max_error, max_fraction)
         }
         Command::Bench { view, epsilons, out_dir, cells } => cmd_bench(&view, &epsilons, &out_dir, cells),
-        Command::LinkFlags => cmd_link_flags(),
+        Command::LinkFlags { pc } => cmd_link_flags(pc),
     };
     match result {
         Ok(code) => code,
@@ -423,10 +427,16 @@ fn cmd_compare(a: &Path, b: &Path, epsilon: f32, max_error: Option<f32>, max_fra
 }
 
 /// The static library sits beside this binary (target/debug or target/release).
-fn cmd_link_flags() -> Res<ExitCode> {
+fn cmd_link_flags(pc: bool) -> Res<ExitCode> {
     let exe = std::env::current_exe()?;
     let dir = exe.parent().ok_or("cannot locate the retrace binary")?;
     let include = Path::new(env!("CARGO_MANIFEST_DIR")).join("ffi");
+    if pc {
+        say!("libdir={}\nincludedir={}\n", dir.display(), include.display());
+        say!("Name: retrace\nDescription: {}\nVersion: {}", env!("CARGO_PKG_DESCRIPTION"), env!("CARGO_PKG_VERSION"));
+        say!("Cflags: -I${{includedir}}\nLibs: ${{libdir}}/libretrace.a {}", retrace::capi::LINK_LIBS);
+        return Ok(ExitCode::SUCCESS);
+    }
     say!("-I{} {} {}", include.display(), dir.join("libretrace.a").display(), retrace::capi::LINK_LIBS);
     Ok(ExitCode::SUCCESS)
 }

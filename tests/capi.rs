@@ -34,8 +34,18 @@ fn ensure_staticlib() {
     static BUILT: std::sync::OnceLock<()> = std::sync::OnceLock::new();
     BUILT.get_or_init(|| {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let o =
-            Command::new(cargo).args(["build", "--lib", "--quiet"]).current_dir(root()).output().expect("cargo runs");
+        // With the features of this test build, so that the link line the
+        // binary prints matches the archive.
+        let features: Vec<&str> = [("embree", cfg!(feature = "embree")), ("oiio", cfg!(feature = "oiio"))]
+            .iter()
+            .filter(|f| f.1)
+            .map(|f| f.0)
+            .collect();
+        let o = Command::new(cargo)
+            .args(["build", "--lib", "--quiet", "--no-default-features", "--features", &features.join(",")])
+            .current_dir(root())
+            .output()
+            .expect("cargo runs");
         assert!(o.status.success(), "cargo build --lib failed:\n{}", String::from_utf8_lossy(&o.stderr));
     });
 }
@@ -52,8 +62,12 @@ fn link_line_names_the_library_and_its_dependencies() {
     let flags = link_flags();
     assert!(flags.iter().any(|f| f.ends_with("libretrace.a")), "{flags:?}");
     let lib = flags.iter().position(|f| f.ends_with("libretrace.a")).unwrap();
-    let embree = flags.iter().position(|f| f == "-lembree3").expect("-lembree3");
-    assert!(lib < embree, "-l flags come after the archive");
+    let first = flags.iter().position(|f| f.starts_with("-l")).expect("-l flags");
+    assert!(lib < first, "-l flags come after the archive");
+    // Each library this build links, and no other.
+    for (l, built) in [("-lembree3", cfg!(feature = "embree")), ("-lOpenImageIO", cfg!(feature = "oiio"))] {
+        assert_eq!(flags.iter().any(|f| f == l), built, "{l} in {flags:?}");
+    }
     assert!(Path::new(&flags[lib]).exists(), "{} exists", flags[lib]);
 }
 
@@ -65,6 +79,9 @@ fn c_program_renders_and_checks_every_error_path() {
     cc.args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-g", "-o"])
         .arg(&exe)
         .arg(root().join("tests/c/smoke.c"));
+    if !cfg!(feature = "embree") {
+        cc.arg("-DRETRACE_NO_EMBREE");
+    }
     cc.args(link_flags());
     let o = cc.output().expect("a C compiler (cc)");
     assert!(o.status.success(), "compiling tests/c/smoke.c failed:\n{}", String::from_utf8_lossy(&o.stderr));
@@ -123,4 +140,21 @@ fn readme_c_example_builds_and_runs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let img = retrace::io::read_image(&dir.path().join("out.png")).unwrap();
     assert_eq!((img.width, img.height), (320, 240));
+}
+
+#[test]
+fn the_pkg_config_file_gives_the_link_line() {
+    ensure_staticlib();
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_retrace")).args(["link-flags", "--pc"]).output().unwrap();
+    assert!(o.status.success());
+    std::fs::write(dir.path().join("retrace.pc"), &o.stdout).unwrap();
+    let o = Command::new("pkg-config")
+        .args(["--cflags", "--libs", "retrace"])
+        .env("PKG_CONFIG_PATH", dir.path())
+        .output()
+        .expect("pkg-config runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let flags: Vec<String> = String::from_utf8(o.stdout).unwrap().split_whitespace().map(String::from).collect();
+    assert_eq!(flags, link_flags());
 }

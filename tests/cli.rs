@@ -15,6 +15,7 @@ fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
+#[cfg(feature = "embree")]
 fn stat(out: &str, key: &str) -> f64 {
     out.lines()
         .find(|l| l.starts_with(key))
@@ -40,12 +41,13 @@ fn default_scene_renders_with_stats() {
     assert_eq!(json["rays"]["primary"], 64 * 48);
     assert!(json["rays"]["shadow"].as_u64().unwrap() > 0);
     assert!(json["rays"]["reflected"].as_u64().unwrap() > 0, "the mirror ball reflects");
-    assert_eq!(json["backend"], "embree");
+    assert_eq!(json["backend"], if cfg!(feature = "embree") { "embree" } else { "bvh" });
     assert!(json["seconds"].as_f64().unwrap() > 0.0);
     assert_eq!(json["primitives"], 4);
 }
 
 /// Renders a scene with both backends and compares them.
+#[cfg(feature = "embree")]
 fn backends_agree(name: &str, w: &str, h: &str) -> (f64, f64) {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (path(&dir, "e.exr"), path(&dir, "b.exr"));
@@ -59,12 +61,14 @@ fn backends_agree(name: &str, w: &str, h: &str) -> (f64, f64) {
     (stat(&out, "max"), stat(&out, "over"))
 }
 
+#[cfg(feature = "embree")]
 #[test]
 fn embree_and_bvh_render_three_spheres_alike() {
     let (max, over) = backends_agree("three_spheres.toml", "160", "120");
     assert_eq!(over, 0.0, "pixels over 1e-3 (max {max})");
 }
 
+#[cfg(feature = "embree")]
 #[test]
 fn embree_and_bvh_render_the_museum_alike() {
     let (max, over) = backends_agree("museum.toml", "120", "90");
@@ -125,12 +129,13 @@ fn nff_scenes_render() {
 }
 
 #[test]
-fn the_binary_links_embree() {
+fn the_binary_links_what_its_features_ask() {
     // ldd comes with Debian's libc: its absence is a failure, not a pass.
     let o = Command::new("ldd").arg(env!("CARGO_BIN_EXE_retrace")).output().expect("ldd runs");
     assert!(o.status.success(), "{}", text(&o));
     let libs = String::from_utf8_lossy(&o.stdout);
-    assert!(libs.contains("libembree3"), "{libs}");
+    assert_eq!(libs.contains("libembree3"), cfg!(feature = "embree"), "{libs}");
+    assert_eq!(libs.contains("libOpenImageIO"), cfg!(feature = "oiio"), "{libs}");
 }
 
 #[test]

@@ -5,9 +5,11 @@
 //! rays never pay for the closest hit.
 
 mod bvh;
+#[cfg(feature = "embree")]
 mod embree;
 
 pub use bvh::BvhAccel;
+#[cfg(feature = "embree")]
 pub use embree::EmbreeAccel;
 
 use crate::geometry::Primitive;
@@ -42,11 +44,18 @@ pub trait Accel: Send + Sync {
     fn backend(&self) -> Backend;
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+/// Both backends are named in every build; Embree, the default where it
+/// is built in (feature `embree`), is an error to ask for where it is not.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Backend {
-    #[default]
     Embree,
     Bvh,
+}
+
+impl Default for Backend {
+    fn default() -> Self {
+        if cfg!(feature = "embree") { Backend::Embree } else { Backend::Bvh }
+    }
 }
 
 impl fmt::Display for Backend {
@@ -102,7 +111,14 @@ impl std::error::Error for AccelError {}
 pub fn build(scene: &Scene, backend: Backend) -> Result<Box<dyn Accel>, AccelError> {
     let geometry = Geometry::from_scene(scene);
     Ok(match backend {
+        #[cfg(feature = "embree")]
         Backend::Embree => Box::new(EmbreeAccel::new(geometry).map_err(|e| AccelError(e.to_string()))?),
+        #[cfg(not(feature = "embree"))]
+        Backend::Embree => {
+            return Err(AccelError(
+                "this retrace is built without Embree (cargo feature `embree`): use --backend bvh".into(),
+            ));
+        }
         Backend::Bvh => Box::new(BvhAccel::new(geometry)),
     })
 }

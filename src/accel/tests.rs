@@ -2,6 +2,7 @@ use super::*;
 use crate::geometry::{Cuboid, Disk, Frustum, Mesh, Polygon, Primitive, Shape, Sphere, Triangle};
 use crate::math::Ray;
 use glam::Vec3;
+#[cfg(feature = "embree")]
 use proptest::prelude::*;
 
 use crate::testing::Rng;
@@ -39,7 +40,10 @@ fn check_backend(backend: Backend, seed: u64) {
     let prims = random_scene(seed, 300);
     let geometry = Geometry::dense(prims.clone());
     let accel: Box<dyn Accel> = match backend {
+        #[cfg(feature = "embree")]
         Backend::Embree => Box::new(EmbreeAccel::new(geometry.clone()).unwrap()),
+        #[cfg(not(feature = "embree"))]
+        Backend::Embree => unreachable!("not built"),
         Backend::Bvh => Box::new(BvhAccel::new(geometry.clone())),
     };
     let mut r = Rng::new(seed ^ 0xABCD);
@@ -84,6 +88,7 @@ fn check_backend(backend: Backend, seed: u64) {
     }
 }
 
+#[cfg(feature = "embree")]
 #[test]
 fn embree_matches_brute_force() {
     check_backend(Backend::Embree, 1);
@@ -96,6 +101,7 @@ fn bvh_matches_brute_force() {
     check_backend(Backend::Bvh, 2);
 }
 
+#[cfg(feature = "embree")]
 #[test]
 fn empty_scene_misses_on_both_backends() {
     let g = Geometry::dense(vec![]);
@@ -106,6 +112,7 @@ fn empty_scene_misses_on_both_backends() {
     assert!(!e.occluded(&r) && !b.occluded(&r));
 }
 
+#[cfg(feature = "embree")]
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]

@@ -15,7 +15,7 @@ fn load(name: &str) -> Scene {
 /// Interpolated pixels over the bound |L − L_base| ≤ ε·max(L_base, τ) (with
 /// a little slack for float rounding), and the interpolated fraction.
 fn check(scene: &Scene, eps: f32, w: u32, h: u32) -> (usize, usize, f64, Interpolator) {
-    let a = accel::build(scene, Backend::Embree).unwrap();
+    let a = accel::build(scene, Backend::default()).unwrap();
     let (base, _) = render(scene, a.as_ref(), &RenderOptions { width: w, height: h, threads: 2, progress: false });
     let mut ip = Interpolator::new(scene, Params::new(eps)).unwrap();
     let (frame, _, stats, classes) = ip.render(scene, a.as_ref(), w, h, 2);
@@ -51,7 +51,7 @@ fn interpolated_pixels_stay_within_epsilon() {
 #[test]
 fn frames_are_deterministic_and_reuse_interpolants() {
     let s = load("three_spheres.toml");
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let mut one = Interpolator::new(&s, Params::default()).unwrap();
     let mut two = Interpolator::new(&s, Params::default()).unwrap();
     let (f1, _, st1, c1) = one.render(&s, a.as_ref(), 120, 90, 1);
@@ -121,7 +121,7 @@ fn plane_scene(blocker: bool) -> Scene {
 #[test]
 fn cells_across_shadow_edges_and_silhouettes_are_rejected() {
     let s = plane_scene(true);
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let mut ip = Interpolator::new(&s, Params::default()).unwrap();
     let (_, _, st, classes) = ip.render(&s, a.as_ref(), 200, 150, 2);
     assert!(
@@ -138,7 +138,7 @@ fn cells_across_shadow_edges_and_silhouettes_are_rejected() {
     assert!(classes.contains(&PixelClass::Interpolated));
     // Without the blocker no cell fails for a ray-tree or shaft reason.
     let s = plane_scene(false);
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     // Every cell tried down to the depth limit (none left as too sparse),
     // so a pixel's failure is its own cell's.
     let mut ip = Interpolator::new(&s, Params { min_pixels: 1, ..Params::default() }).unwrap();
@@ -169,7 +169,7 @@ fn sparse_marks_last_one_view() {
     // At 40×30 most cells get too few eye rays and are marked sparse; at
     // 160×120 (a new view) they must be built as a fresh interpolator would.
     let s = load("cornell.toml");
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let mut warm = Interpolator::new(&s, Params::default()).unwrap();
     let (_, _, small, _) = warm.render(&s, a.as_ref(), 40, 30, 2);
     assert!(small.classes.get("cheaper").copied().unwrap_or(0) > 0, "{:?}", small.classes);
@@ -217,7 +217,7 @@ fn the_interval_bound_is_sound_by_a_near_light() {
 /// of object 0's face pair `fp` that qualify (drawn from at most 20 000);
 /// returns (accepted, rejected) cells.
 fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
-    let a = accel::build(s, Backend::Embree).unwrap();
+    let a = accel::build(s, Backend::default()).unwrap();
     let tr = Tracer::new(s, a.as_ref());
     let it = Interner::new();
     let space = LineSpace::new(s.object(0).prim.bounds().padded(0.05, 1e-6));
@@ -319,7 +319,7 @@ fn floor_cell_of(boxes: &[(f32, f32, f32, &str)]) -> (Result<(), Reason>, usize)
         );
     }
     let s = Scene::from_toml(&t, Path::new("floor.toml")).unwrap();
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let tracer = Tracer::new(&s, a.as_ref());
     let interner = Interner::new();
     let index = BoxIndex::new(&s);
@@ -378,7 +378,7 @@ fn the_segment_trees_never_miss_a_tunnel() {
     // tunnels); and again after a light edit removed many of them.
     for (name, round) in [("cornell.toml", 0), ("museum.toml", 0), ("museum.toml", 1)] {
         let s = load(name);
-        let a = accel::build(&s, Backend::Embree).unwrap();
+        let a = accel::build(&s, Backend::default()).unwrap();
         let mut ip = Interpolator::new(&s, Params::exhaustive(0.05)).unwrap().editable(&s);
         ip.render(&s, a.as_ref(), 160, 120, 2);
         if round == 1 {
@@ -429,7 +429,7 @@ fn over_bound(out: &FrameOutput, base: &crate::render::Frame, eps: f32, tau: f32
 /// One scene's frames with blocks and without, against the base tracer,
 /// over `steps` random moves of the eye: (eye rays skipped, interpolated).
 fn blocks_against_pixels(name: &str, mut s: Scene, steps: usize, rng: &mut crate::testing::Rng) -> (usize, usize) {
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let (w, h) = (200, 150);
     let eps = 0.05;
     let mut ip = Interpolator::new(&s, Params::new(eps)).unwrap();
@@ -497,7 +497,7 @@ fn blocks_interpolated_from_their_corners_match_pixels_done_one_by_one() {
 #[test]
 fn zero_sized_frames_are_empty_not_a_panic() {
     let s = load("three_spheres.toml");
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let mut ip = Interpolator::new(&s, Params::default()).unwrap();
     for (w, h) in [(0, 0), (0, 10), (10, 0)] {
         let (f, _, st, c) = ip.render(&s, a.as_ref(), w, h, 2);
@@ -511,7 +511,7 @@ fn zero_sized_frames_are_empty_not_a_panic() {
 #[test]
 fn the_memory_cap_evicts_least_recently_used_linetrees_first() {
     let s = load("cornell.toml");
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let mut ip = Interpolator::new(&s, Params::default()).unwrap();
     ip.render(&s, a.as_ref(), 160, 160, 2);
     // A turned view uses some of the trees again, and builds others.

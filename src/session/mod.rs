@@ -115,7 +115,7 @@ impl Session {
         let (width, height) = (scene.camera.width, scene.camera.height);
         Session {
             scene,
-            backend: Backend::Embree,
+            backend: Backend::default(),
             accel: None,
             width,
             height,

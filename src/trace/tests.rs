@@ -46,7 +46,7 @@ fn refraction_through_a_slab_shifts_as_snell_says() {
         "[materials.glass]\ndiffuse = 0\ntransmit = 1\nior = 1.5\n\
          [[objects]]\nname = \"slab\"\ntype = \"box\"\nmin = [-50, -2, -50]\nmax = [50, 0, 50]\nmaterial = \"glass\"\n",
     );
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let tr = Tracer::new(&s, a.as_ref());
     let it = Interner::new();
     let mut c = RayCounts::default();
@@ -108,7 +108,7 @@ fn shadows_through_transparent_occluders_are_coloured() {
     let ray = Ray::new(Vec3::new(0.5, 1.0, 0.5), Vec3::NEG_Y);
     let mut c = RayCounts::default();
     let r = |s: &Scene, c: &mut RayCounts| {
-        let a = accel::build(s, Backend::Embree).unwrap();
+        let a = accel::build(s, Backend::default()).unwrap();
         Tracer::new(s, a.as_ref()).radiance(&ray, c)
     };
     let (l, f) = (r(&lit, &mut c), r(&filtered, &mut c));
@@ -120,7 +120,7 @@ fn shadows_through_transparent_occluders_are_coloured() {
 #[test]
 fn ray_trees_share_ids_when_they_see_the_same_things() {
     let s = Scene::default_scene();
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let tr = Tracer::new(&s, a.as_ref());
     let it = Interner::new();
     let mut c = RayCounts::default();
@@ -185,11 +185,11 @@ fn scaled(s: &Scene, k: f32) -> Scene {
 fn images_do_not_depend_on_the_scene_scale() {
     let base = Scene::default_scene();
     let opts = RenderOptions { width: 80, height: 60, threads: 2, progress: false };
-    let a = accel::build(&base, Backend::Embree).unwrap();
+    let a = accel::build(&base, Backend::default()).unwrap();
     let (reference, _) = render(&base, a.as_ref(), &opts);
     for k in [1e-3f32, 1e4] {
         let s = scaled(&base, k);
-        let a = accel::build(&s, Backend::Embree).unwrap();
+        let a = accel::build(&s, Backend::default()).unwrap();
         let (img, _) = render(&s, a.as_ref(), &opts);
         let st = crate::compare::error_stats(&reference.rgb, &img.rgb, 1e-3);
         // Silhouette and shadow-edge pixels may flip; nothing else moves.
@@ -209,7 +209,7 @@ fn no_nan_reaches_a_pixel() {
     }
     // Degenerate rays: axis-aligned, grazing, from inside objects.
     let s = Scene::load(&dir.join("glass.toml")).unwrap();
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let tr = Tracer::new(&s, a.as_ref());
     let mut c = RayCounts::default();
     for (o, d) in [
@@ -236,7 +236,7 @@ fn matte_surfaces_cast_no_reflection_rays() {
 #[test]
 fn the_image_does_not_depend_on_the_thread_count() {
     let s = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glass.toml")).unwrap();
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let o = |threads| RenderOptions { width: 70, height: 50, threads, progress: false };
     let (one, s1) = render(&s, a.as_ref(), &o(1));
     let (two, s2) = render(&s, a.as_ref(), &o(2));
@@ -254,7 +254,7 @@ fn radiance_along_a_known_tree_equals_the_traced_radiance() {
     let mut checked = 0;
     for name in ["museum.toml", "glass.toml", "cornell.toml"] {
         let s = Scene::load(&root.join(name)).unwrap();
-        let a = accel::build(&s, Backend::Embree).unwrap();
+        let a = accel::build(&s, Backend::default()).unwrap();
         let tr = Tracer::new(&s, a.as_ref());
         let it = Interner::new();
         let mut c = RayCounts::default();
@@ -291,7 +291,7 @@ fn the_radiance_of_a_line_does_not_depend_on_the_ray_origin() {
          [[objects]]\nname = \"floor\"\ntype = \"box\"\nmin = [-5, -1, -5]\nmax = [5, 0, 5]\n\
          [[objects]]\nname = \"blocker\"\ntype = \"box\"\nmin = [0, 4, -5]\nmax = [5, 4.2, 5]\n",
     );
-    let a = accel::build(&s, Backend::Embree).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
     let tr = Tracer::new(&s, a.as_ref());
     let mut c = RayCounts::default();
     let d = Vec3::new(-0.3, -1.0, 0.4).normalize();

@@ -8,6 +8,13 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* The backend the checks run on: Embree where the library has it. */
+#ifdef RETRACE_NO_EMBREE
+#define MAIN_BACKEND RETRACE_BACKEND_BVH
+#else
+#define MAIN_BACKEND RETRACE_BACKEND_EMBREE
+#endif
+
 #define W 40
 #define H 30
 #define BW 160
@@ -233,7 +240,13 @@ int main(int argc, char **argv) {
   EXPECT(retrace_session_set_epsilon(s, NAN), RETRACE_INVALID_ARGUMENT);
   EXPECT(retrace_session_set_epsilon(s, 0.05f), RETRACE_OK);
   EXPECT(retrace_session_set_backend(s, 7), RETRACE_INVALID_ARGUMENT);
+#ifdef RETRACE_NO_EMBREE
+  /* Built without Embree: asking for it fails at the first render. */
   EXPECT(retrace_session_set_backend(s, RETRACE_BACKEND_EMBREE), RETRACE_OK);
+  static float probe[W * H * 3];
+  EXPECT(retrace_session_render(s, probe, W * H * 3, 3), RETRACE_BACKEND_ERROR);
+#endif
+  EXPECT(retrace_session_set_backend(s, MAIN_BACKEND), RETRACE_OK);
   EXPECT(retrace_session_set_memory_limit(s, 64u << 20), RETRACE_OK);
   EXPECT(retrace_session_set_memory_limit(NULL, 1), RETRACE_INVALID_HANDLE);
 
@@ -265,7 +278,7 @@ int main(int argc, char **argv) {
 
   /* Interpolation, at a size where cells get built: within epsilon of the
    * base tracer, with a good share of pixels interpolated. */
-  EXPECT(retrace_session_set_backend(s, RETRACE_BACKEND_EMBREE), RETRACE_OK);
+  EXPECT(retrace_session_set_backend(s, MAIN_BACKEND), RETRACE_OK);
   EXPECT(retrace_session_set_resolution(s, BW, BH), RETRACE_OK);
   static float big_ref[BW * BH * 3], big[BW * BH * 3];
   EXPECT(retrace_session_render(s, big_ref, BW * BH * 3, 3), RETRACE_OK);
