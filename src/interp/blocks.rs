@@ -29,10 +29,12 @@
 //!    misses either cannot hide o. The shaft's objects are found once per
 //!    view and interpolant (at most two kept); each is then tested against
 //!    the block's cone.
-//! 4. E lies outside T's line-space box (`locate`), and the ray crosses
-//!    T's front face where its line does: so on its way there it meets
-//!    nothing of o inside T's box. With o cut into several tiles, o may
-//!    reach outside T's box there, so each pixel's hit on o (one analytic
+//! 4. The ray's first hit on o is its line's first hit on o: `locate`
+//!    made sure of it for the corners (E outside T's box, or the corner's
+//!    line entering o where its ray does), so E lies outside o or o is
+//!    flat; for a convex o every ray from E that hits it then enters it
+//!    where its line does. With o cut into several tiles, o may reach
+//!    outside T's box, so each pixel's hit on o (one analytic
 //!    intersection, no traversal) must lie in T, as the pixel pass asks.
 //!
 //! So the pixel sees o first, along a line of C, and C's interpolant gives
@@ -99,14 +101,15 @@ impl Lattice<'_> {
     }
 
     /// The linetree a cast point's ray is located in, if any (`locate`).
-    fn key(&mut self, ip: &Interpolator, (x, y): (u32, u32)) -> Option<TreeKey> {
+    fn key(&mut self, ip: &Interpolator, scene: &Scene, (x, y): (u32, u32)) -> Option<TreeKey> {
         let i = self.index(x, y);
         if let Some(k) = self.keys[i] {
             return k;
         }
         let hit = self.hits[i].expect("cast");
-        let key =
-            hit.and_then(|hit| locate(&ip.spaces, &self.eye.ray(x as f32 + 0.5, y as f32 + 0.5), hit)).map(|k| k.0);
+        let key = hit
+            .and_then(|hit| locate(scene, &ip.spaces, &self.eye.ray(x as f32 + 0.5, y as f32 + 0.5), hit))
+            .map(|k| k.0);
         self.keys[i] = Some(key);
         key
     }
@@ -231,7 +234,7 @@ impl Interpolator {
         let eye = lattice.eye;
         // Top left, top right, bottom left, bottom right.
         let corners = [(x0, y0), (x0 + s, y0), (x0, y0 + s), (x0 + s, y0 + s)];
-        let keys = corners.map(|c| lattice.key(self, c));
+        let keys = corners.map(|c| lattice.key(self, scene, c));
         let Some(key) = keys[0].filter(|k| keys.iter().all(|x| *x == Some(*k))) else {
             // Corners in several linetrees: smaller blocks may share one.
             let located = keys.iter().any(|k| k.is_some_and(|k| self.trees.contains_key(&k)));

@@ -156,7 +156,7 @@ impl<'a> PixelStep<'a> {
     /// Interpolated at once, traced at once, or left waiting for a build.
     pub fn pixel(&mut self, run: &mut Run, px: u32, ray: &Ray, hit: Option<Hit>) {
         let ip = self.ip;
-        let located = hit.and_then(|h| locate(&ip.spaces, ray, h).map(|(k, q)| (k, q, h)));
+        let located = hit.and_then(|h| locate(self.scene, &ip.spaces, ray, h).map(|(k, q)| (k, q, h)));
         let Some((key, q, hit)) = located else {
             let v = run.trace(self.tracer, px, PixelClass::Never, ray, hit);
             run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
@@ -239,16 +239,30 @@ fn waits(state: &State, view: u32) -> bool {
 
 /// The linetree and grid point of an eye ray's line, if its object takes
 /// interpolants and the eye is outside the line-space box.
-pub(super) fn locate(spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f32; 4])> {
+pub(super) fn locate(scene: &Scene, spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f32; 4])> {
     let tiles = spaces.get(hit.object as usize)?.as_ref()?;
-    let tile = tiles.tile_of(ray.at(hit.t));
+    let p = ray.at(hit.t);
+    let tile = tiles.tile_of(p);
     let space = tiles.space(tile);
-    if space.contains(ray.o) {
-        return None;
-    }
     let (fp, q) = space.coords(ray)?;
     let g = q.map(|x| x * GRID as f32);
-    g.iter().all(|x| (0.0..=GRID as f32).contains(x)).then_some(((hit.object, tile * 6 + fp.index() as u32), g))
+    if !g.iter().all(|x| (0.0..=GRID as f32).contains(x)) {
+        return None;
+    }
+    // An interpolant holds the radiance at its lines' first hits on o,
+    // whatever stands before o. An eye inside the tile's box (a camera on
+    // a ground plane) sees that hit only if it is outside o: check that the
+    // line, entering at the front face, first meets o where the eye does.
+    if space.contains(ray.o) {
+        let line = space.ray(fp, q);
+        let (t, _) = scene.object(hit.object).prim.intersect(&line)?;
+        // To rounding: the two hits come from rays that start apart.
+        let tolerance = 1e-5 * ((p - ray.o).length() + crate::math::max_abs(p));
+        if (line.at(t) - p).length() > tolerance {
+            return None;
+        }
+    }
+    Some(((hit.object, tile * 6 + fp.index() as u32), g))
 }
 
 /// A pixel's own diffuse reflectance and texture factor (a texture stays

@@ -537,3 +537,33 @@ fn the_memory_cap_evicts_least_recently_used_linetrees_first() {
     assert!(newest_gone <= oldest_kept, "evicted a tree used in frame {newest_gone}, kept one of {oldest_kept}");
     ip.validate().unwrap();
 }
+
+#[test]
+fn a_camera_standing_on_a_ground_plane_interpolates_it() {
+    // The Standard Procedural Databases' set-up: the eye inside the ground
+    // plane's line-space boxes, above the plane. Its interpolants hold the
+    // lines' first hits, which the eye sees (the eye is outside the slab);
+    // a ball standing on it, and a slab the eye is inside of (seen from
+    // within, never interpolated).
+    let text = "[camera]\neye = [0, 0.3, -6]\nlook_at = [0, 0.3, 0]\n[settings]\nambient = 0.05\n\
+                [[lights]]\nposition = [3, 8, -4]\n\
+                [[objects]]\nname = \"ground\"\ntype = \"box\"\nmin = [-60, -0.1, -60]\nmax = [60, 0, 60]\n\
+                [[objects]]\nname = \"ball\"\ntype = \"sphere\"\ncenter = [0, 0.5, 0]\nradius = 0.5\n";
+    let s = Scene::from_toml(text, Path::new("ground.toml")).unwrap();
+    let ground = s.object_id("ground").unwrap().slot;
+    let ip = Interpolator::new(&s, Params::default()).unwrap();
+    let tiles = ip.spaces[ground as usize].as_ref().unwrap();
+    assert!((0..tiles.len() as u32).any(|t| tiles.space(t).contains(s.camera.eye)), "the eye is inside a box");
+    let (over, n, frac, ip) = check(&s, 0.05, 200, 150);
+    assert_eq!(over, 0);
+    eprintln!("{n} interpolated ({:.1}%)", 100.0 * frac);
+    assert!(ip.trees.keys().any(|k| k.0 == ground), "the ground plane gets interpolants");
+    assert!(frac > 0.3, "{frac}");
+    // Inside a solid, nothing of it is interpolated, and nothing is wrong.
+    let mut inside = s.clone();
+    inside.camera.eye = Vec3::new(0.0, -0.05, -6.0);
+    inside.camera.look_at = Vec3::new(0.0, -0.05, 0.0);
+    let (over, _, _, ip) = check(&inside, 0.05, 120, 90);
+    assert_eq!(over, 0);
+    assert!(!ip.trees.keys().any(|k| k.0 == ground && ip.trees[k].lines.interpolants() > 0));
+}
