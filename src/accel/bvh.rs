@@ -41,7 +41,7 @@ impl BvhAccel {
         let mut leaves = Vec::new();
         for (i, p) in geometry.prims.iter().enumerate() {
             for l in 0..p.leaf_count() {
-                let b = p.leaf_bounds(l);
+                let b = super::traversal_bounds(p.leaf_bounds(l));
                 leaves.push(Leaf { object: i as u32, leaf: l as u32, bounds: OAabb::new(b.min.into(), b.max.into()) });
             }
         }

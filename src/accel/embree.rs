@@ -20,7 +20,7 @@ impl UserGeometry for Analytic {
         self.objects.len() as u32
     }
     fn bounds(&self, prim: u32) -> Aabb {
-        self.geometry.prims[self.objects[prim as usize] as usize].bounds()
+        super::traversal_bounds(self.geometry.prims[self.objects[prim as usize] as usize].bounds())
     }
     fn intersect(&self, prim: u32, ray: &Ray) -> Option<(f32, u32)> {
         self.geometry.prims[self.objects[prim as usize] as usize].intersect(ray)

@@ -123,6 +123,14 @@ pub fn build(scene: &Scene, backend: Backend) -> Result<Box<dyn Accel>, AccelErr
     })
 }
 
+/// The bounds a backend traverses by: a primitive's, padded, since a slab
+/// test (safe inverses for zero direction components, quantised nodes) can
+/// cull a ray grazing an exact bound; the exact intersector decides (test
+/// `grazing_rays_agree_on_every_primitive`).
+fn traversal_bounds(b: crate::math::Aabb) -> crate::math::Aabb {
+    b.padded(1e-5, 1e-5 * (1.0 + crate::math::max_abs(b.center())))
+}
+
 /// Closest hit by testing every primitive: the reference the tests hold
 /// both backends to.
 pub fn brute_force(geometry: &Geometry, ray: &Ray) -> Option<Hit> {

@@ -140,3 +140,103 @@ proptest! {
         });
     }
 }
+
+#[test]
+fn box_index_queries_match_brute_force() {
+    // Random scenes with deleted objects (free slots), random query boxes
+    // of every size: the objects reported are exactly those whose bounds
+    // overlap, and a query stops when told to.
+    for seed in 0..3 * crate::testing::stress() {
+        let mut r = Rng::new(seed);
+        let mut s = crate::testing::random_scene(&mut r);
+        for i in 0..40 {
+            let prim = crate::testing::random_prim(&mut r);
+            s.add_object(crate::scene::Object { name: format!("x{i}"), prim, material: 0 }).unwrap();
+        }
+        let slots: Vec<u32> = s.objects().map(|(slot, _)| slot).collect();
+        for &slot in slots.iter().step_by(5) {
+            s.remove_object(slot);
+        }
+        let index = BoxIndex::new(&s);
+        for _ in 0..200 {
+            let c = r.vec3(6.0);
+            let e = r.vec3(3.0).abs() * r.f32();
+            let q = crate::math::Aabb::new(c - e, c + e);
+            let mut got = Vec::new();
+            index.query(&q, |o| {
+                got.push(o);
+                true
+            });
+            got.sort_unstable();
+            let want: Vec<u32> =
+                s.objects().filter(|(_, o)| o.prim.bounds().overlaps(&q)).map(|(slot, _)| slot).collect();
+            assert_eq!(got, want, "query {q:?}");
+            let mut first = 0;
+            index.query(&q, |_| {
+                first += 1;
+                false
+            });
+            assert_eq!(first, want.len().min(1));
+        }
+    }
+}
+
+#[cfg(feature = "embree")]
+#[test]
+fn grazing_rays_agree_on_every_primitive() {
+    // Rays tangent to each primitive, along its faces and edges, and a
+    // rounding to either side: both backends report what brute force does,
+    // with finite distances, and the any-hit query agrees.
+    let prims = vec![
+        Primitive::new(Shape::Sphere(Sphere { center: Vec3::ZERO, radius: 1.0 }), None),
+        Primitive::new(Shape::Cuboid(Cuboid { min: Vec3::new(3.0, -1.0, -1.0), max: Vec3::new(5.0, 1.0, 1.0) }), None),
+        Primitive::new(
+            Shape::Frustum(Frustum::new(Vec3::new(8.0, -1.0, 0.0), 1.0, Vec3::new(8.0, 1.0, 0.0), 0.5, true).unwrap()),
+            None,
+        ),
+        Primitive::new(Shape::Disk(Disk::new(Vec3::new(12.0, 0.0, 0.0), Vec3::Y, 1.0).unwrap()), None),
+        Primitive::new(
+            Shape::Polygon(
+                Polygon::new(vec![Vec3::new(15.0, 0.0, -1.0), Vec3::new(17.0, 0.0, -1.0), Vec3::new(16.0, 0.0, 1.0)])
+                    .unwrap(),
+            ),
+            None,
+        ),
+    ];
+    let geometry = Geometry::dense(prims);
+    let e = EmbreeAccel::new(geometry.clone()).unwrap();
+    let b = BvhAccel::new(geometry.clone());
+    let mut n = 0;
+    // Tangent heights per primitive: sphere top, box top face and edge,
+    // frustum top cap and side, disk and polygon planes.
+    for (x, y, z) in [
+        (0.0, 1.0, 0.0),
+        (4.0, 1.0, 0.0),
+        (4.0, 1.0, 1.0),
+        (8.0, 1.0, 0.0),
+        (8.0, 0.0, 1.0),
+        (12.0, 0.0, 0.0),
+        (16.0, 0.0, 0.0),
+    ] {
+        for k in -4..=4 {
+            let h = k as f32 * 1e-7;
+            for d in [Vec3::Z, Vec3::new(1.0, 0.0, 1.0).normalize(), Vec3::new(0.0, 1e-6, 1.0).normalize()] {
+                let target = Vec3::new(x, y + h, z);
+                let ray = Ray::new(target - d * 10.0, d);
+                let want = brute_force(&geometry, &ray);
+                for (name, a) in [("embree", &e as &dyn Accel), ("bvh", &b as &dyn Accel)] {
+                    let got = a.intersect(&ray);
+                    assert_eq!(got.is_some(), want.is_some(), "{name}: {ray:?}");
+                    if let (Some(g), Some(w)) = (got, want) {
+                        assert!(g.t.is_finite() && (g.t - w.t).abs() <= 1e-4 * w.t, "{name}: {} vs {}", g.t, w.t);
+                    }
+                    let mut seg = ray;
+                    seg.tmax = 20.0;
+                    assert_eq!(a.occluded(&seg), want.is_some(), "{name}: occluded {ray:?}");
+                }
+                n += want.is_some() as usize;
+            }
+        }
+    }
+    assert!(n > 20, "some grazing rays hit ({n})");
+}

@@ -335,6 +335,41 @@ mod tests {
     }
 
     #[test]
+    fn rays_on_face_pair_boundaries_get_one_pair_and_exact_lines() {
+        // 45° and corner directions (ties between components), and ones a
+        // rounding away from them: one face pair each, finite coordinates,
+        // and the line of the coordinates is the ray's line.
+        let ls = LineSpace::new(Aabb::new(Vec3::new(-1.0, 0.0, 2.0), Vec3::new(3.0, 0.5, 4.0)));
+        let mut s = Rng::new(9);
+        let mut dirs = Vec::new();
+        for (x, y, z) in [(1.0, 1.0, 0.0), (1.0, 0.0, 1.0), (0.0, 1.0, 1.0), (1.0, 1.0, 1.0), (1.0, 1.0, 0.5)] {
+            for signs in 0..8 {
+                let sg = |b: u32| if signs >> b & 1 == 1 { -1.0 } else { 1.0 };
+                let d = Vec3::new(x * sg(0), y * sg(1), z * sg(2));
+                for nudge in [0.0, 1e-7, -1e-7] {
+                    dirs.push(d + Vec3::splat(nudge));
+                }
+            }
+        }
+        for d in dirs {
+            let fp = FacePair::of(d).expect("a pair");
+            assert!(d[fp.axis as usize].abs() >= d.abs().max_element() * (1.0 - 1e-6));
+            for _ in 0..50 {
+                let o = Vec3::new(rng(&mut s) * 20.0 - 10.0, rng(&mut s) * 20.0 - 10.0, rng(&mut s) * 20.0 - 10.0);
+                let (fq, q) = ls.coords(&Ray::new(o, d)).expect("a line");
+                assert_eq!(fq, fp);
+                assert!(q.iter().all(|x| x.is_finite()), "{q:?}");
+                let line = ls.ray(fp, q);
+                let u = d.normalize();
+                // Parallel to the ray, through its origin.
+                assert!(line.d.normalize().cross(u).length() < 1e-4, "{d} vs {}", line.d);
+                let off = o - line.o;
+                assert!((off - u * off.dot(u)).length() < 1e-4 * (1.0 + off.length()), "{d}: {off}");
+            }
+        }
+    }
+
+    #[test]
     fn coordinates_round_trip() {
         let ls = LineSpace::new(Aabb::new(Vec3::new(-1.0, 0.0, 2.0), Vec3::new(3.0, 0.5, 4.0)));
         let mut s = Rng::new(3);

@@ -69,6 +69,11 @@ fn frames_are_deterministic_and_reuse_interpolants() {
     assert_eq!(pixels.interp.sample_rays, RayCounts::default());
     assert_eq!(pixels.frame, f1);
     let blocks = one.render_with(&s, a.as_ref(), &opts);
+    // The block pass works band by band: its image does not depend on the
+    // thread count either.
+    let single = one.render_with(&s, a.as_ref(), &FrameOptions { threads: 1, ..opts.clone() });
+    assert_eq!(single.frame, blocks.frame);
+    assert_eq!(single.classes, blocks.classes);
     assert_eq!(blocks.interp.cells_built, 0);
     assert!(blocks.interp.eye_rays_skipped > 0);
     assert_eq!(blocks.classes, c1);

@@ -159,21 +159,26 @@ fn ray_trees_share_ids_when_they_see_the_same_things() {
     assert_eq!(it.len(), n, "a ray like an earlier one adds no node");
 }
 
-/// Scales every length of a scene by k, keeping its image.
+/// Scales every length of a scene by k and moves it by `at`, keeping its
+/// image (to rounding).
 fn scaled(s: &Scene, k: f32) -> Scene {
+    moved(s, k, Vec3::ZERO)
+}
+
+fn moved(s: &Scene, k: f32, at: Vec3) -> Scene {
     let mut s = s.clone();
-    s.camera.eye *= k;
-    s.camera.look_at *= k;
+    s.camera.eye = s.camera.eye * k + at;
+    s.camera.look_at = s.camera.look_at * k + at;
     for l in &mut s.lights {
-        l.position *= k;
+        l.position = l.position * k + at;
         l.attenuation = [l.attenuation[0], l.attenuation[1] / k, l.attenuation[2] / (k * k)];
     }
     for (_, o) in s.objects_mut() {
         let shape = match &o.prim.shape {
             Shape::Sphere(sp) => {
-                Shape::Sphere(crate::geometry::Sphere { center: sp.center * k, radius: sp.radius * k })
+                Shape::Sphere(crate::geometry::Sphere { center: sp.center * k + at, radius: sp.radius * k })
             }
-            Shape::Cuboid(c) => Shape::Cuboid(crate::geometry::Cuboid { min: c.min * k, max: c.max * k }),
+            Shape::Cuboid(c) => Shape::Cuboid(crate::geometry::Cuboid { min: c.min * k + at, max: c.max * k + at }),
             _ => panic!("scale test scenes hold spheres and boxes"),
         };
         o.prim = crate::geometry::Primitive::new(shape, None);
@@ -181,21 +186,66 @@ fn scaled(s: &Scene, k: f32) -> Scene {
     s
 }
 
-#[test]
-fn images_do_not_depend_on_the_scene_scale() {
+/// The default scene's image at scale k on a backend, against scale 1.
+fn scale_holds(backend: Backend, scales: &[f32]) {
     let base = Scene::default_scene();
     let opts = RenderOptions { width: 80, height: 60, threads: 2, progress: false };
-    let a = accel::build(&base, Backend::default()).unwrap();
+    let a = accel::build(&base, backend).unwrap();
     let (reference, _) = render(&base, a.as_ref(), &opts);
-    for k in [1e-3f32, 1e4] {
+    for &k in scales {
         let s = scaled(&base, k);
-        let a = accel::build(&s, Backend::default()).unwrap();
+        let a = accel::build(&s, backend).unwrap();
         let (img, _) = render(&s, a.as_ref(), &opts);
         let st = crate::compare::error_stats(&reference.rgb, &img.rgb, 1e-3);
         // Silhouette and shadow-edge pixels may flip; nothing else moves.
         assert!(st.over <= 8, "scale {k}: {} pixels over 1e-3 (max {})", st.over, st.max);
         assert!(st.mean < 1e-3, "scale {k}: mean {}", st.mean);
     }
+}
+
+#[test]
+fn images_do_not_depend_on_the_scene_scale() {
+    #[cfg(feature = "embree")]
+    scale_holds(Backend::Embree, &[1e-4, 1e-3, 1e4, 1e5]);
+    scale_holds(Backend::Bvh, &[1e-3, 1e4, 1e5]);
+}
+
+/// Found by the stress cases, not fixed yet: at 1e-4 the BVH backend
+/// (obvhs) gets 43 of 4800 pixels more than 1e-3 off (max 0.44), where
+/// Embree, with the same intersectors, gets none. Run with `--ignored`.
+#[test]
+#[ignore = "known failure of the BVH backend at scale 1e-4"]
+fn the_bvh_backend_holds_at_scale_1e_minus_4() {
+    scale_holds(Backend::Bvh, &[1e-4]);
+}
+
+#[test]
+fn far_from_the_origin_both_backends_agree_and_interpolation_keeps_its_bound() {
+    // 1e6 from the origin f32 keeps 1/16 of a unit: the scene is scaled up
+    // to stay resolvable (1e6 away, 1e3 across), and must render finite,
+    // alike on both backends, with interpolated pixels within ε of the
+    // base frame of the same scene.
+    let s = moved(&Scene::default_scene(), 100.0, Vec3::new(1e6, -1e6, 1e6));
+    let opts = RenderOptions { width: 240, height: 180, threads: 2, progress: false };
+    let e = accel::build(&s, Backend::default()).unwrap();
+    let b = accel::build(&s, Backend::Bvh).unwrap();
+    let (fe, _) = render(&s, e.as_ref(), &opts);
+    let (fb, _) = render(&s, b.as_ref(), &opts);
+    assert!(fe.rgb.iter().chain(&fb.rgb).all(|p| p.is_finite()));
+    let st = crate::compare::error_stats(&fe.rgb, &fb.rgb, 1e-3);
+    assert!(st.over <= 10, "{} pixels differ between backends (max {})", st.over, st.max);
+    let eps = 0.05;
+    let mut ip = crate::interp::Interpolator::new(&s, crate::interp::Params::new(eps)).unwrap();
+    let (fi, _, stats, classes) = ip.render(&s, e.as_ref(), 240, 180, 2);
+    assert!(stats.interpolated > 1000, "{} interpolated", stats.interpolated);
+    let over = (0..fi.rgb.len())
+        .filter(|&i| {
+            let (x, y) = (fi.rgb[i], fe.rgb[i]);
+            classes[i] == crate::interp::PixelClass::Interpolated
+                && (x - y).abs().cmpgt(y.max(Vec3::splat(ip.params.tau)) * eps * 1.001 + Vec3::splat(1e-5)).any()
+        })
+        .count();
+    assert_eq!(over, 0, "{over} of {} interpolated pixels over the bound", stats.interpolated);
 }
 
 #[test]
