@@ -293,7 +293,8 @@ impl Interpolator {
                     let (rho, tex) = super::frame::diffuse_terms(scene, &ray, hit);
                     let v = rho * d + r;
                     if let Some(rec) = run.records.as_mut() {
-                        rec.interpolated(px, hit, v, tex * d, served);
+                        let parts = it.relight.as_ref().map(|rl| rl.parts(cell.local(q), rho));
+                        rec.interpolated(px, hit, v, tex * d, served, parts.as_ref().map(|p| &p[..]));
                     }
                     v
                 } else {

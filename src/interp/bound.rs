@@ -326,7 +326,9 @@ pub fn rho_max(scene: &Scene, object: u32) -> Vec3 {
 /// intervals cannot tell (a denominator that may vanish, a light or the
 /// viewer that may cross the horizon, a half vector that may turn away).
 /// `corners` are the cell's corner trees; `offset` is the spawn offset at
-/// the cell (see the module note).
+/// the cell (see the module note). Also each light's term, in the order of
+/// the tree's lights: the bound is their sum with the ambient's lower bound
+/// (relighting scales them, `super::relight`).
 pub fn flat_error(
     scene: &Scene,
     space: &LineSpace,
@@ -335,7 +337,7 @@ pub fn flat_error(
     pi: &PiNode,
     corners: &[&RayTree; 16],
     offset: f32,
-) -> Option<CellBound> {
+) -> Option<(CellBound, Vec<CellBound>)> {
     let m = &scene.materials[scene.object(pi.object).material];
     let part = curved(scene, pi.object, pi.part)?;
     // A flat part's plane n·x = k, from the corner hits (all on it).
@@ -351,6 +353,8 @@ pub fn flat_error(
         err_r: [0.0; 3],
         r_lo: [0.0; 3],
     };
+    let zero = CellBound { err_d: [0.0; 3], d_lo: [0.0; 3], err_r: [0.0; 3], r_lo: [0.0; 3] };
+    let mut terms = vec![zero; pi.lights.len()];
     for axis in 0..4 {
         // Line coordinates over the cell, as jets along `axis`.
         let q: [Jet; 4] = std::array::from_fn(|i| Jet {
@@ -407,8 +411,8 @@ pub fn flat_error(
         } else {
             None
         };
-        let (mut dd_d, mut dd_r) = ([0.0f64; 3], [0.0f64; 3]);
-        for &l in &pi.lights {
+        for (&l, term) in pi.lights.iter().zip(terms.iter_mut()) {
+            let (mut dd_d, mut dd_r) = ([0.0f64; 3], [0.0f64; 3]);
             let light = &scene.lights[l as usize];
             let to = Jet3::constant(light.position) - x;
             let r = to.length_squared().sqrt()?;
@@ -423,8 +427,11 @@ pub fn flat_error(
             // three.
             let g = cos_r * (r * denom).recip()?;
             let colour = light.emission().to_array().map(f64::from);
-            accumulate(&mut dd_d, &mut out.d_lo, colour, g, axis == 0);
-            let Some((v, cos_o)) = view else { continue };
+            accumulate(&mut dd_d, &mut term.d_lo, colour, g, axis == 0);
+            let Some((v, cos_o)) = view else {
+                add_axis(term, &dd_d, &dd_r);
+                continue;
+            };
             // Ward's lobe: ρs · colour · falloff · √(cos θi / cos θo) ·
             // exp(−tan²δ/α²) / (4α²), δ the half vector's angle.
             if !cos_o.v.positive() {
@@ -441,14 +448,27 @@ pub fn flat_error(
             let tan2 = (Jet::constant(1.0) - cos2) * cos2.recip()?;
             let lobe = tan2.scale(-1.0 / a2).exp() * (cos_r * inv_r * cos_o.recip()?).sqrt()? * denom.recip()?;
             let weight = (light.emission() * m.specular).to_array().map(|c| c as f64 / (4.0 * a2));
-            accumulate(&mut dd_r, &mut out.r_lo, weight, lobe, axis == 0);
-        }
-        for ch in 0..3 {
-            out.err_d[ch] += dd_d[ch] / 8.0;
-            out.err_r[ch] += dd_r[ch] / 8.0;
+            accumulate(&mut dd_r, &mut term.r_lo, weight, lobe, axis == 0);
+            add_axis(term, &dd_d, &dd_r);
         }
     }
-    Some(out)
+    for t in &terms {
+        for ch in 0..3 {
+            out.err_d[ch] += t.err_d[ch];
+            out.d_lo[ch] += t.d_lo[ch];
+            out.err_r[ch] += t.err_r[ch];
+            out.r_lo[ch] += t.r_lo[ch];
+        }
+    }
+    Some((out, terms))
+}
+
+/// One axis's second-derivative bounds into a light's error terms.
+fn add_axis(term: &mut CellBound, dd_d: &[f64; 3], dd_r: &[f64; 3]) {
+    for ch in 0..3 {
+        term.err_d[ch] += dd_d[ch] / 8.0;
+        term.err_r[ch] += dd_r[ch] / 8.0;
+    }
 }
 
 /// The nearer root t of A t² + 2B t + (C − R²) = 0 (the ray enters from

@@ -7,10 +7,11 @@
 use super::deps::Deps;
 use super::linetree::{Cell, Key, key_coords};
 use super::predicate::{self, Accepted};
+use super::relight::{self, Check, Relight};
 use super::{PhaseSeconds, Reason, Sample, Tree, TreeKey, bound};
 use crate::geometry::line_space::{FacePair, LineSpace, Tiles};
 use crate::trace::ray_tree::{PiId, RayTree};
-use crate::trace::{Along, RayCounts, Tracer};
+use crate::trace::{Along, LightSplit, MAX_SPLIT_LIGHTS, RayCounts, Tracer};
 use glam::Vec3;
 use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
@@ -27,10 +28,13 @@ pub(super) struct Build {
 /// tracked) or why not.
 pub(super) type Outcome = Result<(Accepted, Option<Deps>), Reason>;
 
+/// A test ray evaluated along a tree, with each light's part when split.
+type TestRay = (Key, PiId, Option<Along>, Option<[Vec3; MAX_SPLIT_LIGHTS]>);
+
 /// A cell's test-4 verdict, the test rays it evaluated afresh, their rays.
 struct Tested {
     outcome: Outcome,
-    fresh: Vec<(Key, PiId, Option<Along>)>,
+    fresh: Vec<TestRay>,
     counts: RayCounts,
 }
 
@@ -99,28 +103,46 @@ pub(super) fn build_cells(
                     let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
                     let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
                     let rho_max = bound::rho_max(ctx.scene, o);
-                    if let Some(bd) = bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset)
+                    if let Some((bd, terms)) = bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset)
                         && bd.within(rho_max, ctx.epsilon, ctx.tau)
                     {
                         let mut a = predicate::corner_values(&corners, true);
                         (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);
                         a.hits = hits;
+                        if ctx.relight && deps.is_some() {
+                            a.relight = Relight::corner_parts(&node.lights, &corners).map(|(d, r)| {
+                                Box::new(Relight { lights: node.lights.clone(), d, r, check: Check::Bound(terms) })
+                            });
+                        }
                         return Tested { outcome: Ok((a, deps)), fresh, counts: c };
                     }
                 }
+                let mut parts = [[Vec3::ZERO; MAX_SPLIT_LIGHTS]; predicate::TESTS.len()];
                 let tests: [Option<Along>; predicate::TESTS.len()] = std::array::from_fn(|t| {
                     let k = cell.point(predicate::TESTS[t]);
-                    if let Some(v) = tree.tests.get(&(k, pi)) {
+                    if let Some(v) = tree.tests.get(&(k, pi))
+                        && (!ctx.relight || v.is_none() || tree.test_parts.contains_key(&(k, pi)))
+                    {
+                        if let Some(p) = tree.test_parts.get(&(k, pi)) {
+                            parts[t] = *p;
+                        }
                         return *v;
                     }
                     let ray = space.ray(fp, key_coords(k));
                     c.primary += 1;
-                    let v = tracer.radiance_along(&ray, pi, ctx.interner, 0, Vec3::ONE, &mut c);
-                    fresh.push((k, pi, v));
+                    let mut split = ctx.relight.then(LightSplit::default);
+                    let v = tracer.radiance_along(&ray, pi, ctx.interner, 0, Vec3::ONE, &mut c, split.as_mut());
+                    let p = split.map(|s| s.part);
+                    parts[t] = p.unwrap_or_default();
+                    fresh.push((k, pi, v, p));
                     v
                 });
-                let outcome =
-                    predicate::linearity(ctx, &corners, &tests).map(|a| (predicate::Accepted { hits, ..a }, deps));
+                let outcome = predicate::linearity(ctx, &corners, &tests).map(|mut a| {
+                    if let (true, Some(d)) = (ctx.relight, deps.as_ref()) {
+                        a.relight = test_relight(ctx, d, &corners, &a, &tests, &parts);
+                    }
+                    (predicate::Accepted { hits, ..a }, deps)
+                });
                 Tested { outcome, fresh, counts: c }
             })
             .collect()
@@ -129,7 +151,12 @@ pub(super) fn build_cells(
     for (b, t) in builds.iter().zip(evaluated) {
         counts += t.counts;
         let tree = trees.get_mut(&b.key).expect("tree");
-        tree.tests.extend(t.fresh.into_iter().map(|(k, pi, v)| ((k, pi), v)));
+        for (k, pi, v, p) in t.fresh {
+            tree.tests.insert((k, pi), v);
+            if let Some(p) = p {
+                tree.test_parts.insert((k, pi), p);
+            }
+        }
         // The ρd range the check held for goes with the dependencies.
         outcomes.push(t.outcome.map(|(a, d)| {
             let d = d.map(|mut d| {
@@ -180,10 +207,11 @@ fn trace_missing(
                     let ray = space.ray(fp, key_coords(k));
                     let mut c = RayCounts::default();
                     let s = if prim.intersect(&ray).is_some() {
-                        let (radiance, tree) = tracer.radiance_on(&ray, o, interner, &mut c);
-                        Sample { radiance, tree: Some(tree) }
+                        let mut split = ctx.relight.then(LightSplit::default);
+                        let (radiance, tree) = tracer.radiance_on(&ray, o, interner, &mut c, split.as_mut());
+                        Sample { radiance, tree: Some(tree), split: split.map(Box::new) }
                     } else {
-                        Sample { radiance: Vec3::ZERO, tree: None }
+                        Sample { radiance: Vec3::ZERO, tree: None, split: None }
                     };
                     (s, c)
                 })
@@ -200,4 +228,34 @@ fn trace_missing(
             a += b;
             a
         })
+}
+
+/// A cell accepted by test rays: each light's part at its corners and the
+/// factors on its emission at which every test still passes.
+fn test_relight(
+    ctx: &predicate::Context,
+    deps: &Deps,
+    corners: &[&Sample; 16],
+    a: &Accepted,
+    tests: &[Option<Along>; predicate::TESTS.len()],
+    parts: &[[Vec3; MAX_SPLIT_LIGHTS]; predicate::TESTS.len()],
+) -> Option<Box<Relight>> {
+    let lights = deps.lit.clone();
+    if lights.iter().any(|&l| l as usize >= MAX_SPLIT_LIGHTS) {
+        return None;
+    }
+    let (d, r) = Relight::corner_parts(&lights, corners)?;
+    let ranges = (0..lights.len())
+        .map(|j| {
+            let l = lights[j] as usize;
+            let at: Vec<(Along, [f32; 4], Vec3)> = tests
+                .iter()
+                .zip(predicate::TESTS)
+                .zip(parts)
+                .map(|((t, q), p)| t.map(|t| (t, q.map(|x| x as f32 / 4.0), p[l])))
+                .collect::<Option<_>>()?;
+            relight::test_range(&d[j], &r[j], &a.diffuse, &a.rest, &at, ctx.epsilon, ctx.tau)
+        })
+        .collect();
+    Some(Box::new(Relight { lights, d, r, check: Check::Tests(ranges) }))
 }

@@ -119,6 +119,11 @@ impl DepStore {
         self.entries.get(h as usize)?.as_ref()
     }
 
+    /// A record to change in place (its lists keep their size).
+    pub fn get_mut(&mut self, h: u32) -> Option<&mut Deps> {
+        Some(&mut self.entries.get_mut(h as usize)?.as_mut()?.1)
+    }
+
     /// Removes a record; its handle is reused only after `release`.
     pub fn remove(&mut self, h: u32) -> Option<(Owner, Deps)> {
         let e = self.entries.get_mut(h as usize)?.take()?;
@@ -193,13 +198,34 @@ impl DepStore {
 /// f(ρ) ≤ 0 holds, f given with its kinks (f must hold at `now`); `cap`
 /// bounds the search. None if f fails at `now`.
 pub fn feasible(f: impl Fn(f64) -> f64, kinks: &[f64], now_lo: f64, now_hi: f64, cap: f64) -> Option<(f64, f64)> {
-    let mut pts: Vec<f64> = kinks.iter().copied().filter(|k| k.is_finite() && *k > 0.0 && *k < cap).collect();
-    pts.extend([0.0, cap, now_lo, now_hi]);
-    pts.sort_by(f64::total_cmp);
-    pts.dedup();
     if f(now_lo) > 0.0 || f(now_hi) > 0.0 {
         return None;
     }
+    // On the stack for the few kinks callers have (it runs per cell and
+    // per edited interpolant).
+    let (mut buf, mut heap) = ([0.0f64; 8], Vec::new());
+    let inside = kinks.iter().copied().filter(|k| k.is_finite() && *k > 0.0 && *k < cap);
+    let ends = [0.0, cap, now_lo, now_hi];
+    let pts: &mut [f64] = if kinks.len() <= 4 {
+        let mut n = 0;
+        for x in inside.chain(ends) {
+            buf[n] = x;
+            n += 1;
+        }
+        &mut buf[..n]
+    } else {
+        heap.extend(inside.chain(ends));
+        &mut heap
+    };
+    pts.sort_unstable_by(f64::total_cmp);
+    let mut n = 0;
+    for i in 0..pts.len() {
+        if n == 0 || pts[i] != pts[n - 1] {
+            pts[n] = pts[i];
+            n += 1;
+        }
+    }
+    let pts = &pts[..n];
     // f is linear between consecutive points: the first zero crossing
     // below `now_lo` and above `now_hi` end the interval.
     let root = |a: f64, b: f64| {

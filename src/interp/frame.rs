@@ -20,7 +20,7 @@ use crate::geometry::line_space::Tiles;
 use crate::math::Ray;
 use crate::render::{Frame, FrameRecords, FrameStats, pixel_runs, run_in_pool};
 use crate::scene::{EyeRays, Scene};
-use crate::trace::{RayCounts, Tracer};
+use crate::trace::{MAX_SPLIT_LIGHTS, RayCounts, Tracer};
 use glam::Vec3;
 use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
@@ -102,6 +102,8 @@ struct Settled {
     value: Vec3,
     basis: Vec3,
     served: u32,
+    /// Each light's part, when its interpolant keeps them.
+    parts: Option<[Vec3; MAX_SPLIT_LIGHTS]>,
 }
 
 /// What the image pass yields for one run of pixels of a row, or a band.
@@ -188,11 +190,12 @@ impl<'a> PixelStep<'a> {
                 run.counts.primary += 1;
                 run.proven += it.proven as usize;
                 let cell = self.path.last().expect("found").1;
-                let (v, basis) = interpolate(it, cell.local(q), self.scene, ray, hit);
+                let (v, basis, rho) = interpolate(it, cell.local(q), self.scene, ray, hit);
                 let served = it.deps.unwrap_or(NOT_SERVED);
                 run.settled.push((px, v, PixelClass::Interpolated, served));
                 if let Some(r) = run.records.as_mut() {
-                    r.interpolated(px, hit, v, basis, served);
+                    let parts = it.relight.as_ref().map(|rl| rl.parts(cell.local(q), rho));
+                    r.interpolated(px, hit, v, basis, served, parts.as_ref().map(|p| &p[..]));
                 }
             }
             other => {
@@ -279,11 +282,11 @@ pub(super) fn diffuse_terms(scene: &Scene, ray: &Ray, h: Hit) -> (Vec3, Vec3) {
     }
 }
 
-/// An interpolated pixel: its radiance ρd·D + R and its basis tex·D.
-fn interpolate(it: &Interpolant, local: [f32; 4], scene: &Scene, ray: &Ray, hit: Hit) -> (Vec3, Vec3) {
+/// An interpolated pixel: its radiance ρd·D + R, its basis tex·D, its ρd.
+fn interpolate(it: &Interpolant, local: [f32; 4], scene: &Scene, ray: &Ray, hit: Hit) -> (Vec3, Vec3, Vec3) {
     let (d, r) = it.eval_parts(local);
     let (rho, tex) = diffuse_terms(scene, ray, hit);
-    (rho * d + r, tex * d)
+    (rho * d + r, tex * d, rho)
 }
 
 fn pixel_ray(eye: &EyeRays, w: u32, px: u32) -> Ray {
@@ -397,7 +400,7 @@ impl Interpolator {
                     served[px] = s.served;
                 }
                 if let Some(r) = records.as_mut() {
-                    r.interpolated(s.job.px, s.job.hit, s.value, s.basis, s.served);
+                    r.interpolated(s.job.px, s.job.hit, s.value, s.basis, s.served, s.parts.as_ref().map(|p| &p[..]));
                 }
             } else {
                 to_trace.push((s.job, s.class));
@@ -443,6 +446,7 @@ impl Interpolator {
             for t in self.trees.values_mut() {
                 t.samples = Default::default();
                 t.tests = HashMap::default();
+                t.test_parts = HashMap::default();
             }
         }
         (stats.evicted, stats.evicted_handles) = self.enforce_memory_limit();
@@ -547,6 +551,7 @@ impl Interpolator {
             value: Vec3::ZERO,
             basis: Vec3::ZERO,
             served: NOT_SERVED,
+            parts: None,
         };
         while !groups.is_empty() {
             let settle_start = Instant::now();
@@ -597,6 +602,7 @@ impl Interpolator {
                 epsilon: params.epsilon,
                 tau: params.tau,
                 scale: tracer.scale,
+                relight: record && scene.lights.len() <= crate::trace::MAX_SPLIT_LIGHTS,
             };
             let (outcomes, counts) =
                 build_cells(&mut self.trees, &self.spaces, &ctx, tracer, &builds, record, &mut stats.seconds);
@@ -666,13 +672,16 @@ fn judge(
                     let mut it = Interpolant::new(a.diffuse, a.rest, frame_no);
                     it.proven = a.proven;
                     it.hits = a.hits;
+                    it.relight = a.relight;
                     let px = g
                         .jobs
                         .iter()
                         .map(|&j| {
                             let ray = pixel_ray(eye, w, j.px);
-                            let (value, basis) = interpolate(&it, cell.local(j.q), scene, &ray, j.hit);
-                            Settled { job: j, class: PixelClass::Interpolated, value, basis, served: NOT_SERVED }
+                            let local = cell.local(j.q);
+                            let (value, basis, rho) = interpolate(&it, local, scene, &ray, j.hit);
+                            let parts = it.relight.as_ref().map(|rl| rl.parts(local, rho));
+                            Settled { job: j, class: PixelClass::Interpolated, value, basis, served: NOT_SERVED, parts }
                         })
                         .collect();
                     Verdict::Accepted { key: g.key, leaf: g.leaf, it: Box::new(it), deps: deps.map(Box::new), px }

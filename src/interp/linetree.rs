@@ -107,6 +107,9 @@ pub struct Interpolant {
     /// of objects found (3: too many) below; the objects in `eye_objects`.
     eye: AtomicU32,
     eye_objects: [AtomicU32; 2],
+    /// Each light's part at the corners and how to check it at another
+    /// emission, when kept (`super::relight`).
+    pub relight: Option<Box<super::relight::Relight>>,
 }
 
 impl Clone for Interpolant {
@@ -115,6 +118,7 @@ impl Clone for Interpolant {
             proven: self.proven,
             deps: self.deps,
             hits: self.hits,
+            relight: self.relight.clone(),
             ..Interpolant::new(self.diffuse, self.rest, self.last_used())
         }
     }
@@ -137,6 +141,7 @@ impl Interpolant {
             hits: Aabb::EMPTY,
             eye: AtomicU32::new(0),
             eye_objects: [AtomicU32::new(0), AtomicU32::new(0)],
+            relight: None,
         }
     }
 
@@ -256,6 +261,8 @@ pub struct Linetree {
     free_interps: Vec<u32>,
     /// Interpolants held (the list's live entries).
     live: usize,
+    /// Bytes their relighting records hold on the heap.
+    relight_bytes: usize,
 }
 
 impl Default for Linetree {
@@ -283,6 +290,7 @@ impl Linetree {
             interps: Vec::new(),
             free_interps: Vec::new(),
             live: 0,
+            relight_bytes: 0,
         }
     }
 
@@ -298,6 +306,19 @@ impl Linetree {
     #[inline]
     pub fn interpolant(&self, index: u32) -> &Interpolant {
         self.interps[index as usize].as_ref().expect("a leaf's interpolant")
+    }
+
+    /// A leaf's interpolant, to change in place (a relit one: its
+    /// relighting record keeps its size).
+    pub fn leaf_mut(&mut self, node: u32) -> Option<&mut Interpolant> {
+        let State::Leaf(k) = self.states[node as usize] else { return None };
+        self.interps[k as usize].as_mut()
+    }
+
+    /// Every interpolant held, to change in place (keeping the size of
+    /// their relighting records).
+    pub fn interpolants_mut(&mut self) -> impl Iterator<Item = &mut Interpolant> + '_ {
+        self.interps.iter_mut().flatten()
     }
 
     /// Every interpolant held, with its index.
@@ -366,6 +387,7 @@ impl Linetree {
 
     /// Gives a leaf that has none its interpolant; returns its index.
     pub fn set_leaf(&mut self, node: u32, it: Interpolant) -> u32 {
+        self.relight_bytes += it.relight.as_ref().map_or(0, |r| r.bytes());
         let k = match self.free_interps.pop() {
             Some(k) => {
                 self.interps[k as usize] = Some(it);
@@ -395,6 +417,7 @@ impl Linetree {
     pub fn remove(&mut self, node: u32) -> Interpolant {
         let State::Leaf(k) = self.states[node as usize] else { panic!("node {node} is not a leaf") };
         let it = self.interps[k as usize].take().expect("a leaf's interpolant");
+        self.relight_bytes -= it.relight.as_ref().map_or(0, |r| r.bytes());
         self.free_interps.push(k);
         self.live -= 1;
         self.states[node as usize] = State::Empty;
@@ -432,8 +455,9 @@ impl Linetree {
             + self.cells.capacity() * std::mem::size_of::<Cell>()
             + self.parents.capacity() * 4
             + self.free_blocks.capacity() * 4;
-        let interps =
-            self.interps.capacity() * std::mem::size_of::<Option<Interpolant>>() + self.free_interps.capacity() * 4;
+        let interps = self.interps.capacity() * std::mem::size_of::<Option<Interpolant>>()
+            + self.free_interps.capacity() * 4
+            + self.relight_bytes;
         (nodes, interps)
     }
 

@@ -29,6 +29,7 @@ mod frame;
 pub mod linetree;
 mod params;
 pub mod predicate;
+pub mod relight;
 
 pub use frame::{FrameOptions, FrameOutput};
 pub use params::{ParamError, Params};
@@ -44,6 +45,7 @@ use crate::trace::ray_tree::{Interner, PiId, RayTree};
 use deps::{DepStore, Deps, Owner, Tunnel};
 use glam::Vec3;
 use linetree::{Key, Linetree};
+use rayon::prelude::*;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -121,6 +123,8 @@ pub struct PhaseSeconds {
 pub struct Sample {
     pub radiance: Vec3,
     pub tree: Option<RayTree>,
+    /// Each light's part, when interpolants keep them (relighting).
+    pub split: Option<Box<crate::trace::LightSplit>>,
 }
 
 /// The vertex samples of one linetree, by grid point: kept in a list so
@@ -152,6 +156,7 @@ impl Samples {
                 .filter_map(|x| x.tree.as_ref())
                 .map(|r| ray_tree_bytes(r) - std::mem::size_of::<RayTree>())
                 .sum::<usize>()
+            + self.list.iter().filter(|x| x.split.is_some()).count() * std::mem::size_of::<crate::trace::LightSplit>()
     }
 }
 
@@ -170,6 +175,8 @@ struct Tree {
     /// Test rays evaluated along a ray tree, by grid point and tree: shared
     /// between a cell and its children, which test at its quarter points.
     tests: HashMap<(Key, PiId), Option<Along>>,
+    /// Each light's part at those test rays, when kept (relighting).
+    test_parts: HashMap<(Key, PiId), [Vec3; crate::trace::MAX_SPLIT_LIGHTS]>,
 }
 
 /// Statistics of an interpolated frame.
@@ -251,6 +258,9 @@ pub struct Invalidation {
     pub rebuilt_trees: bool,
     /// Every interpolant went (`handles` is then empty).
     pub all: bool,
+    /// Interpolants that saw a light whose colour or intensity changed and
+    /// were carried over to its new emission (`relight`).
+    pub relit: usize,
     pub seconds: f64,
 }
 
@@ -457,7 +467,10 @@ impl Interpolator {
             let (nodes, interps) = t.lines.bytes();
             m.linetrees += nodes;
             m.interpolants += interps;
-            m.samples += t.samples.bytes();
+            m.samples += t.samples.bytes()
+                + t.tests.capacity() * (std::mem::size_of::<((Key, PiId), Option<Along>)>() + 1)
+                + t.test_parts.capacity()
+                    * (std::mem::size_of::<((Key, PiId), [Vec3; crate::trace::MAX_SPLIT_LIGHTS])>() + 1);
         }
         if let Some(e) = &self.edits {
             m.deps = e.deps.bytes();
@@ -613,22 +626,72 @@ impl Interpolator {
                     dead.insert(h);
                 }
             }
-            for (k, t) in &self.trees {
+            for (k, t) in self.trees.iter_mut() {
                 if k.0 != s {
                     continue;
                 }
-                for (_, it) in t.lines.all_interpolants() {
+                for it in t.lines.interpolants_mut() {
                     let Some(h) = it.deps else { continue };
                     let d = &e.deps.get(h).expect("live").1;
                     if !diffuse_only || !d.holds_for(lo, hi) || d.objects.contains(&s) {
+                        dead.insert(h);
+                    } else if let Some(r) = it.relight.as_deref_mut() {
+                        // Its test ranges were found for the old ρd.
+                        r.forget_ranges();
+                    }
+                }
+            }
+        }
+        // A light's colour or intensity: what sees it, unless its check
+        // still holds at the new emission (then its corners follow it).
+        let mut rho_ranges = Vec::new();
+        for &(l, old, _) in &change.lights {
+            let k = relight::factor(old, scene.lights[l as usize].emission());
+            let mut seeing: HashMap<TreeKey, Vec<(u32, u32)>> = HashMap::default();
+            for (h, o, d) in e.deps.iter() {
+                if d.lit.contains(&l) && !dead.contains(&h) {
+                    seeing.entry(o.key).or_default().push((h, o.node));
+                }
+            }
+            let (epsilon, tau) = (self.params.epsilon, self.params.tau);
+            // Linetrees in parallel: each interpolant's check is its own.
+            let verdicts: Vec<(u32, relight::Rescaled)> = self
+                .trees
+                .par_iter_mut()
+                .filter_map(|(key, t)| seeing.get(key).map(|v| (key.0, t, v)))
+                .flat_map_iter(|(object, t, v)| {
+                    let judge = relight::Judge {
+                        ambient: scene.settings.ambient,
+                        rho_max: bound::rho_max(scene, object),
+                        epsilon,
+                        tau,
+                    };
+                    v.iter()
+                        .map(|&(h, node)| {
+                            let it = t.lines.leaf_mut(node);
+                            (h, it.map_or(relight::Rescaled::Dead, |it| relight::rescale(it, l, k, &judge)))
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            for (h, v) in verdicts {
+                match v {
+                    relight::Rescaled::Kept { rho } => {
+                        rho_ranges.push((h, rho));
+                        out.relit += 1;
+                    }
+                    relight::Rescaled::Dead => {
                         dead.insert(h);
                     }
                 }
             }
         }
-        // A light's colour or intensity: what sees it.
-        for &(l, _, _) in &change.lights {
-            dead.extend(e.deps.iter().filter(|(_, _, d)| d.lit.contains(&l)).map(|(h, _, _)| h));
+        if let Some(e) = &mut self.edits {
+            for (h, (lo, hi)) in rho_ranges {
+                if let Some(d) = e.deps.get_mut(h) {
+                    (d.rho_lo, d.rho_hi) = (lo, hi);
+                }
+            }
         }
         out.handles = dead.into_iter().collect();
         out.handles.sort_unstable();

@@ -66,6 +66,8 @@ pub struct Accepted {
     pub hits: Aabb,
     pub rho_lo: Vec3,
     pub rho_hi: Vec3,
+    /// Each light's part and check, when kept (`super::relight`).
+    pub relight: Option<Box<super::relight::Relight>>,
 }
 
 /// The values an interpolant keeps at its corners.
@@ -78,6 +80,7 @@ pub fn corner_values(corners: &[&Sample; 16], proven: bool) -> Accepted {
         hits: Aabb::EMPTY,
         rho_lo: Vec3::INFINITY,
         rho_hi: Vec3::NEG_INFINITY,
+        relight: None,
     }
 }
 
@@ -94,6 +97,8 @@ pub struct Context<'a> {
     pub tau: f32,
     /// The tracer's offset scale (`Tracer::scale`).
     pub scale: f32,
+    /// Keep each light's part with accepted cells (`super::relight`).
+    pub relight: bool,
 }
 
 /// Accepts the cell (its 16 corner radiances) or says why not.

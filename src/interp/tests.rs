@@ -246,10 +246,10 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
                 let r = ray_at(key_coords(cell.corner(k)));
                 match s.object(0).prim.intersect(&r) {
                     Some(_) => {
-                        let (radiance, tree) = tr.radiance_on(&r, 0, &it, &mut c);
-                        Sample { radiance, tree: Some(tree) }
+                        let (radiance, tree) = tr.radiance_on(&r, 0, &it, &mut c, None);
+                        Sample { radiance, tree: Some(tree), split: None }
                     }
-                    None => Sample { radiance: Vec3::ZERO, tree: None },
+                    None => Sample { radiance: Vec3::ZERO, tree: None, split: None },
                 }
             })
             .collect();
@@ -264,7 +264,7 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
         let trees: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
         let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
         let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), tr.scale);
-        let Some(b) = bound::flat_error(s, &space, fp, &cell, &node, &trees, offset) else { continue };
+        let Some((b, _)) = bound::flat_error(s, &space, fp, &cell, &node, &trees, offset) else { continue };
         if b.within(bound::rho_max(s, 0), eps, tau) {
             accepted += 1;
         } else {
@@ -277,7 +277,7 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
         for _ in 0..100 {
             let u: [f32; 4] = std::array::from_fn(|_| rnd());
             let q: [f32; 4] = std::array::from_fn(|i| clo[i] + u[i] * (chi[i] - clo[i]));
-            let (l, t) = tr.radiance_on(&ray_at(q), 0, &it, &mut c);
+            let (l, t) = tr.radiance_on(&ray_at(q), 0, &it, &mut c, None);
             assert_eq!(t.pi, trees[0].pi, "tests 1-3 hold inside");
             let off_d = (linetree::quadrilinear(&acc.diffuse, u) - t.diffuse_light).abs();
             let rest = l - t.rho_d * t.diffuse_light;
@@ -336,14 +336,16 @@ fn floor_cell_of(boxes: &[(f32, f32, f32, &str)]) -> (Result<(), Reason>, usize)
         epsilon: 0.05,
         tau: 0.02,
         scale: tracer.scale,
+        relight: false,
     };
     let mut c = RayCounts::default();
     let samples: Vec<Sample> = (0..16)
         .map(|i| {
             let p = Vec3::new(0.5 + 0.5 * (i % 4) as f32, 0.0, -0.5 + (i / 4) as f32 / 3.0);
             let eye = s.camera.eye;
-            let (radiance, tree) = tracer.radiance_on(&Ray::new(eye, (p - eye).normalize()), 0, &interner, &mut c);
-            Sample { radiance, tree: Some(tree) }
+            let (radiance, tree) =
+                tracer.radiance_on(&Ray::new(eye, (p - eye).normalize()), 0, &interner, &mut c, None);
+            Sample { radiance, tree: Some(tree), split: None }
         })
         .collect();
     let corners: [&Sample; 16] = std::array::from_fn(|i| &samples[i]);
@@ -387,8 +389,10 @@ fn the_segment_trees_never_miss_a_tunnel() {
         let mut ip = Interpolator::new(&s, Params::exhaustive(0.05)).unwrap().editable(&s);
         ip.render(&s, a.as_ref(), 160, 120, 2);
         if round == 1 {
-            let change =
-                crate::scene::Change { lights: vec![(0, s.lights[0].emission(), false)], ..Default::default() };
+            // The light as if four times brighter than before: relighting
+            // carries over only what its check holds for.
+            let old = s.lights[0].emission() * 0.25;
+            let change = crate::scene::Change { lights: vec![(0, old, false)], ..Default::default() };
             let inv = ip.invalidate(&change, &s);
             assert!(inv.interpolants > 100, "{}", inv.interpolants);
         }

@@ -157,14 +157,30 @@ pub fn pixel_runs(w: u32, h: u32, pixels: Option<&[u32]>) -> Vec<(u32, Vec<u32>)
     }
 }
 
-/// Runs `f` on a pool of `threads` workers (0 = rayon's default).
+/// Runs `f` on a pool of `threads` workers (0 = rayon's default). Pools
+/// are kept by size: an edit session renders many small frames, and
+/// starting a pool for each cost milliseconds.
 pub fn run_in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    use std::sync::{Arc, Mutex, OnceLock};
+    type Pools = Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>>;
+    static POOLS: OnceLock<Pools> = OnceLock::new();
     if threads == 0 {
         return f();
     }
-    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(f),
-        Err(_) => f(),
+    let pool = {
+        let mut pools = POOLS.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner());
+        match pools.iter().find(|p| p.0 == threads) {
+            Some(p) => Some(p.1.clone()),
+            None => rayon::ThreadPoolBuilder::new().num_threads(threads).build().ok().map(|p| {
+                let p = Arc::new(p);
+                pools.push((threads, p.clone()));
+                p
+            }),
+        }
+    };
+    match pool {
+        Some(p) => p.install(f),
+        None => f(),
     }
 }
 

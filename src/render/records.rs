@@ -37,7 +37,8 @@ pub struct FrameRecords {
     pub spans: Vec<(u32, u32)>,
     pub nodes: Vec<LogNode>,
     /// Lights whose parts are kept (0: none), and the parts, `lights` a
-    /// pixel. An interpolated pixel's are unknown (`known` false).
+    /// pixel. An interpolated pixel's are known if its interpolant keeps
+    /// them (`crate::interp::relight`).
     pub lights: usize,
     pub contrib: Vec<Vec3>,
     pub known: Vec<bool>,
@@ -92,16 +93,21 @@ impl FrameRecords {
         v
     }
 
-    /// Records an interpolated pixel.
-    pub fn interpolated(&mut self, px: u32, hit: Hit, value: Vec3, basis: Vec3, served: u32) {
+    /// Records an interpolated pixel, with each light's part if its
+    /// interpolant keeps them (by light index, lights it does not see 0).
+    pub fn interpolated(&mut self, px: u32, hit: Hit, value: Vec3, basis: Vec3, served: u32, parts: Option<&[Vec3]>) {
         self.push_first(px, Some(hit));
         self.values.push(value);
         self.classes.push(PixelClass::Interpolated);
         self.basis.push(basis);
         self.served.push(served);
         self.spans.push((self.nodes.len() as u32, 0));
-        self.contrib.extend(std::iter::repeat_n(Vec3::ZERO, self.lights));
-        self.known.push(false);
+        let parts = parts.filter(|p| p.len() >= self.lights);
+        match parts {
+            Some(p) => self.contrib.extend_from_slice(&p[..self.lights]),
+            None => self.contrib.extend(std::iter::repeat_n(Vec3::ZERO, self.lights)),
+        }
+        self.known.push(parts.is_some() && self.lights > 0);
     }
 
     /// Appends another set of records (node ranges shifted).

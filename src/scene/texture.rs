@@ -14,17 +14,24 @@ pub enum Texture {
     /// Linear RGB texels, rows top to bottom; `scale` repeats per unit.
     /// `path` is as the scene file gave it (relative to the file), kept so
     /// that an edited scene can be written back; the texels are shared, so
-    /// copies of a scene are cheap.
-    Image { path: PathBuf, width: u32, height: u32, texels: Arc<[Vec3]>, scale: Vec2 },
+    /// copies of a scene are cheap. `range` is the texels' least and
+    /// largest value per channel (asked per cell by the error bound).
+    Image { path: PathBuf, width: u32, height: u32, texels: Arc<[Vec3]>, scale: Vec2, range: (Vec3, Vec3) },
 }
 
 impl Texture {
+    /// An image texture.
+    pub fn image(path: PathBuf, width: u32, height: u32, texels: Arc<[Vec3]>, scale: Vec2) -> Self {
+        let range = texels.iter().fold((Vec3::INFINITY, Vec3::ZERO), |(lo, hi), t| (lo.min(*t), hi.max(*t)));
+        Texture::Image { path, width, height, texels, scale, range }
+    }
+
     /// The largest value `eval` can return, per channel (bilinear
     /// filtering stays within the texels).
     pub fn max(&self) -> Vec3 {
         match self {
             Texture::Checker { a, b, .. } | Texture::Stripes { a, b, .. } => a.max(*b),
-            Texture::Image { texels, .. } => texels.iter().fold(Vec3::ZERO, |m, t| m.max(*t)),
+            Texture::Image { range, .. } => range.1,
         }
     }
 
@@ -32,7 +39,7 @@ impl Texture {
     pub fn min(&self) -> Vec3 {
         match self {
             Texture::Checker { a, b, .. } | Texture::Stripes { a, b, .. } => a.min(*b),
-            Texture::Image { texels, .. } => texels.iter().fold(Vec3::INFINITY, |m, t| m.min(*t)),
+            Texture::Image { range, .. } => range.0,
         }
     }
 

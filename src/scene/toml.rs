@@ -451,13 +451,7 @@ fn read_texture(t: &Table, dir: &Path) -> R<Texture> {
             let path = dir.join(p);
             let img = crate::io::read_image(&path).map_err(|e| t.err(pspan, format!("{}: {e}", t.what)))?;
             let scale = t.positive("scale", Some(1.0))?;
-            Texture::Image {
-                path,
-                width: img.width,
-                height: img.height,
-                texels: img.linear_rgb().into(),
-                scale: Vec2::splat(scale),
-            }
+            Texture::image(path, img.width, img.height, img.linear_rgb().into(), Vec2::splat(scale))
         }
         other => {
             return Err(t.err(span, format!("{}: unknown texture kind `{other}` (checker, stripes, image)", t.what)));

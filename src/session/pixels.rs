@@ -12,11 +12,13 @@
 //!   first hit or as a transparent occluder; or its first hit's material
 //!   changed in more than its diffuse colour;
 //! - a light it sees changed colour or intensity and its part of the pixel
-//!   is not known (interpolated pixels), or any light moved.
+//!   is not known, or any light moved.
 //!
 //! A change of the first hit's diffuse colour alone is a multiply-add,
 //! L += Δdiffuse · basis, and so is a change of a light's brightness on a
-//! traced pixel, L += (new / old − 1) · part. Interpolated pixels need no
+//! pixel whose part of it is known, L += (new / old − 1) · part: a traced
+//! pixel, or one served by an interpolant that relighting carried over to
+//! the new emission (`crate::interp::relight`). Interpolated pixels need no
 //! check of their shadows and reflections: their interpolant's validity
 //! covers them, and the interpolants an edit affects are invalidated.
 //!
@@ -497,32 +499,37 @@ impl FixedView {
                 }
             }
         }
-        // Lights: a traced pixel's part scales; an interpolated pixel's
-        // interpolant was invalidated (it is dirty already) if it saw the
-        // light.
+        // Lights: a pixel whose parts are known (traced, or served by an
+        // interpolant relighting carried over) scales its part. An
+        // interpolant that saw the light and was not carried over was
+        // invalidated (its pixels are dirty already); an interpolated pixel
+        // patched since its parts were taken (a diffuse edit) is redone.
         for &(l, old, _) in &change.lights {
             let l = l as usize;
-            let new = scene.lights[l].emission();
-            let ratio = Vec3::select(old.cmpgt(Vec3::ZERO), new / old.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::NAN);
+            let ratio = crate::interp::relight::factor(old, scene.lights[l].emission());
             for px in 0..n {
                 if self.dirty[px] {
                     continue;
                 }
-                let nodes = self.pixel_nodes(px);
-                let sees = nodes.iter().any(|nd| nd.kind == NodeKind::Hit && nd.lights & light_bit(l) != 0);
-                if !sees {
+                if self.lights > 0 && self.known[px] && ratio.is_finite() {
+                    let part = self.contrib[px * self.lights + l];
+                    if part != Vec3::ZERO {
+                        self.rgb[px] += (ratio - Vec3::ONE) * part;
+                        self.contrib[px * self.lights + l] = part * ratio;
+                        self.patched[px] = true;
+                        self.basis_known[px] = false;
+                        out.updated += 1;
+                    }
                     continue;
                 }
-                if self.lights == 0 || !self.known[px] || !ratio.is_finite() {
+                let reached = if self.classes[px] == PixelClass::Interpolated {
+                    self.patched[px]
+                } else {
+                    self.pixel_nodes(px).iter().any(|nd| nd.kind == NodeKind::Hit && nd.lights & light_bit(l) != 0)
+                };
+                if reached {
                     self.mark(px);
-                    continue;
                 }
-                let part = self.contrib[px * self.lights + l];
-                self.rgb[px] += (ratio - Vec3::ONE) * part;
-                self.contrib[px * self.lights + l] = part * ratio;
-                self.patched[px] = true;
-                self.basis_known[px] = false;
-                out.updated += 1;
             }
         }
         out.redo = self.dirty_count;

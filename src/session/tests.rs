@@ -84,6 +84,10 @@ fn check(s: &mut Session, r: &Rendered, what: &str) {
     }
 }
 
+/// Interpolants relighting carried over to a light's new emission, over
+/// every session `random_session` ran (tests run in parallel: atomic).
+static RELIT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 fn random_session(seed: u64, interpolate: bool, editable: bool, steps: usize) -> (usize, usize, usize) {
     let mut r = Rng::new(seed);
     let scene = random_scene(&mut r);
@@ -112,14 +116,20 @@ fn random_session(seed: u64, interpolate: bool, editable: bool, steps: usize) ->
             };
             let before = s.scene().clone();
             match s.apply_script(&script) {
-                Ok(_) => applied += edits.len(),
+                Ok(rep) => {
+                    applied += edits.len();
+                    RELIT.fetch_add(rep.invalidation.relit, std::sync::atomic::Ordering::Relaxed);
+                }
                 Err(_) => assert_eq!(s.scene(), &before, "seed {seed}: a failed step changed the scene"),
             }
         } else {
             for edit in &edits {
                 let before = s.scene().clone();
                 match s.apply(edit) {
-                    Ok(_) => applied += 1,
+                    Ok(rep) => {
+                        applied += 1;
+                        RELIT.fetch_add(rep.invalidation.relit, std::sync::atomic::Ordering::Relaxed);
+                    }
                     Err(_) => {
                         // A refused edit leaves the session as it was.
                         assert_eq!(s.scene(), &before, "seed {seed}: a failed edit changed the scene");
@@ -154,6 +164,47 @@ fn incremental_frames_equal_fresh_renders_after_random_edits() {
     assert!(applied >= 450, "{applied} edits applied");
     assert!(still >= 200, "the fixed-view path ran {still} times");
     assert!(interpolated > 10_000, "interpolants served {interpolated} pixels");
+    let relit = RELIT.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(relit > 0, "no interpolant was carried over to a light's new emission");
+}
+
+#[test]
+fn a_brighter_light_keeps_interpolants_and_patches_their_pixels() {
+    // The fixed view after a light's intensity (and then colour) changes:
+    // interpolants whose check holds at the new emission stay, the pixels
+    // they served are patched in place (not redone), and the frame equals
+    // a fresh render within ε.
+    let mut s = Session::new(Scene::default_scene());
+    s.set_resolution(160, 120).unwrap();
+    s.set_interpolate(true);
+    s.set_params(Params { min_pixels: 4, ..Params::default() }).unwrap();
+    s.set_editable(true).unwrap();
+    let first = s.render().unwrap();
+    let served = first.classes.as_ref().unwrap().iter().filter(|c| **c == PixelClass::Interpolated).count();
+    assert!(served > 2000, "{served} pixels interpolated");
+    let name = s.scene().lights[0].name.clone();
+    let old = s.scene().lights[0].intensity;
+    for (k, change) in [
+        LightChange { intensity: Some(old * 1.08), ..Default::default() },
+        LightChange { color: Some(Vec3::new(1.0, 0.93, 0.85)), ..Default::default() },
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let rep = s.apply(&Edit::Light { name: name.clone(), change }).unwrap();
+        assert!(rep.invalidation.relit > 0, "step {k}: nothing carried over");
+        let out = s.render().unwrap();
+        let redone = out.redone.as_ref().expect("the view stood still").len();
+        let patched = (0..out.frame.rgb.len())
+            .filter(|&i| {
+                out.classes.as_ref().unwrap()[i] == PixelClass::Interpolated && s.fixed_view().unwrap().patched(i)
+            })
+            .count();
+        assert!(patched > served / 2, "step {k}: {patched} interpolated pixels patched of {served}");
+        assert!(redone < served / 2, "step {k}: {redone} pixels redone");
+        check(&mut s, &out, &format!("light step {k}"));
+        s.interpolator().unwrap().validate().unwrap();
+    }
 }
 
 #[test]

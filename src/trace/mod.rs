@@ -74,37 +74,45 @@ impl<'a> Tracer<'a> {
     pub fn radiance(&self, ray: &Ray, counts: &mut RayCounts) -> Vec3 {
         counts.primary += 1;
         let hit = self.accel.intersect(ray);
-        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, None).0
+        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, None, None).0
     }
 
     /// Radiance of a primary ray whose first hit is already known (packets).
     pub fn radiance_hit(&self, ray: &Ray, hit: Option<Hit>, counts: &mut RayCounts) -> Vec3 {
         counts.primary += 1;
-        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, None).0
+        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, None, None).0
     }
 
     /// Radiance of a primary ray with its first hit, logging what it
     /// depends on (`log`).
     pub fn radiance_logged(&self, ray: &Ray, hit: Option<Hit>, counts: &mut RayCounts, log: &mut Log) -> Vec3 {
         counts.primary += 1;
-        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, Some(log)).0
+        self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, Some(log), None).0
     }
 
     /// Radiance and ray tree of a ray.
     pub fn radiance_tree(&self, ray: &Ray, interner: &Interner, counts: &mut RayCounts) -> (Vec3, RayTree) {
         counts.primary += 1;
         let hit = self.accel.intersect(ray);
-        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner), None);
+        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner), None, None);
         (c, t.expect("recording returns a tree"))
     }
 
     /// Radiance of a ray against one object alone (what an interpolant of
     /// that object samples): the first hit is on `object`, everything after
     /// it sees the whole scene.
-    pub fn radiance_on(&self, ray: &Ray, object: u32, interner: &Interner, counts: &mut RayCounts) -> (Vec3, RayTree) {
+    /// With `split`, each light's part goes there too (relighting).
+    pub fn radiance_on(
+        &self,
+        ray: &Ray,
+        object: u32,
+        interner: &Interner,
+        counts: &mut RayCounts,
+        split: Option<&mut LightSplit>,
+    ) -> (Vec3, RayTree) {
         counts.primary += 1;
         let hit = self.scene.object(object).prim.intersect(ray).map(|(t, part)| Hit { t, object, part });
-        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner), None);
+        let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner), None, split);
         (c, t.expect("recording returns a tree"))
     }
 
@@ -117,14 +125,16 @@ impl<'a> Tracer<'a> {
         counts: &mut RayCounts,
         it: Option<&Interner>,
         log: Option<&mut Log>,
+        split: Option<&mut LightSplit>,
     ) -> (Vec3, Option<RayTree>) {
         let hit = self.accel.intersect(ray);
-        self.shade::<REC>(ray, hit, depth, weight, counts, it, log)
+        self.shade::<REC>(ray, hit, depth, weight, counts, it, log, split)
     }
 
     /// Shades a ray with its first hit; with `log` (never with REC), appends
     /// the nodes of its tree and adds each light's part, weighted by the
-    /// path, to the pixel's contributions.
+    /// path, to the pixel's contributions; with `split`, adds the parts
+    /// there.
     #[allow(clippy::too_many_arguments)]
     fn shade<const REC: bool>(
         &self,
@@ -135,6 +145,7 @@ impl<'a> Tracer<'a> {
         counts: &mut RayCounts,
         it: Option<&Interner>,
         mut log: Option<&mut Log>,
+        mut split: Option<&mut LightSplit>,
     ) -> (Vec3, Option<RayTree>) {
         debug_assert!(!(REC && log.is_some()), "a logged ray records no tree");
         let scene = self.scene;
@@ -225,7 +236,10 @@ impl<'a> Tracer<'a> {
             if REC {
                 lights.push(li as u32);
             }
-            let part = fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
+            let (part, d) = fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
+            if let Some(sp) = split.as_deref_mut() {
+                sp.add(li, depth, weight * part, d);
+            }
             if let Some(lg) = log.as_mut()
                 && let Some(c) = lg.contrib.get_mut(li)
             {
@@ -245,13 +259,13 @@ impl<'a> Tracer<'a> {
         let (refr, refl) = fr.secondary(m, depth, weight, &scene.settings);
         let refracted = refr.map(|(r, w, k)| {
             counts.refracted += 1;
-            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it, log.as_deref_mut());
+            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it, log.as_deref_mut(), split.as_deref_mut());
             color += k * c;
             tree
         });
         let reflected = refl.map(|(r, w, k)| {
             counts.reflected += 1;
-            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it, log);
+            let (c, tree) = self.trace::<REC>(&r, depth + 1, w, counts, it, log, split);
             color += k * c;
             tree
         });
@@ -322,7 +336,9 @@ impl<'a> Tracer<'a> {
     /// clear) or has blocked (a convex shadow volume proved it) cast no
     /// shadow ray. None if the ray leaves the tree: it misses the object or
     /// hits another part, a light it saw turns away, or a light the corners
-    /// saw facing away reaches it (that one is traced to find out).
+    /// saw facing away reaches it (that one is traced to find out). With
+    /// `split`, each light's part goes there too.
+    #[allow(clippy::too_many_arguments)]
     pub fn radiance_along(
         &self,
         ray: &Ray,
@@ -331,6 +347,7 @@ impl<'a> Tracer<'a> {
         depth: u32,
         weight: Vec3,
         counts: &mut RayCounts,
+        mut split: Option<&mut LightSplit>,
     ) -> Option<Along> {
         let scene = self.scene;
         let node = interner.get(pi);
@@ -371,7 +388,10 @@ impl<'a> Tracer<'a> {
                 }
             };
             if t.max_element() > 0.0 {
-                fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
+                let (part, d) = fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
+                if let Some(sp) = split.as_deref_mut() {
+                    sp.add(li, depth, weight * part, d);
+                }
             }
         }
         // The same secondary rays the traced path casts, along the tree's
@@ -380,7 +400,8 @@ impl<'a> Tracer<'a> {
         let (refracted, reflected) = (refr.is_some(), refl.is_some());
         for (ray, child) in [(refr, node.refracted), (refl, node.reflected)] {
             if let Some((r, w, k)) = ray {
-                color += k * self.radiance_along(&r, child?, interner, depth + 1, w, counts)?.radiance;
+                color +=
+                    k * self.radiance_along(&r, child?, interner, depth + 1, w, counts, split.as_deref_mut())?.radiance;
             }
         }
         (reflected == node.reflected.is_some() && refracted == node.refracted.is_some()).then_some(Along {
@@ -426,6 +447,30 @@ impl<'a> Tracer<'a> {
             ray = Ray::segment(p + ray.d * step, ray.d, remaining);
         }
         t
+    }
+}
+
+/// Lights whose parts an interpolant keeps for relighting (beyond, an
+/// edit of a light's brightness rebuilds what sees it).
+pub const MAX_SPLIT_LIGHTS: usize = 4;
+
+/// Each light's part of a ray's radiance (Whitted radiance is linear in
+/// every light's emission): `part[l]` the whole of it, weighted along the
+/// tree, and `d[l]` its part of the first hit's D (what ρd multiplies).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LightSplit {
+    pub part: [Vec3; MAX_SPLIT_LIGHTS],
+    pub d: [Vec3; MAX_SPLIT_LIGHTS],
+}
+
+impl LightSplit {
+    fn add(&mut self, light: usize, depth: u32, part: Vec3, d: Vec3) {
+        if light < MAX_SPLIT_LIGHTS {
+            self.part[light] += part;
+            if depth == 0 {
+                self.d[light] += d;
+            }
+        }
     }
 }
 
@@ -512,7 +557,7 @@ impl HitFrame {
     }
 
     /// Adds a light's contribution, transmitted by t, to the radiance and
-    /// to D; returns what it added to the radiance.
+    /// to D; returns what it added to each.
     #[allow(clippy::too_many_arguments)]
     fn add_light(
         &self,
@@ -523,13 +568,14 @@ impl HitFrame {
         t: Vec3,
         color: &mut Vec3,
         diffuse_light: &mut Vec3,
-    ) -> Vec3 {
+    ) -> (Vec3, Vec3) {
         let f = ward(self.n, l, -self.d, self.rho_d, m.specular, m.roughness);
         let e = light.emission() * (PI * light.falloff(dist)) * t;
         let part = f * e * self.n.dot(l);
+        let d = e * (self.n.dot(l) / PI);
         *color += part;
-        *diffuse_light += e * (self.n.dot(l) / PI);
-        part
+        *diffuse_light += d;
+        (part, d)
     }
 }
 

@@ -313,8 +313,8 @@ fn radiance_along_a_known_tree_equals_the_traced_radiance() {
             let (x, y) = ((i * 37 % 101) as f32 / 101.0, (i * 53 % 97) as f32 / 97.0);
             let ray = cam.ray(x * cam.width as f32, y * cam.height as f32);
             let Some(h) = a.intersect(&ray) else { continue };
-            let (traced, tree) = tr.radiance_on(&ray, h.object, &it, &mut c);
-            let along = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c).expect("its own tree");
+            let (traced, tree) = tr.radiance_on(&ray, h.object, &it, &mut c, None);
+            let along = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c, None).expect("its own tree");
             let tol = 1e-4 * traced.max_element().max(1.0);
             assert!((along.radiance - traced).abs().max_element() <= tol, "{name}: {} vs {traced}", along.radiance);
             assert_eq!(along.rho_d, tree.rho_d);
@@ -322,7 +322,7 @@ fn radiance_along_a_known_tree_equals_the_traced_radiance() {
             checked += 1;
             // A ray that misses the tree's object leaves the tree.
             let away = Ray::new(tree.point + ray.d.normalize() * 1e3, ray.d);
-            assert!(tr.radiance_along(&away, tree.pi, &it, 0, Vec3::ONE, &mut c).is_none());
+            assert!(tr.radiance_along(&away, tree.pi, &it, 0, Vec3::ONE, &mut c, None).is_none());
         }
     }
     assert!(checked > 600, "{checked}");

@@ -1,0 +1,242 @@
+//! Relighting (beyond the paper; DESIGN.md, "Edits"): Whitted radiance is
+//! linear in each light's emission, so an interpolant can keep, per light
+//! its tree sees, that light's part at its 16 corners (D_l, what the first
+//! hit's ρd multiplies, and the rest R_l), and what its error check needs to
+//! be asked again at another emission. An edit of a light's colour or
+//! intensity by a factor k (per channel) then keeps every interpolant whose
+//! check still holds at k, adds (k − 1)·part to its corners, and the pixels
+//! it served get the same multiply-add (their parts are kept per pixel,
+//! [`Relight::parts`]); the rest are invalidated as before.
+//!
+//! The check, by how the cell was accepted:
+//! - the interval bound ([`CellBound`]) is a sum over lights of terms linear
+//!   in each one's emission (error bounds and lower bounds alike), so each
+//!   light's term is kept and the bound summed again at the new emission:
+//!   exactly the check a fresh build would make of these corners;
+//! - test rays: at each test ray both the interpolation error and the
+//!   allowed error are affine in k (the allowed one with a kink where the
+//!   radiance crosses τ), so the factors for which every test still passes
+//!   form an interval, found once at build time like the ρd range. Those of
+//!   the other lights, and the ρd range, were found at the old emission:
+//!   after one light changes they are dropped, and the next change of those
+//!   invalidates (as does a later ρd edit: `forget_ranges`).
+
+use super::Sample;
+use super::bound::CellBound;
+use super::deps::feasible;
+use super::linetree::{Interpolant, quadrilinear, weights};
+use super::predicate::TEST_MARGIN;
+use crate::trace::{Along, MAX_SPLIT_LIGHTS};
+use glam::Vec3;
+
+/// The largest factor on a light's emission a test-ray range looks at.
+pub const FACTOR_CAP: f64 = 64.0;
+
+/// A value at each of a cell's 16 corners.
+pub type Corners = [Vec3; 16];
+
+/// Each light's part at an interpolant's corners, and its check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Relight {
+    /// Scene indices of the lights the tree sees, ascending (each below
+    /// `MAX_SPLIT_LIGHTS`).
+    pub lights: Vec<u32>,
+    /// Per light: D_l and R_l at the 16 corners.
+    pub d: Vec<[Vec3; 16]>,
+    pub r: Vec<[Vec3; 16]>,
+    pub check: Check,
+}
+
+/// How an interpolant's acceptance is asked again at another emission.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Check {
+    /// Each light's term of the interval bound.
+    Bound(Vec<CellBound>),
+    /// Each light's interval of factors (per channel) at which every test
+    /// ray passes, the others unchanged; None: not known.
+    Tests(Vec<Option<(Vec3, Vec3)>>),
+}
+
+/// What a change of emission did to an interpolant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rescaled {
+    /// It holds: its corners now carry the new emission, and its ρd range
+    /// is this one.
+    Kept { rho: (Vec3, Vec3) },
+    /// It does not hold (or cannot tell): invalidate it.
+    Dead,
+}
+
+/// What a check at a new emission needs of the scene.
+pub struct Judge {
+    pub ambient: Vec3,
+    /// The largest ρd of the object's material (`bound::rho_max`).
+    pub rho_max: Vec3,
+    pub epsilon: f32,
+    pub tau: f32,
+}
+
+/// The factor per channel from an old emission to a new one (NaN where
+/// the old is 0 and the new not: the part there is unknown; 1 where both
+/// are 0).
+pub fn factor(old: Vec3, new: Vec3) -> Vec3 {
+    let unknown = Vec3::select(new.cmpeq(Vec3::ZERO), Vec3::ONE, Vec3::NAN);
+    Vec3::select(old.cmpgt(Vec3::ZERO), new / old.max(Vec3::splat(f32::MIN_POSITIVE)), unknown)
+}
+
+impl Relight {
+    /// The corner parts of `lights` from the corner samples (traced with a
+    /// split); None if a sample lacks one.
+    pub fn corner_parts(lights: &[u32], corners: &[&Sample; 16]) -> Option<(Vec<Corners>, Vec<Corners>)> {
+        let mut d = vec![[Vec3::ZERO; 16]; lights.len()];
+        let mut r = vec![[Vec3::ZERO; 16]; lights.len()];
+        for (i, s) in corners.iter().enumerate() {
+            let sp = s.split.as_deref()?;
+            let rho = s.tree.as_ref()?.rho_d;
+            for (j, &l) in lights.iter().enumerate() {
+                let l = l as usize;
+                d[j][i] = sp.d[l];
+                r[j][i] = sp.part[l] - rho * sp.d[l];
+            }
+        }
+        Some((d, r))
+    }
+
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.lights.capacity() * 4
+            + (self.d.capacity() + self.r.capacity()) * std::mem::size_of::<[Vec3; 16]>()
+            + match &self.check {
+                Check::Bound(b) => b.capacity() * std::mem::size_of::<CellBound>(),
+                Check::Tests(t) => t.capacity() * std::mem::size_of::<Option<(Vec3, Vec3)>>(),
+            }
+    }
+
+    /// Each light's part of a pixel at local coordinates t with its ρd, by
+    /// scene light index (zero for lights the tree does not see).
+    pub fn parts(&self, t: [f32; 4], rho: Vec3) -> [Vec3; MAX_SPLIT_LIGHTS] {
+        let w = weights(t);
+        let mut out = [Vec3::ZERO; MAX_SPLIT_LIGHTS];
+        for (j, &l) in self.lights.iter().enumerate() {
+            let (mut d, mut r) = (Vec3::ZERO, Vec3::ZERO);
+            for ((dc, rc), wc) in self.d[j].iter().zip(&self.r[j]).zip(w) {
+                d += *dc * wc;
+                r += *rc * wc;
+            }
+            out[l as usize] = rho * d + r;
+        }
+        out
+    }
+
+    /// After an edit of the ρd the test ranges were found for: they no
+    /// longer hold.
+    pub fn forget_ranges(&mut self) {
+        if let Check::Tests(t) = &mut self.check {
+            t.iter_mut().for_each(|x| *x = None);
+        }
+    }
+}
+
+/// The factors k on light `j`'s emission (of `lights`), per channel, at
+/// which every test ray still passes: the interpolation error at a test,
+/// e + (k − 1)·δ, against ε·margin·max(L + (k − 1)·P, τ), with P the
+/// light's traced part there and δ its interpolated part's error. None if
+/// some channel has no such interval about 1.
+pub fn test_range(
+    relight_d: &[Vec3; 16],
+    relight_r: &[Vec3; 16],
+    diffuse: &[Vec3; 16],
+    rest: &[Vec3; 16],
+    tests: &[(Along, [f32; 4], Vec3)],
+    epsilon: f32,
+    tau: f32,
+) -> Option<(Vec3, Vec3)> {
+    let (m, tau) = ((epsilon * TEST_MARGIN) as f64, tau as f64);
+    let (mut lo, mut hi) = (Vec3::ZERO, Vec3::splat(FACTOR_CAP as f32));
+    for ch in 0..3 {
+        let (mut l_ch, mut h_ch) = (0.0f64, FACTOR_CAP);
+        for (t, at, part) in tests {
+            let interp = t.rho_d * quadrilinear(diffuse, *at) + quadrilinear(rest, *at);
+            let mine = t.rho_d * quadrilinear(relight_d, *at) + quadrilinear(relight_r, *at);
+            let (e, dl, lv, p) = (
+                (interp[ch] - t.radiance[ch]) as f64,
+                (mine[ch] - part[ch]) as f64,
+                t.radiance[ch] as f64,
+                part[ch] as f64,
+            );
+            let f = |k: f64| (e + (k - 1.0) * dl).abs() - m * (lv + (k - 1.0) * p).max(tau);
+            let (a, b) = feasible(f, &[1.0 - e / dl, 1.0 + (tau - lv) / p], 1.0, 1.0, FACTOR_CAP)?;
+            (l_ch, h_ch) = (l_ch.max(a), h_ch.min(b));
+        }
+        (lo[ch], hi[ch]) = (l_ch as f32, h_ch as f32);
+    }
+    Some((lo, hi))
+}
+
+/// Asks an interpolant's check again with light `l`'s emission times k (per
+/// channel) and, if it holds, carries its corners over.
+pub fn rescale(it: &mut Interpolant, l: u32, k: Vec3, judge: &Judge) -> Rescaled {
+    let Some(mut rl) = it.relight.take() else { return Rescaled::Dead };
+    let out = rescale_record(&mut rl, l, k, judge);
+    if let (Rescaled::Kept { .. }, Some(j)) = (out, rl.lights.iter().position(|&x| x == l)) {
+        for c in 0..16 {
+            it.diffuse[c] += (k - Vec3::ONE) * rl.d[j][c];
+            it.rest[c] += (k - Vec3::ONE) * rl.r[j][c];
+            rl.d[j][c] *= k;
+            rl.r[j][c] *= k;
+        }
+    }
+    // Put back whatever the outcome: the linetree counts its bytes.
+    it.relight = Some(rl);
+    out
+}
+
+/// The check of `rescale`, updating the record's check on success.
+fn rescale_record(rl: &mut Relight, l: u32, k: Vec3, judge: &Judge) -> Rescaled {
+    if !k.is_finite() || k.min_element() < 0.0 {
+        return Rescaled::Dead;
+    }
+    let Some(j) = rl.lights.iter().position(|&x| x == l) else { return Rescaled::Dead };
+    let rho = match &mut rl.check {
+        Check::Bound(terms) => {
+            let mut total = CellBound {
+                err_d: [0.0; 3],
+                d_lo: judge.ambient.to_array().map(f64::from),
+                err_r: [0.0; 3],
+                r_lo: [0.0; 3],
+            };
+            for (i, b) in terms.iter().enumerate() {
+                let s = if i == j { k } else { Vec3::ONE };
+                for ch in 0..3 {
+                    let s = s[ch] as f64;
+                    total.err_d[ch] += s * b.err_d[ch];
+                    total.d_lo[ch] += s * b.d_lo[ch];
+                    total.err_r[ch] += s * b.err_r[ch];
+                    total.r_lo[ch] += s * b.r_lo[ch];
+                }
+            }
+            if !total.within(judge.rho_max, judge.epsilon, judge.tau) {
+                return Rescaled::Dead;
+            }
+            let b = &mut terms[j];
+            for ch in 0..3 {
+                let s = k[ch] as f64;
+                (b.err_d[ch], b.d_lo[ch], b.err_r[ch], b.r_lo[ch]) =
+                    (b.err_d[ch] * s, b.d_lo[ch] * s, b.err_r[ch] * s, b.r_lo[ch] * s);
+            }
+            total.rho_range(judge.rho_max, judge.epsilon, judge.tau)
+        }
+        Check::Tests(ranges) => {
+            let Some((lo, hi)) = ranges[j] else { return Rescaled::Dead };
+            if k.cmplt(lo).any() || k.cmpgt(hi).any() {
+                return Rescaled::Dead;
+            }
+            for (i, x) in ranges.iter_mut().enumerate() {
+                *x = if i == j && k.min_element() > 0.0 { Some((lo / k, hi / k)) } else { None };
+            }
+            // The ρd range was found at the old emission too.
+            (Vec3::INFINITY, Vec3::NEG_INFINITY)
+        }
+    };
+    Rescaled::Kept { rho }
+}
