@@ -271,7 +271,7 @@ fn curved(scene: &Scene, object: u32, part: u32) -> Option<Part> {
 
 /// What the bound finds over a cell, per channel: the interpolation error
 /// of D and of the rest R (the specular lobe), and lower bounds of both.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CellBound {
     pub err_d: [f64; 3],
     pub d_lo: [f64; 3],

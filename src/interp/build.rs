@@ -110,8 +110,11 @@ pub(super) fn build_cells(
                         (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);
                         a.hits = hits;
                         if ctx.relight && deps.is_some() {
-                            a.relight = Relight::corner_parts(&node.lights, &corners).map(|(d, r)| {
-                                Box::new(Relight { lights: node.lights.clone(), d, r, check: Check::Bound(terms) })
+                            a.relight = Relight::from_corners(&node.lights, &corners).map(|mut rl| {
+                                let mut b = [bound::CellBound::default(); MAX_SPLIT_LIGHTS];
+                                b[..terms.len()].copy_from_slice(&terms);
+                                rl.check = Check::Bound(b);
+                                Box::new(rl)
                             });
                         }
                         return Tested { outcome: Ok((a, deps)), fresh, counts: c };
@@ -240,22 +243,17 @@ fn test_relight(
     tests: &[Option<Along>; predicate::TESTS.len()],
     parts: &[[Vec3; MAX_SPLIT_LIGHTS]; predicate::TESTS.len()],
 ) -> Option<Box<Relight>> {
-    let lights = deps.lit.clone();
-    if lights.iter().any(|&l| l as usize >= MAX_SPLIT_LIGHTS) {
-        return None;
+    let mut rl = Relight::from_corners(&deps.lit, corners)?;
+    let mut ranges = [None; MAX_SPLIT_LIGHTS];
+    for (j, l) in rl.lights().enumerate() {
+        let at: Option<Vec<(Along, [f32; 4], Vec3)>> = tests
+            .iter()
+            .zip(predicate::TESTS)
+            .zip(parts)
+            .map(|((t, q), p)| t.map(|t| (t, q.map(|x| x as f32 / 4.0), p[l as usize])))
+            .collect();
+        ranges[j] = relight::test_range(rl.d(j), rl.r(j), &a.diffuse, &a.rest, &at?, ctx.epsilon, ctx.tau);
     }
-    let (d, r) = Relight::corner_parts(&lights, corners)?;
-    let ranges = (0..lights.len())
-        .map(|j| {
-            let l = lights[j] as usize;
-            let at: Vec<(Along, [f32; 4], Vec3)> = tests
-                .iter()
-                .zip(predicate::TESTS)
-                .zip(parts)
-                .map(|((t, q), p)| t.map(|t| (t, q.map(|x| x as f32 / 4.0), p[l])))
-                .collect::<Option<_>>()?;
-            relight::test_range(&d[j], &r[j], &a.diffuse, &a.rest, &at, ctx.epsilon, ctx.tau)
-        })
-        .collect();
-    Some(Box::new(Relight { lights, d, r, check: Check::Tests(ranges) }))
+    rl.check = Check::Tests(ranges);
+    Some(Box::new(rl))
 }

@@ -444,6 +444,11 @@ impl Linetree {
         self.find(std::array::from_fn(|i| cell.lo[i] as f32 + mid))
     }
 
+    /// Nodes, free ones included.
+    pub fn node_count(&self) -> usize {
+        self.states.len()
+    }
+
     /// Interpolants held.
     pub fn interpolants(&self) -> usize {
         self.live

@@ -647,29 +647,37 @@ impl Interpolator {
         let mut rho_ranges = Vec::new();
         for &(l, old, _) in &change.lights {
             let k = relight::factor(old, scene.lights[l as usize].emission());
-            let mut seeing: HashMap<TreeKey, Vec<(u32, u32)>> = HashMap::default();
+            // The handles that see the light, and their linetrees; each
+            // linetree's interpolants then in memory order (the work is
+            // bound by memory latency).
+            let mut sees: Vec<bool> = Vec::new();
+            let mut keys: HashSet<TreeKey> = HashSet::default();
             for (h, o, d) in e.deps.iter() {
                 if d.lit.contains(&l) && !dead.contains(&h) {
-                    seeing.entry(o.key).or_default().push((h, o.node));
+                    if sees.len() <= h as usize {
+                        sees.resize(h as usize + 1, false);
+                    }
+                    sees[h as usize] = true;
+                    keys.insert(o.key);
                 }
             }
             let (epsilon, tau) = (self.params.epsilon, self.params.tau);
-            // Linetrees in parallel: each interpolant's check is its own.
             let verdicts: Vec<(u32, relight::Rescaled)> = self
                 .trees
                 .par_iter_mut()
-                .filter_map(|(key, t)| seeing.get(key).map(|v| (key.0, t, v)))
-                .flat_map_iter(|(object, t, v)| {
+                .filter(|(key, _)| keys.contains(*key))
+                .flat_map_iter(|(key, t)| {
                     let judge = relight::Judge {
                         ambient: scene.settings.ambient,
-                        rho_max: bound::rho_max(scene, object),
+                        rho_max: bound::rho_max(scene, key.0),
                         epsilon,
                         tau,
                     };
-                    v.iter()
-                        .map(|&(h, node)| {
-                            let it = t.lines.leaf_mut(node);
-                            (h, it.map_or(relight::Rescaled::Dead, |it| relight::rescale(it, l, k, &judge)))
+                    t.lines
+                        .interpolants_mut()
+                        .filter_map(|it| {
+                            let h = it.deps.filter(|&h| sees.get(h as usize).copied().unwrap_or(false))?;
+                            Some((h, relight::rescale(it, l, k, &judge)))
                         })
                         .collect::<Vec<_>>()
                 })

@@ -35,26 +35,30 @@ pub const FACTOR_CAP: f64 = 64.0;
 /// A value at each of a cell's 16 corners.
 pub type Corners = [Vec3; 16];
 
-/// Each light's part at an interpolant's corners, and its check.
+/// Each light's part at an interpolant's corners, and its check: one
+/// allocation beside the interpolant (an edit of a light visits thousands
+/// of these, and is bound by memory latency).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Relight {
-    /// Scene indices of the lights the tree sees, ascending (each below
-    /// `MAX_SPLIT_LIGHTS`).
-    pub lights: Vec<u32>,
-    /// Per light: D_l and R_l at the 16 corners.
-    pub d: Vec<[Vec3; 16]>,
-    pub r: Vec<[Vec3; 16]>,
+    /// How many lights the tree sees, and their scene indices, ascending.
+    n: u8,
+    lights: [u8; MAX_SPLIT_LIGHTS],
     pub check: Check,
+    /// Per light j: D_j (at 2j) and R_j (at 2j + 1) at the 16 corners.
+    parts: Box<[Corners]>,
 }
 
-/// How an interpolant's acceptance is asked again at another emission.
+/// How an interpolant's acceptance is asked again at another emission,
+/// per light (in `Relight` order).
+// Inline (the record is boxed already): one allocation to visit, not two.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Check {
     /// Each light's term of the interval bound.
-    Bound(Vec<CellBound>),
+    Bound([CellBound; MAX_SPLIT_LIGHTS]),
     /// Each light's interval of factors (per channel) at which every test
     /// ray passes, the others unchanged; None: not known.
-    Tests(Vec<Option<(Vec3, Vec3)>>),
+    Tests([Option<(Vec3, Vec3)>; MAX_SPLIT_LIGHTS]),
 }
 
 /// What a change of emission did to an interpolant.
@@ -85,31 +89,46 @@ pub fn factor(old: Vec3, new: Vec3) -> Vec3 {
 }
 
 impl Relight {
-    /// The corner parts of `lights` from the corner samples (traced with a
-    /// split); None if a sample lacks one.
-    pub fn corner_parts(lights: &[u32], corners: &[&Sample; 16]) -> Option<(Vec<Corners>, Vec<Corners>)> {
-        let mut d = vec![[Vec3::ZERO; 16]; lights.len()];
-        let mut r = vec![[Vec3::ZERO; 16]; lights.len()];
+    /// The parts of `lights` (each below `MAX_SPLIT_LIGHTS`) from the
+    /// corner samples (traced with a split), with an empty check; None if
+    /// a sample lacks one.
+    pub fn from_corners(lights: &[u32], corners: &[&Sample; 16]) -> Option<Relight> {
+        if lights.len() > MAX_SPLIT_LIGHTS || lights.iter().any(|&l| l as usize >= MAX_SPLIT_LIGHTS) {
+            return None;
+        }
+        let mut parts = vec![[Vec3::ZERO; 16]; 2 * lights.len()].into_boxed_slice();
         for (i, s) in corners.iter().enumerate() {
             let sp = s.split.as_deref()?;
             let rho = s.tree.as_ref()?.rho_d;
             for (j, &l) in lights.iter().enumerate() {
                 let l = l as usize;
-                d[j][i] = sp.d[l];
-                r[j][i] = sp.part[l] - rho * sp.d[l];
+                parts[2 * j][i] = sp.d[l];
+                parts[2 * j + 1][i] = sp.part[l] - rho * sp.d[l];
             }
         }
-        Some((d, r))
+        let mut ids = [0u8; MAX_SPLIT_LIGHTS];
+        for (x, &l) in ids.iter_mut().zip(lights) {
+            *x = l as u8;
+        }
+        Some(Relight { n: lights.len() as u8, lights: ids, check: Check::Tests([None; MAX_SPLIT_LIGHTS]), parts })
+    }
+
+    /// Scene indices of the lights, ascending.
+    pub fn lights(&self) -> impl Iterator<Item = u32> + '_ {
+        self.lights[..self.n as usize].iter().map(|&l| l as u32)
+    }
+
+    /// D_j and R_j at the corners.
+    pub fn d(&self, j: usize) -> &Corners {
+        &self.parts[2 * j]
+    }
+
+    pub fn r(&self, j: usize) -> &Corners {
+        &self.parts[2 * j + 1]
     }
 
     pub fn bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-            + self.lights.capacity() * 4
-            + (self.d.capacity() + self.r.capacity()) * std::mem::size_of::<[Vec3; 16]>()
-            + match &self.check {
-                Check::Bound(b) => b.capacity() * std::mem::size_of::<CellBound>(),
-                Check::Tests(t) => t.capacity() * std::mem::size_of::<Option<(Vec3, Vec3)>>(),
-            }
+        std::mem::size_of::<Self>() + self.parts.len() * std::mem::size_of::<Corners>()
     }
 
     /// Each light's part of a pixel at local coordinates t with its ρd, by
@@ -117,9 +136,9 @@ impl Relight {
     pub fn parts(&self, t: [f32; 4], rho: Vec3) -> [Vec3; MAX_SPLIT_LIGHTS] {
         let w = weights(t);
         let mut out = [Vec3::ZERO; MAX_SPLIT_LIGHTS];
-        for (j, &l) in self.lights.iter().enumerate() {
+        for (j, l) in self.lights().enumerate() {
             let (mut d, mut r) = (Vec3::ZERO, Vec3::ZERO);
-            for ((dc, rc), wc) in self.d[j].iter().zip(&self.r[j]).zip(w) {
+            for ((dc, rc), wc) in self.d(j).iter().zip(self.r(j)).zip(w) {
                 d += *dc * wc;
                 r += *rc * wc;
             }
@@ -178,12 +197,14 @@ pub fn test_range(
 pub fn rescale(it: &mut Interpolant, l: u32, k: Vec3, judge: &Judge) -> Rescaled {
     let Some(mut rl) = it.relight.take() else { return Rescaled::Dead };
     let out = rescale_record(&mut rl, l, k, judge);
-    if let (Rescaled::Kept { .. }, Some(j)) = (out, rl.lights.iter().position(|&x| x == l)) {
+    let j = rl.lights().position(|x| x == l);
+    if let (Rescaled::Kept { .. }, Some(j)) = (out, j) {
+        let [d, r] = &mut rl.parts[2 * j..2 * j + 2] else { unreachable!("two arrays a light") };
         for c in 0..16 {
-            it.diffuse[c] += (k - Vec3::ONE) * rl.d[j][c];
-            it.rest[c] += (k - Vec3::ONE) * rl.r[j][c];
-            rl.d[j][c] *= k;
-            rl.r[j][c] *= k;
+            it.diffuse[c] += (k - Vec3::ONE) * d[c];
+            it.rest[c] += (k - Vec3::ONE) * r[c];
+            d[c] *= k;
+            r[c] *= k;
         }
     }
     // Put back whatever the outcome: the linetree counts its bytes.
@@ -196,7 +217,8 @@ fn rescale_record(rl: &mut Relight, l: u32, k: Vec3, judge: &Judge) -> Rescaled 
     if !k.is_finite() || k.min_element() < 0.0 {
         return Rescaled::Dead;
     }
-    let Some(j) = rl.lights.iter().position(|&x| x == l) else { return Rescaled::Dead };
+    let Some(j) = rl.lights().position(|x| x == l) else { return Rescaled::Dead };
+    let n = rl.n as usize;
     let rho = match &mut rl.check {
         Check::Bound(terms) => {
             let mut total = CellBound {
@@ -205,7 +227,7 @@ fn rescale_record(rl: &mut Relight, l: u32, k: Vec3, judge: &Judge) -> Rescaled 
                 err_r: [0.0; 3],
                 r_lo: [0.0; 3],
             };
-            for (i, b) in terms.iter().enumerate() {
+            for (i, b) in terms[..n].iter().enumerate() {
                 let s = if i == j { k } else { Vec3::ONE };
                 for ch in 0..3 {
                     let s = s[ch] as f64;
@@ -231,7 +253,7 @@ fn rescale_record(rl: &mut Relight, l: u32, k: Vec3, judge: &Judge) -> Rescaled 
             if k.cmplt(lo).any() || k.cmpgt(hi).any() {
                 return Rescaled::Dead;
             }
-            for (i, x) in ranges.iter_mut().enumerate() {
+            for (i, x) in ranges[..n].iter_mut().enumerate() {
                 *x = if i == j && k.min_element() > 0.0 { Some((lo / k, hi / k)) } else { None };
             }
             // The ρd range was found at the old emission too.

@@ -576,3 +576,48 @@ fn a_camera_standing_on_a_ground_plane_interpolates_it() {
     assert_eq!(over, 0);
     assert!(!ip.trees.keys().any(|k| k.0 == ground && ip.trees[k].lines.interpolants() > 0));
 }
+
+#[test]
+fn relit_corners_equal_samples_traced_at_the_new_emission() {
+    // Relighting keeps each light's part at the corners: after the light
+    // brightens by 10 %, every interpolant carried over holds the corner
+    // values a fresh trace of its corners in the brightened scene gives.
+    let s = load("cornell.toml");
+    let a = accel::build(&s, Backend::default()).unwrap();
+    let mut ip = Interpolator::new(&s, Params::exhaustive(0.05)).unwrap().editable(&s);
+    ip.render(&s, a.as_ref(), 160, 120, 2);
+    let mut bright = s.clone();
+    bright.lights[0].intensity *= 1.1;
+    let change = crate::scene::Change { lights: vec![(0, s.lights[0].emission(), false)], ..Default::default() };
+    let inv = ip.invalidate(&change, &bright);
+    assert!(inv.relit > 50, "{} carried over", inv.relit);
+    ip.validate().unwrap();
+    let tracer = Tracer::new(&bright, a.as_ref());
+    let (mut checked, mut worst) = (0, 0.0f32);
+    for (key, t) in &ip.trees {
+        let (space, fp) = build::tile_space(&ip.spaces, *key);
+        for (_, it) in t.lines.all_interpolants() {
+            if it.relight.is_none() || !it.relight.as_ref().unwrap().lights().any(|l| l == 0) {
+                continue;
+            }
+            // Its cell: the leaf holding it.
+            let Some(cell) = (0..t.lines.node_count() as u32)
+                .find(|&n| matches!(t.lines.state(n), linetree::State::Leaf(k) if std::ptr::eq(t.lines.interpolant(k), it)))
+                .map(|n| t.lines.cell(n))
+            else {
+                continue;
+            };
+            for c in 0..16 {
+                let ray = space.ray(fp, key_coords(cell.corner(c)));
+                let mut counts = RayCounts::default();
+                let (l, tree) = tracer.radiance_on(&ray, key.0, &ip.interner, &mut counts, None);
+                let (d, r) = (tree.diffuse_light, l - tree.rho_d * tree.diffuse_light);
+                let err = (it.diffuse[c] - d).abs().max((it.rest[c] - r).abs()).max_element();
+                worst = worst.max(err / l.max_element().max(1e-3));
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 50, "{checked} interpolants checked");
+    assert!(worst < 1e-4, "a corner off by {worst} (relative)");
+}

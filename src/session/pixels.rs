@@ -505,29 +505,61 @@ impl FixedView {
         // invalidated (its pixels are dirty already); an interpolated pixel
         // patched since its parts were taken (a diffuse edit) is redone.
         for &(l, old, _) in &change.lights {
-            let l = l as usize;
+            let (l, lights) = (l as usize, self.lights);
             let ratio = crate::interp::relight::factor(old, scene.lights[l].emission());
-            for px in 0..n {
-                if self.dirty[px] {
-                    continue;
-                }
-                if self.lights > 0 && self.known[px] && ratio.is_finite() {
-                    let part = self.contrib[px * self.lights + l];
-                    if part != Vec3::ZERO {
-                        self.rgb[px] += (ratio - Vec3::ONE) * part;
-                        self.contrib[px * self.lights + l] = part * ratio;
-                        self.patched[px] = true;
-                        self.basis_known[px] = false;
-                        out.updated += 1;
+            let scale = lights > 0 && ratio.is_finite();
+            // Rows of pixels in parallel; each pixel's arrays are its own.
+            const ROWS: usize = 8192;
+            let (nodes, spans, classes, dirty, known) =
+                (&self.nodes, &self.spans, &self.classes, &self.dirty, &self.known);
+            let contrib_rows: Vec<&mut [Vec3]> = if lights > 0 {
+                self.contrib.chunks_mut(ROWS * lights).collect()
+            } else {
+                (0..n.div_ceil(ROWS)).map(|_| &mut [][..]).collect()
+            };
+            let found: Vec<(usize, Vec<usize>)> = self
+                .rgb
+                .par_chunks_mut(ROWS)
+                .zip(self.patched.par_chunks_mut(ROWS))
+                .zip(self.basis_known.par_chunks_mut(ROWS))
+                .zip(contrib_rows)
+                .enumerate()
+                .map(|(c, (((rgb, patched), basis_known), contrib))| {
+                    let (mut updated, mut marks) = (0, Vec::new());
+                    for i in 0..rgb.len() {
+                        let px = c * ROWS + i;
+                        if dirty[px] {
+                            continue;
+                        }
+                        if scale && known[px] {
+                            let part = contrib[i * lights + l];
+                            if part != Vec3::ZERO {
+                                rgb[i] += (ratio - Vec3::ONE) * part;
+                                contrib[i * lights + l] = part * ratio;
+                                patched[i] = true;
+                                basis_known[i] = false;
+                                updated += 1;
+                            }
+                            continue;
+                        }
+                        let reached = if classes[px] == PixelClass::Interpolated {
+                            patched[i]
+                        } else {
+                            let (s, k) = spans[px];
+                            nodes[s as usize..(s + k) as usize]
+                                .iter()
+                                .any(|nd| nd.kind == NodeKind::Hit && nd.lights & light_bit(l) != 0)
+                        };
+                        if reached {
+                            marks.push(px);
+                        }
                     }
-                    continue;
-                }
-                let reached = if self.classes[px] == PixelClass::Interpolated {
-                    self.patched[px]
-                } else {
-                    self.pixel_nodes(px).iter().any(|nd| nd.kind == NodeKind::Hit && nd.lights & light_bit(l) != 0)
-                };
-                if reached {
+                    (updated, marks)
+                })
+                .collect();
+            for (updated, marks) in found {
+                out.updated += updated;
+                for px in marks {
                     self.mark(px);
                 }
             }
