@@ -583,13 +583,20 @@ impl Interpolator {
         if (self.edits.is_none() && touches) || grows || moved_light {
             out.interpolants = self.interpolant_count();
             out.all = true;
-            self.trees.clear();
-            if self.edits.is_some() {
+            // Freed on a thread of their own (or here, if none starts):
+            // nothing waits for the memory.
+            let tracked = self.edits.is_some();
+            let old = (std::mem::take(&mut self.trees), self.edits.take());
+            let _ = std::thread::Builder::new().name("retrace-free".into()).spawn(move || drop(old));
+            if tracked {
                 self.edits = Some(EditIndex::new(scene));
             }
             out.rebuilt_trees = grows;
-            for (s, _) in scene.objects() {
-                self.spaces[s as usize] = space_of(scene, s);
+            // Line spaces depend on objects alone.
+            if change.geometry() || !change.restyled.is_empty() {
+                for (s, _) in scene.objects() {
+                    self.spaces[s as usize] = space_of(scene, s);
+                }
             }
             out.seconds = start.elapsed().as_secs_f64();
             return out;

@@ -347,7 +347,9 @@ impl Session {
         let mut interp = None;
         if !pixels.is_empty() {
             match &mut self.interp {
-                Some(ip) => {
+                // With no interpolant left (a light moved), the pixels are
+                // traced: the plain logged path, without the lookups.
+                Some(ip) if ip.interpolant_count() > 0 => {
                     let opts = FrameOptions {
                         pixels: Some(pixels.clone()),
                         builds: false,
@@ -360,7 +362,7 @@ impl Session {
                     stats.rays = o.stats.rays;
                     interp = Some(o.interp);
                 }
-                None => {
+                _ => {
                     let opts = RenderOptions { width: w, height: h, threads, progress: false };
                     let (_, s, rec) = render::render_logged(&self.scene, accel, &opts, Some(&pixels));
                     view.merge(rec, &self.scene);
