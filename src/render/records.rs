@@ -17,6 +17,11 @@ use crate::trace::ray_tree::BACKGROUND;
 use crate::trace::{RayCounts, Tracer};
 use glam::Vec3;
 
+/// The entries of `v` in the order of `order`'s indices.
+fn gather<T: Copy>(order: &[(u32, u32)], v: &[T]) -> Vec<T> {
+    order.iter().map(|&(_, i)| v[i as usize]).collect()
+}
+
 /// `FrameRecords::served` of a pixel no interpolant served.
 pub const NOT_SERVED: u32 = u32::MAX;
 
@@ -135,22 +140,29 @@ impl FrameRecords {
 
     /// The records sorted by pixel.
     pub fn sorted(self) -> FrameRecords {
-        let mut order: Vec<usize> = (0..self.len()).collect();
-        order.sort_unstable_by_key(|&i| self.pixels[i]);
-        let mut out = FrameRecords::new(self.lights);
-        out.lights = self.lights;
-        out.nodes = self.nodes;
-        for i in order {
-            out.pixels.push(self.pixels[i]);
-            out.values.push(self.values[i]);
-            out.classes.push(self.classes[i]);
-            out.first.push(self.first[i]);
-            out.t.push(self.t[i]);
-            out.basis.push(self.basis[i]);
-            out.served.push(self.served[i]);
-            out.spans.push(self.spans[i]);
+        if self.pixels.is_sorted() {
+            return self;
+        }
+        // (pixel, index) pairs sort without chasing the pixel list.
+        let mut order: Vec<(u32, u32)> = self.pixels.iter().enumerate().map(|(i, &p)| (p, i as u32)).collect();
+        order.sort_unstable();
+        let mut out = FrameRecords {
+            pixels: order.iter().map(|&(p, _)| p).collect(),
+            values: gather(&order, &self.values),
+            classes: gather(&order, &self.classes),
+            first: gather(&order, &self.first),
+            t: gather(&order, &self.t),
+            basis: gather(&order, &self.basis),
+            served: gather(&order, &self.served),
+            spans: gather(&order, &self.spans),
+            known: gather(&order, &self.known),
+            lights: self.lights,
+            nodes: self.nodes,
+            contrib: Vec::with_capacity(self.contrib.len()),
+        };
+        for &(_, i) in &order {
+            let i = i as usize;
             out.contrib.extend_from_slice(&self.contrib[i * self.lights..(i + 1) * self.lights]);
-            out.known.push(self.known[i]);
         }
         out
     }

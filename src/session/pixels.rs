@@ -37,7 +37,7 @@ use crate::trace::log::{LogNode, NodeKind, light_bit};
 use crate::trace::ray_tree::BACKGROUND;
 use glam::Vec3;
 use rayon::prelude::*;
-use rustc_hash::FxHashSet as HashSet;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Side of a culling tile, in pixels.
 const TILE: u32 = 16;
@@ -57,6 +57,43 @@ struct TileSummary {
     /// meet (first hits, later hits, filters): sorted, unique.
     handles: Vec<u32>,
     objects: Vec<u32>,
+}
+
+impl TileSummary {
+    /// What either summary holds (shafts from the union of their points).
+    fn union(&self, o: TileSummary, scene: &Scene) -> TileSummary {
+        let merge = |a: &[u32], b: Vec<u32>| {
+            let mut v: Vec<u32> = a.iter().copied().chain(b).collect();
+            v.sort_unstable();
+            v.dedup();
+            v
+        };
+        let points = match (self.points, o.points) {
+            (Some(a), Some(b)) => Some(a.union(b)),
+            (a, b) => a.or(b),
+        };
+        let lights = self.lights | o.lights;
+        let shafts = points.map_or_else(Vec::new, |pts| light_shafts(pts, lights, scene));
+        TileSummary {
+            points,
+            lights,
+            shafts,
+            escapes: self.escapes || o.escapes,
+            handles: merge(&self.handles, o.handles),
+            objects: merge(&self.objects, o.objects),
+        }
+    }
+}
+
+/// Shafts from a box of points to each light of `lights`, in light order.
+fn light_shafts(pts: Aabb, lights: u64, scene: &Scene) -> Vec<Shaft> {
+    let mut out = Vec::new();
+    for (i, l) in scene.lights.iter().enumerate() {
+        if lights & light_bit(i) != 0 {
+            out.push(Shaft::new(pts, Aabb::new(l.position, l.position)));
+        }
+    }
+    out
 }
 
 /// The records of the frame on screen, kept up to date with every edit
@@ -220,9 +257,14 @@ impl FixedView {
 
     /// A tile's summary, from its pixels' nodes.
     fn summary(&self, t: usize, scene: &Scene) -> TileSummary {
+        self.summary_of(self.tile_pixels(t), scene)
+    }
+
+    /// The summary of some pixels' nodes.
+    fn summary_of(&self, pixels: impl Iterator<Item = usize>, scene: &Scene) -> TileSummary {
         let mut sum = TileSummary::default();
         let mut pts = Aabb::EMPTY;
-        for px in self.tile_pixels(t).collect::<Vec<_>>() {
+        for px in pixels {
             if self.served[px] != NOT_SERVED {
                 sum.handles.push(self.served[px]);
             }
@@ -256,11 +298,7 @@ impl FixedView {
         if !pts.is_empty() {
             let pts = pad(&pts);
             sum.points = Some(pts);
-            for (i, l) in scene.lights.iter().enumerate() {
-                if sum.lights & light_bit(i) != 0 {
-                    sum.shafts.push(Shaft::new(pts, Aabb::new(l.position, l.position)));
-                }
-            }
+            sum.shafts = light_shafts(pts, sum.lights, scene);
         }
         sum
     }
@@ -572,8 +610,8 @@ impl FixedView {
     /// Takes in the records of the pixels rendered again (with their
     /// values and classes).
     pub fn merge(&mut self, rec: FrameRecords, scene: &Scene) {
-        let mut touched: HashSet<usize> = HashSet::default();
         let shift = self.nodes.len() as u32;
+        let mut by_tile: HashMap<usize, Vec<usize>> = HashMap::default();
         for (i, &px) in rec.pixels.iter().enumerate() {
             let p = px as usize;
             self.rgb[p] = rec.values[i];
@@ -596,14 +634,27 @@ impl FixedView {
                 self.dirty[p] = false;
                 self.dirty_count -= 1;
             }
-            touched.insert(self.tile_of(p));
+            by_tile.entry(self.tile_of(p)).or_default().push(p);
         }
         self.nodes.extend(rec.nodes);
         if self.garbage * 2 > self.nodes.len() {
             self.compact();
         }
+        // A tile mostly redone is summarised again; one with a few pixels
+        // redone adds theirs to what it had: a summary only prunes (every
+        // pixel it lets through is tested on its own), so one that holds
+        // more than its pixels need stays right.
         let me: &FixedView = self;
-        let sums: Vec<(usize, TileSummary)> = touched.into_par_iter().map(|t| (t, me.summary(t, scene))).collect();
+        let sums: Vec<(usize, TileSummary)> = by_tile
+            .into_par_iter()
+            .map(|(t, pxs)| {
+                if pxs.len() * 2 >= (TILE * TILE) as usize {
+                    (t, me.summary(t, scene))
+                } else {
+                    (t, me.tiles[t].union(me.summary_of(pxs.into_iter(), scene), scene))
+                }
+            })
+            .collect();
         for (t, s) in sums {
             self.tiles[t] = s;
         }
