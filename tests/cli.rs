@@ -167,6 +167,34 @@ fn interpolated_render_writes_the_error_image_and_stats() {
     assert!(json["interpolated_fraction"].as_f64().unwrap() > 0.0);
     let e = retrace::io::read_image(Path::new(&err)).unwrap();
     assert_eq!((e.width, e.height), (96, 72));
+    // Every pixel of the error image has its class's colour as DESIGN.md
+    // gives them (dark blue interpolated, green silhouette, yellow ray-tree
+    // or shaft discontinuity, magenta out of subdivision, light grey
+    // cheaper to trace, grey never): counted by colour, the classes are
+    // those the statistics report.
+    type Hue = fn(f32, f32, f32) -> bool;
+    let legend: [(&[&str], Hue); 6] = [
+        (&["interpolated"], |r, g, b| b > 2.0 * r.max(g)),
+        (&["failed_silhouette"], |r, g, b| g > 2.0 * r.max(b)),
+        (&["failed_raytree", "failed_shaft"], |r, g, b| r.min(g) > 4.0 * b),
+        (&["failed_nonlinear"], |r, g, b| r.min(b) > 4.0 * g),
+        (&["cheaper"], |r, g, b| (r - g).abs().max((g - b).abs()) < 0.02 && r > 0.5),
+        (&["never"], |r, g, b| (r - g).abs().max((g - b).abs()) < 0.02 && r < 0.5),
+    ];
+    let mut by_colour = vec![0u64; legend.len()];
+    for (i, px) in e.linear_rgb().iter().enumerate() {
+        let k = legend
+            .iter()
+            .position(|(_, hue)| hue(px.x, px.y, px.z))
+            .unwrap_or_else(|| panic!("pixel {i} is {px}, no class's colour"));
+        by_colour[k] += 1;
+    }
+    let classes = &json["pixels_by_class"];
+    for ((names, _), n) in legend.iter().zip(&by_colour) {
+        let want: u64 = names.iter().map(|k| classes.get(*k).and_then(|v| v.as_u64()).unwrap_or(0)).sum();
+        assert_eq!(*n, want, "{names:?}: {n} pixels of its colour, {want} in the statistics ({classes})");
+    }
+    assert!(by_colour[0] > 0 && by_colour.iter().filter(|n| **n > 0).count() >= 3, "{by_colour:?}");
     // Interpolation needs a sane ε and is needed by its options.
     assert_eq!(retrace(&["render", "-o", &img, "--interpolate", "--epsilon", "2"]).status.code(), Some(2));
     assert_eq!(retrace(&["render", "-o", &img, "--error-image", &err]).status.code(), Some(2));

@@ -412,7 +412,11 @@ impl Interpolator {
             .par_chunks(256)
             .map(|chunk| {
                 let mut counts = RayCounts::default();
-                let mut rec = record.then(|| FrameRecords::new(lights));
+                let mut rec = record.then(|| {
+                    let mut r = FrameRecords::new(lights);
+                    r.reserve(chunk.len(), 2);
+                    r
+                });
                 let v = chunk
                     .iter()
                     .map(|(j, c)| {
@@ -516,6 +520,9 @@ impl Interpolator {
                     accel.intersect_many(r, h, true);
                 }
                 let mut run = Run::new(record, lights);
+                if let Some(r) = run.records.as_mut() {
+                    r.reserve(xs.len(), 2);
+                }
                 let mut step = PixelStep::new(self, scene, tracer);
                 for ((&x, ray), &hit) in xs.iter().zip(&rays).zip(&hits) {
                     step.pixel(&mut run, y * w + x, ray, hit);

@@ -119,6 +119,7 @@ pub fn render_logged(
                     accel.intersect_many(r, hs, true);
                 }
                 let mut rec = FrameRecords::new(scene.lights.len());
+                rec.reserve(xs.len(), 2);
                 let mut counts = RayCounts::default();
                 let values: Vec<Vec3> = xs
                     .iter()

@@ -58,6 +58,23 @@ impl FrameRecords {
         FrameRecords { lights: if lights <= MAX_KEPT_LIGHTS { lights } else { 0 }, ..Default::default() }
     }
 
+    /// Room for `n` more pixels with about `nodes` logged nodes each (a
+    /// row's records grow from nothing, and regrowing ten lists cost more
+    /// than filling them).
+    pub fn reserve(&mut self, n: usize, nodes: usize) {
+        self.pixels.reserve(n);
+        self.values.reserve(n);
+        self.classes.reserve(n);
+        self.first.reserve(n);
+        self.t.reserve(n);
+        self.basis.reserve(n);
+        self.served.reserve(n);
+        self.spans.reserve(n);
+        self.nodes.reserve(n * nodes);
+        self.contrib.reserve(n * self.lights);
+        self.known.reserve(n);
+    }
+
     pub fn len(&self) -> usize {
         self.pixels.len()
     }
