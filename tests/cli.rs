@@ -246,13 +246,17 @@ fn a_closed_stdout_is_no_panic() {
     let dir = tempfile::tempdir().unwrap();
     let img = path(&dir, "p.exr");
     assert!(retrace(&["render", "-o", &img, "--width", "16", "--height", "12"]).status.success());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_retrace"))
+    // The reader is gone before the child starts. A pipe made by `spawn` and
+    // closed after it can stay open in a child that another test thread forks
+    // meanwhile, and the writes then succeed (seen once in CI).
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let child = Command::new(env!("CARGO_BIN_EXE_retrace"))
         .args(["compare", &img, &img])
-        .stdout(Stdio::piped())
+        .stdout(writer)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    drop(child.stdout.take()); // the reader goes away at once
     let o = child.wait_with_output().unwrap();
     assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"), "{}", String::from_utf8_lossy(&o.stderr));
     // 141, as a shell reports a process ended by SIGPIPE; not a panic's 101.
