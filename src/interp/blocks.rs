@@ -155,6 +155,7 @@ impl Interpolator {
         (w, h): (u32, u32),
         j: u32,
         record: bool,
+        builds: bool,
     ) -> Run {
         let y0 = j * BLOCK;
         let bx = w.div_ceil(BLOCK);
@@ -207,7 +208,7 @@ impl Interpolator {
         // blocks' corners here.
         let total = lattice.hits.iter().filter(|h| h.is_some()).count();
         run.counts.primary += (total - left.len()) as u64;
-        let mut pixels = super::frame::PixelStep::new(self, scene, tracer);
+        let mut pixels = super::frame::PixelStep::new(self, scene, tracer, builds);
         for (x, y) in left {
             let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
             let hit = lattice.at(x, y).expect("cast");

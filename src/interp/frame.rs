@@ -148,11 +148,26 @@ pub(super) struct PixelStep<'a> {
     tracer: &'a Tracer<'a>,
     last: Option<(TreeKey, Option<&'a Tree>)>,
     path: linetree::Path,
+    /// Whether the frame builds: if not, a pixel that would wait for a
+    /// build is traced at once, as the build rounds would trace it.
+    builds: bool,
 }
 
 impl<'a> PixelStep<'a> {
-    pub fn new(ip: &'a Interpolator, scene: &'a Scene, tracer: &'a Tracer<'a>) -> Self {
-        PixelStep { ip, scene, tracer, last: None, path: linetree::Path::new() }
+    pub fn new(ip: &'a Interpolator, scene: &'a Scene, tracer: &'a Tracer<'a>, builds: bool) -> Self {
+        PixelStep { ip, scene, tracer, last: None, path: linetree::Path::new(), builds }
+    }
+
+    /// A pixel whose cell has no interpolant: waiting for a build, or
+    /// traced now when none comes (of the class the build rounds give).
+    fn unbuilt(&self, run: &mut Run, key: TreeKey, leaf: u32, job: Job, failed: Option<Reason>, ray: &Ray) {
+        if self.builds {
+            run.waiting.push((key, leaf, job));
+        } else {
+            let c = failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
+            let v = run.trace(self.tracer, job.px, c, ray, Some(job.hit));
+            run.settled.push((job.px, v, c, NOT_SERVED));
+        }
     }
 
     /// Interpolated at once, traced at once, or left waiting for a build.
@@ -174,13 +189,17 @@ impl<'a> PixelStep<'a> {
         self.last = Some((key, tree));
         let Some(t) = tree else {
             // No tree yet: its root.
-            run.waiting.push((key, 0, Job { px, q, hit }));
+            self.unbuilt(run, key, 0, Job { px, q, hit }, None, ray);
             return;
         };
         let leaf = t.lines.find_from(&mut self.path, q);
         let state = t.lines.state(leaf);
         if waits(&state, ip.view) {
-            run.waiting.push((key, leaf, Job { px, q, hit }));
+            let failed = match state {
+                State::Sparse(_, r) => r,
+                _ => None,
+            };
+            self.unbuilt(run, key, leaf, Job { px, q, hit }, failed, ray);
             return;
         }
         match state {
@@ -343,15 +362,13 @@ impl Interpolator {
 
         // 1. The image pass.
         let runs = self.image_pass(scene, accel, &tracer, &eye, opts, record);
-        let mut waiting = Vec::new();
-        let mut records = record.then(|| FrameRecords::new(scene.lights.len()));
+        let mut waiting = Vec::with_capacity(runs.iter().map(|r| r.waiting.len()).sum());
+        let mut pieces = Vec::with_capacity(runs.len() + 1);
         for run in runs {
             fs.rays += run.counts;
             stats.interpolated_proven += run.proven;
             stats.eye_rays_skipped += run.skipped;
-            if let (Some(all), Some(r)) = (records.as_mut(), run.records) {
-                all.append(r);
-            }
+            pieces.extend(run.records);
             for (px, v, c, s) in run.settled.into_iter().filter(|_| !compact) {
                 rgb[px as usize] = v;
                 class[px as usize] = c;
@@ -387,6 +404,8 @@ impl Interpolator {
         let trace_start = Instant::now();
         let mut to_trace: Vec<(Job, PixelClass)> = Vec::new();
         let mut fresh = Vec::new();
+        // The interpolated pixels of the builds, recorded in one piece.
+        let mut built = record.then(|| FrameRecords::new(scene.lights.len()));
         for s in &done {
             let px = s.job.px as usize;
             if !compact {
@@ -399,7 +418,7 @@ impl Interpolator {
                 if opts.served && !compact {
                     served[px] = s.served;
                 }
-                if let Some(r) = records.as_mut() {
+                if let Some(r) = built.as_mut() {
                     r.interpolated(s.job.px, s.job.hit, s.value, s.basis, s.served, s.parts.as_ref().map(|p| &p[..]));
                 }
             } else {
@@ -435,10 +454,10 @@ impl Interpolator {
                 rgb[j.px as usize] = v;
             }
             fs.rays += counts;
-            if let (Some(all), Some(r)) = (records.as_mut(), rec) {
-                all.append(r);
-            }
+            pieces.extend(rec);
         }
+        pieces.extend(built);
+        let records = record.then(|| FrameRecords::concat(lights, pieces));
         fs.rays += sample_counts;
         stats.sample_rays = sample_counts;
         stats.seconds.trace = trace_start.elapsed().as_secs_f64();
@@ -478,7 +497,6 @@ impl Interpolator {
             (m.interpolants, m.linetrees, m.deps, m.rsts);
         fs.seconds = start.elapsed().as_secs_f64();
         fresh.sort_unstable();
-        let records = records.map(FrameRecords::sorted);
         FrameOutput {
             frame: Frame { width: w, height: h, rgb },
             stats: fs,
@@ -508,7 +526,7 @@ impl Interpolator {
         if opts.blocks && opts.pixels.is_none() && self.interpolant_count() > 0 {
             return (0..h.div_ceil(BLOCK))
                 .into_par_iter()
-                .map(|j| self.band(scene, accel, tracer, eye, (w, h), j, record))
+                .map(|j| self.band(scene, accel, tracer, eye, (w, h), j, record, opts.builds))
                 .collect();
         }
         let runs = pixel_runs(w, h, opts.pixels.as_deref());
@@ -523,7 +541,7 @@ impl Interpolator {
                 if let Some(r) = run.records.as_mut() {
                     r.reserve(xs.len(), 2);
                 }
-                let mut step = PixelStep::new(self, scene, tracer);
+                let mut step = PixelStep::new(self, scene, tracer, opts.builds);
                 for ((&x, ray), &hit) in xs.iter().zip(&rays).zip(&hits) {
                     step.pixel(&mut run, y * w + x, ray, hit);
                 }

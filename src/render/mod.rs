@@ -135,7 +135,7 @@ pub fn render_logged(
     let n = if pixels.is_some() { 0 } else { (w as usize) * (h as usize) };
     let mut frame = Frame { width: w, height: h, rgb: vec![Vec3::ZERO; n] };
     let mut stats = FrameStats::default();
-    let mut all = FrameRecords::new(scene.lights.len());
+    let mut pieces = Vec::with_capacity(results.len());
     for (values, rec, counts) in results {
         stats.rays += counts;
         if n > 0 {
@@ -143,8 +143,9 @@ pub fn render_logged(
                 frame.rgb[px as usize] = v;
             }
         }
-        all.append(rec);
+        pieces.push(rec);
     }
+    let all = FrameRecords::concat(scene.lights.len(), pieces);
     stats.seconds = start.elapsed().as_secs_f64();
     (frame, stats, all)
 }

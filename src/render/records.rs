@@ -132,35 +132,58 @@ impl FrameRecords {
         self.known.push(parts.is_some() && self.lights > 0);
     }
 
-    /// Appends another set of records (node ranges shifted).
-    pub fn append(&mut self, mut o: FrameRecords) {
-        let shift = self.nodes.len() as u32;
-        if self.is_empty() {
-            // The first piece is taken as it is.
-            let lights = self.lights;
-            *self = o;
-            self.lights = lights;
-            return;
+    /// The pieces as one set of records in pixel order, each entry copied
+    /// once (appending piece by piece regrew every list, then sorting
+    /// copied it all again). Nodes keep their pieces' order: the spans
+    /// point into them.
+    pub fn concat(lights: usize, pieces: Vec<FrameRecords>) -> FrameRecords {
+        let pieces: Vec<FrameRecords> = pieces.into_iter().filter(|p| !p.is_empty()).collect();
+        let mut out = FrameRecords::new(lights);
+        if pieces.len() == 1 {
+            return pieces.into_iter().next().expect("one").sorted_alone();
         }
-        self.pixels.append(&mut o.pixels);
-        self.values.append(&mut o.values);
-        self.classes.append(&mut o.classes);
-        self.first.append(&mut o.first);
-        self.t.append(&mut o.t);
-        self.basis.append(&mut o.basis);
-        self.served.append(&mut o.served);
-        self.spans.extend(o.spans.into_iter().map(|(s, n)| (s + shift, n)));
-        self.nodes.append(&mut o.nodes);
-        self.contrib.append(&mut o.contrib);
-        self.known.append(&mut o.known);
+        let n = pieces.iter().map(FrameRecords::len).sum();
+        out.reserve(n, 0);
+        out.nodes.reserve_exact(pieces.iter().map(|p| p.nodes.len()).sum());
+        let mut shift = Vec::with_capacity(pieces.len());
+        for p in &pieces {
+            shift.push(out.nodes.len() as u32);
+            out.nodes.extend_from_slice(&p.nodes);
+        }
+        let in_order = pieces.iter().all(|p| p.pixels.is_sorted())
+            && pieces.windows(2).all(|w| w[0].pixels.last() < w[1].pixels.first());
+        // (pixel, piece, index) triples sort without chasing the pieces.
+        let mut order: Vec<(u32, u32, u32)> = Vec::with_capacity(n);
+        for (k, p) in pieces.iter().enumerate() {
+            order.extend(p.pixels.iter().enumerate().map(|(i, &px)| (px, k as u32, i as u32)));
+        }
+        if !in_order {
+            order.sort_unstable();
+        }
+        let l = out.lights;
+        for &(px, k, i) in &order {
+            let (p, i) = (&pieces[k as usize], i as usize);
+            out.pixels.push(px);
+            out.values.push(p.values[i]);
+            out.classes.push(p.classes[i]);
+            out.first.push(p.first[i]);
+            out.t.push(p.t[i]);
+            out.basis.push(p.basis[i]);
+            out.served.push(p.served[i]);
+            let (s, len) = p.spans[i];
+            out.spans.push((s + shift[k as usize], len));
+            out.contrib.extend_from_slice(&p.contrib[i * l..(i + 1) * l]);
+            out.known.push(p.known[i]);
+        }
+        out
     }
 
-    /// The records sorted by pixel.
-    pub fn sorted(self) -> FrameRecords {
+    /// One piece in pixel order.
+    fn sorted_alone(self) -> FrameRecords {
         if self.pixels.is_sorted() {
             return self;
         }
-        // (pixel, index) pairs sort without chasing the pixel list.
+        let l = self.lights;
         let mut order: Vec<(u32, u32)> = self.pixels.iter().enumerate().map(|(i, &p)| (p, i as u32)).collect();
         order.sort_unstable();
         let mut out = FrameRecords {
@@ -173,13 +196,13 @@ impl FrameRecords {
             served: gather(&order, &self.served),
             spans: gather(&order, &self.spans),
             known: gather(&order, &self.known),
-            lights: self.lights,
+            lights: l,
             nodes: self.nodes,
             contrib: Vec::with_capacity(self.contrib.len()),
         };
         for &(_, i) in &order {
             let i = i as usize;
-            out.contrib.extend_from_slice(&self.contrib[i * self.lights..(i + 1) * self.lights]);
+            out.contrib.extend_from_slice(&self.contrib[i * l..(i + 1) * l]);
         }
         out
     }

@@ -37,7 +37,7 @@ use crate::trace::log::{LogNode, NodeKind, light_bit};
 use crate::trace::ray_tree::BACKGROUND;
 use glam::Vec3;
 use rayon::prelude::*;
-use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use rustc_hash::FxHashSet as HashSet;
 
 /// Side of a culling tile, in pixels.
 const TILE: u32 = 16;
@@ -48,7 +48,9 @@ struct TileSummary {
     /// Box of every node's points.
     points: Option<Aabb>,
     /// Lights a shadow ray went to from some node of the tile.
-    lights: u64,
+    lights: u32,
+    /// Of those, the lights some shadow ray to was blocked.
+    blocked: u32,
     /// Shafts from `points` to each light in `lights`, in light order.
     shafts: Vec<Shaft>,
     /// Some ray of the tile's trees leaves the scene.
@@ -77,16 +79,32 @@ impl TileSummary {
         TileSummary {
             points,
             lights,
+            blocked: self.blocked | o.blocked,
             shafts,
             escapes: self.escapes || o.escapes,
             handles: merge(&self.handles, o.handles),
             objects: merge(&self.objects, o.objects),
         }
     }
+
+    /// Whether a shape may lie on a ray of the tile's trees beyond their
+    /// eye segments: for one gone, a node on it or a blocked shadow ray.
+    fn near(&self, v: &Shape) -> bool {
+        let Some(points) = self.points else { return false };
+        if v.gone {
+            let mut shafts = self.shafts.iter();
+            return self.objects.binary_search(&v.slot).is_ok()
+                || (0..32).filter(|&i| self.lights & (1 << i) != 0).any(|i| {
+                    let s = shafts.next();
+                    self.blocked & (1 << i) != 0 && s.is_some_and(|s| s.overlaps(&v.bounds))
+                });
+        }
+        self.escapes || points.overlaps(&v.bounds) || self.shafts.iter().any(|s| s.overlaps(&v.bounds))
+    }
 }
 
 /// Shafts from a box of points to each light of `lights`, in light order.
-fn light_shafts(pts: Aabb, lights: u64, scene: &Scene) -> Vec<Shaft> {
+fn light_shafts(pts: Aabb, lights: u32, scene: &Scene) -> Vec<Shaft> {
     let mut out = Vec::new();
     for (i, l) in scene.lights.iter().enumerate() {
         if lights & light_bit(i) != 0 {
@@ -156,6 +174,10 @@ struct Shape<'a> {
     slot: u32,
     bounds: Aabb,
     prim: &'a Primitive,
+    /// An opaque object gone from here (deleted, moved away, or now
+    /// transparent): a ray it was on either hit it (its node names it) or
+    /// was a shadow ray it blocked, so only blocked shadow rays are tested.
+    gone: bool,
 }
 
 impl Shape<'_> {
@@ -282,6 +304,7 @@ impl FixedView {
                         }
                         pts = pts.grow(node.hit()).grow(node.shadow);
                         sum.lights |= node.lights;
+                        sum.blocked |= node.blocked;
                     }
                     NodeKind::Background => {
                         pts = pts.grow(node.origin);
@@ -308,31 +331,33 @@ impl FixedView {
     /// tracer cast it, hitting one (each ray first against the shapes'
     /// union `all`, then each shape's box, then its primitive).
     fn tree_hits(&self, px: usize, shapes: &[&Shape], all: &Aabb, scene: &Scene) -> bool {
-        let nodes = self.pixel_nodes(px);
-        let mut rays: [Ray; 16] = [Ray::new(Vec3::ZERO, Vec3::X); 16];
-        let mut n_rays = 0;
-        let mut push = |r: Ray| -> bool {
-            if n_rays == rays.len() {
-                return false;
-            }
-            rays[n_rays] = r;
-            n_rays += 1;
-            true
+        // Shapes gone test blocked shadow rays alone.
+        let every = shapes.iter().any(|v| !v.gone);
+        // Each ray is tested as it comes: a list of them to test after the
+        // cheap checks cost more to fill than it saved.
+        let meets = |r: &Ray, blocked: bool| {
+            let inv = r.d.recip();
+            slab(all, r, inv)
+                && shapes
+                    .iter()
+                    .any(|v| (blocked || !v.gone) && slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some())
         };
-        for (i, n) in nodes.iter().enumerate() {
+        for (i, n) in self.pixel_nodes(px).iter().enumerate() {
             match n.kind {
                 NodeKind::Hit => {
-                    if i > 0 && (shapes.iter().any(|v| v.slot == n.object) || !push(n.ray())) {
+                    if i > 0 && (shapes.iter().any(|v| v.slot == n.object) || (every && meets(&n.ray(), false))) {
                         return true;
                     }
+                    let cast = if every { n.lights } else { n.blocked };
                     for (l, light) in scene.lights.iter().enumerate() {
-                        if n.lights & light_bit(l) != 0 && !push(n.shadow_ray(light.position)) {
+                        let bit = light_bit(l);
+                        if cast & bit != 0 && meets(&n.shadow_ray(light.position), n.blocked & bit != 0) {
                             return true;
                         }
                     }
                 }
                 NodeKind::Background => {
-                    if !push(n.ray()) {
+                    if every && meets(&n.ray(), false) {
                         return true;
                     }
                 }
@@ -343,11 +368,7 @@ impl FixedView {
                 }
             }
         }
-        // (A tree with more rays than the array holds counted as hit above.)
-        rays[..n_rays].iter().any(|r| {
-            let inv = r.d.recip();
-            slab(all, r, inv) && shapes.iter().any(|v| slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some())
-        })
+        false
     }
 
     /// The pixels whose eye segment may meet `v`: a rectangle of the image
@@ -446,14 +467,24 @@ impl FixedView {
         // Objects that left or came: their old and new places.
         let mut shapes: Vec<Shape> = Vec::new();
         for (s, prim) in change.removed.iter().chain(&change.moved) {
-            shapes.push(Shape { slot: *s, bounds: pad(&prim.bounds()), prim });
+            shapes.push(Shape { slot: *s, bounds: pad(&prim.bounds()), prim, gone: true });
         }
         for &s in change.added.iter().chain(change.moved.iter().map(|x| &x.0)) {
             let prim = &scene.object(s).prim;
-            shapes.push(Shape { slot: s, bounds: pad(&prim.bounds()), prim });
+            shapes.push(Shape { slot: s, bounds: pad(&prim.bounds()), prim, gone: false });
         }
         shapes.retain(|x| !x.bounds.is_empty());
-        let all = shapes.iter().fold(Aabb::EMPTY, |a, b| a.union(b.bounds));
+        // An object turned transparent lets light through where it blocked
+        // it: its place, for the trees alone (its own pixels and the nodes
+        // on it are the materials' part below).
+        let mut cleared: Vec<Shape> = Vec::new();
+        for r in &change.restyled {
+            if !r.old.is_transparent() && scene.material_of(r.slot).is_transparent() {
+                let prim = &scene.object(r.slot).prim;
+                cleared.push(Shape { slot: r.slot, bounds: pad(&prim.bounds()), prim, gone: true });
+            }
+        }
+        cleared.retain(|x| !x.bounds.is_empty());
         // Eye segments: pixels inside the screen rectangle of a shape whose
         // eye segment crosses it, or that saw it first.
         let rects: Vec<(u32, u32, u32, u32)> = shapes.iter().map(|v| self.screen_rect(&v.bounds)).collect();
@@ -481,22 +512,19 @@ impl FixedView {
             }
         }
         // The trees of traced pixels, tile by tile, the tiles in parallel.
+        shapes.extend(cleared);
+        let all = shapes.iter().fold(Aabb::EMPTY, |a, b| a.union(b.bounds));
         if !shapes.is_empty() {
+            // The union, as a shape that is not gone: the tile test of the
+            // union passes whenever one of a shape's would.
+            let whole = Shape { slot: BACKGROUND, bounds: all, prim: shapes[0].prim, gone: false };
             let me: &FixedView = self;
             let hit: Vec<usize> = (0..me.tiles.len())
                 .into_par_iter()
                 .flat_map_iter(|t| {
                     let tile = &me.tiles[t];
-                    let near = |v: &Aabb| {
-                        tile.escapes
-                            || tile.points.is_some_and(|p| p.overlaps(v))
-                            || tile.shafts.iter().any(|s| s.overlaps(v))
-                    };
-                    let close: Vec<&Shape> = if tile.points.is_some() && near(&all) {
-                        shapes.iter().filter(|v| near(&v.bounds)).collect()
-                    } else {
-                        Vec::new()
-                    };
+                    let close: Vec<&Shape> =
+                        if tile.near(&whole) { shapes.iter().filter(|v| tile.near(v)).collect() } else { Vec::new() };
                     let pixels: Vec<usize> = if close.is_empty() { Vec::new() } else { me.tile_pixels(t).collect() };
                     pixels.into_iter().filter(move |&px| !me.dirty[px] && me.tree_hits(px, &close, &all, scene))
                 })
@@ -611,7 +639,8 @@ impl FixedView {
     /// values and classes).
     pub fn merge(&mut self, rec: FrameRecords, scene: &Scene) {
         let shift = self.nodes.len() as u32;
-        let mut by_tile: HashMap<usize, Vec<usize>> = HashMap::default();
+        // (tile, pixel) pairs, grouped by tile below.
+        let mut by_tile: Vec<(usize, usize)> = Vec::with_capacity(rec.pixels.len());
         for (i, &px) in rec.pixels.iter().enumerate() {
             let p = px as usize;
             self.rgb[p] = rec.values[i];
@@ -634,7 +663,7 @@ impl FixedView {
                 self.dirty[p] = false;
                 self.dirty_count -= 1;
             }
-            by_tile.entry(self.tile_of(p)).or_default().push(p);
+            by_tile.push((self.tile_of(p), p));
         }
         self.nodes.extend(rec.nodes);
         if self.garbage * 2 > self.nodes.len() {
@@ -644,14 +673,17 @@ impl FixedView {
         // redone adds theirs to what it had: a summary only prunes (every
         // pixel it lets through is tested on its own), so one that holds
         // more than its pixels need stays right.
+        by_tile.par_sort_unstable();
+        let groups: Vec<&[(usize, usize)]> = by_tile.chunk_by(|a, b| a.0 == b.0).collect();
         let me: &FixedView = self;
-        let sums: Vec<(usize, TileSummary)> = by_tile
+        let sums: Vec<(usize, TileSummary)> = groups
             .into_par_iter()
-            .map(|(t, pxs)| {
-                if pxs.len() * 2 >= (TILE * TILE) as usize {
+            .map(|g| {
+                let t = g[0].0;
+                if g.len() * 2 >= (TILE * TILE) as usize {
                     (t, me.summary(t, scene))
                 } else {
-                    (t, me.tiles[t].union(me.summary_of(pxs.into_iter(), scene), scene))
+                    (t, me.tiles[t].union(me.summary_of(g.iter().map(|x| x.1), scene), scene))
                 }
             })
             .collect();

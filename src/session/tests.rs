@@ -22,8 +22,21 @@ fn random_edit(r: &mut Rng, s: &Scene, k: usize) -> Edit {
         },
         4 | 5 => {
             let c = Vec3::new(r.range(0.0, 0.7), r.range(0.0, 0.7), r.range(0.0, 0.7));
-            let change = if r.f32() < 0.6 {
+            let u = r.f32();
+            let change = if u < 0.5 {
                 MaterialChange { diffuse: Some(c), ..Default::default() }
+            } else if u < 0.7 {
+                // Opaque to transparent or back: shadows it cast or let
+                // through change (and all of it stays within the energy rule).
+                let t = if r.f32() < 0.6 { 0.55 } else { 0.0 };
+                MaterialChange {
+                    diffuse: Some(c * 0.3),
+                    specular: Some(Vec3::splat(0.05)),
+                    reflect: Some(Vec3::splat(0.05)),
+                    transmit: Some(Vec3::splat(t)),
+                    ior: Some(r.range(1.0, 1.5)),
+                    ..Default::default()
+                }
             } else {
                 MaterialChange {
                     diffuse: Some(c * 0.5),

@@ -28,8 +28,11 @@ pub struct LogNode {
     pub kind: NodeKind,
     pub object: u32,
     /// Lights a shadow ray went to from this node (bit i: light i; the last
-    /// bit stands for light 63 and every light after it).
-    pub lights: u64,
+    /// bit stands for light 31 and every light after it), and those of them
+    /// an opaque object blocked: only a blocked ray can change when an
+    /// object goes away.
+    pub lights: u32,
+    pub blocked: u32,
     /// The ray that led to the node: origin, direction, distance of the
     /// hit (infinite for the background).
     pub origin: Vec3,
@@ -59,8 +62,8 @@ impl LogNode {
 
 /// The bit of light `i` in `LogNode::lights`.
 #[inline]
-pub fn light_bit(i: usize) -> u64 {
-    1 << i.min(63)
+pub fn light_bit(i: usize) -> u32 {
+    1 << i.min(31)
 }
 
 /// A log being written: nodes appended to a shared list, the per-light

@@ -154,7 +154,7 @@ impl<'a> Tracer<'a> {
                 Some(h) => (NodeKind::Hit, h.t, h.object),
                 None => (NodeKind::Background, f32::INFINITY, BACKGROUND),
             };
-            let n = LogNode { kind, object, lights: 0, origin: ray.o, dir: ray.d, t, shadow: ray.o };
+            let n = LogNode { kind, object, lights: 0, blocked: 0, origin: ray.o, dir: ray.d, t, shadow: ray.o };
             lg.nodes.push(n);
         }
         let Some(hit) = hit else {
@@ -215,6 +215,7 @@ impl<'a> Tracer<'a> {
                                     kind: NodeKind::Filter,
                                     object: o,
                                     lights: 0,
+                                    blocked: 0,
                                     origin: above,
                                     dir: Vec3::ZERO,
                                     t: 0.0,
@@ -231,6 +232,9 @@ impl<'a> Tracer<'a> {
                 None => self.transmittance::<REC>(&shadow, li as u32, &mut occluders),
             };
             if t.max_element() <= 0.0 {
+                if let Some(lg) = log.as_mut() {
+                    lg.nodes[node.expect("logged")].blocked |= light_bit(li);
+                }
                 continue;
             }
             if REC {
