@@ -6,7 +6,7 @@
 
 use super::{Accel, Backend, Geometry, Hit};
 use crate::math::Ray;
-use glam::Vec3A;
+use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb as OAabb;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh;
@@ -34,36 +34,63 @@ pub struct BvhAccel {
     geometry: Arc<Geometry>,
     leaves: Vec<Leaf>,
     bvh: Option<CwBvh>,
+    /// The BVH holds the scene times `scale`, a power of two (so that the
+    /// change of units is exact both ways): obvhs culls nodes nearer than
+    /// an absolute 1e-4 along the ray, which a scene 1e-3 across cannot
+    /// afford, so small scenes are blown up to about 2^20 across.
+    scale: f32,
+    inv: f32,
 }
+
+/// Extent, in BVH units, below which a scene is scaled up.
+const BVH_EXTENT: f32 = (1 << 20) as f32;
 
 impl BvhAccel {
     pub fn new(geometry: Arc<Geometry>) -> Self {
-        let mut leaves = Vec::new();
+        let mut pieces = Vec::new();
+        let mut all = crate::math::Aabb::EMPTY;
         for (i, p) in geometry.prims.iter().enumerate() {
             for l in 0..p.leaf_count() {
                 let b = super::traversal_bounds(p.leaf_bounds(l));
-                leaves.push(Leaf { object: i as u32, leaf: l as u32, bounds: OAabb::new(b.min.into(), b.max.into()) });
+                all = all.union(b);
+                pieces.push((i as u32, l as u32, b));
             }
         }
+        let extent = if all.is_empty() { 1.0 } else { (all.max - all.min).max_element() };
+        let k = if extent > 0.0 && extent < BVH_EXTENT { (BVH_EXTENT / extent).log2().floor() as i32 } else { 0 };
+        let scale = 2f32.powi(k.clamp(0, 100));
+        let mut leaves: Vec<Leaf> = pieces
+            .into_iter()
+            .map(|(object, leaf, b)| Leaf {
+                object,
+                leaf,
+                bounds: OAabb::new((b.min * scale).into(), (b.max * scale).into()),
+            })
+            .collect();
         let bvh = (!leaves.is_empty())
             .then(|| build_cwbvh(&leaves, BvhBuildParams::medium_build(), &mut Duration::default()));
         // Store leaves in BVH order so traversal indexes them directly.
         if let Some(b) = &bvh {
             leaves = b.primitive_indices.iter().map(|&i| leaves[i as usize]).collect();
         }
-        BvhAccel { geometry, leaves, bvh }
+        BvhAccel { geometry, leaves, bvh, scale, inv: 1.0 / scale }
     }
 
     #[inline]
-    fn to_oray(ray: &Ray) -> ORay {
-        ORay::new(Vec3A::from(ray.o), Vec3A::from(ray.d), ray.tmin, ray.tmax)
+    fn to_oray(&self, ray: &Ray) -> ORay {
+        let s = self.scale;
+        ORay::new(Vec3A::from(ray.o * s), Vec3A::from(ray.d), ray.tmin * s, ray.tmax * s)
     }
 
+    /// The leaf's hit in BVH units, tested on the ray in scene units (the
+    /// same ray bit for bit: the scale is a power of two).
     #[inline]
     fn leaf_hit(&self, id: usize, r: &ORay) -> Option<(f32, u32)> {
         let leaf = &self.leaves[id];
-        let ray = Ray { o: r.origin.into(), d: r.direction.into(), tmin: r.tmin, tmax: r.tmax };
-        self.geometry.prims[leaf.object as usize].intersect_leaf(&ray, leaf.leaf as usize)
+        let i = self.inv;
+        let ray = Ray { o: Vec3::from(r.origin) * i, d: r.direction.into(), tmin: r.tmin * i, tmax: r.tmax * i };
+        let (t, part) = self.geometry.prims[leaf.object as usize].intersect_leaf(&ray, leaf.leaf as usize)?;
+        Some((t * self.scale, part))
     }
 }
 
@@ -72,7 +99,7 @@ impl Accel for BvhAccel {
         let bvh = self.bvh.as_ref()?;
         let mut hit = RayHit::none();
         let mut part = 0;
-        let found = bvh.ray_traverse(Self::to_oray(ray), &mut hit, |r, id| match self.leaf_hit(id, r) {
+        let found = bvh.ray_traverse(self.to_oray(ray), &mut hit, |r, id| match self.leaf_hit(id, r) {
             Some((t, p)) if t < r.tmax => {
                 part = p;
                 t
@@ -80,7 +107,7 @@ impl Accel for BvhAccel {
             _ => f32::INFINITY,
         });
         found.then(|| Hit {
-            t: hit.t,
+            t: hit.t * self.inv,
             object: self.geometry.slots[self.leaves[hit.primitive_id as usize].object as usize],
             part,
         })
@@ -88,7 +115,7 @@ impl Accel for BvhAccel {
 
     fn occluded(&self, ray: &Ray) -> bool {
         let Some(bvh) = self.bvh.as_ref() else { return false };
-        !bvh.ray_traverse_miss(Self::to_oray(ray), |r, id| self.leaf_hit(id, r).map_or(f32::INFINITY, |h| h.0))
+        !bvh.ray_traverse_miss(self.to_oray(ray), |r, id| self.leaf_hit(id, r).map_or(f32::INFINITY, |h| h.0))
     }
 
     fn backend(&self) -> Backend {

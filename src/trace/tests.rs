@@ -205,18 +205,12 @@ fn scale_holds(backend: Backend, scales: &[f32]) {
 
 #[test]
 fn images_do_not_depend_on_the_scene_scale() {
+    // 1e-4 failed on the BVH backend (43 of 4800 pixels off, max 0.44)
+    // until its tree held small scenes scaled up: obvhs culls nodes nearer
+    // than an absolute 1e-4 along the ray.
     #[cfg(feature = "embree")]
     scale_holds(Backend::Embree, &[1e-4, 1e-3, 1e4, 1e5]);
-    scale_holds(Backend::Bvh, &[1e-3, 1e4, 1e5]);
-}
-
-/// Found by the stress cases, not fixed yet: at 1e-4 the BVH backend
-/// (obvhs) gets 43 of 4800 pixels more than 1e-3 off (max 0.44), where
-/// Embree, with the same intersectors, gets none. Run with `--ignored`.
-#[test]
-#[ignore = "known failure of the BVH backend at scale 1e-4"]
-fn the_bvh_backend_holds_at_scale_1e_minus_4() {
-    scale_holds(Backend::Bvh, &[1e-4]);
+    scale_holds(Backend::Bvh, &[1e-4, 1e-3, 1e4, 1e5]);
 }
 
 #[test]
