@@ -350,3 +350,135 @@ fn the_radiance_of_a_line_does_not_depend_on_the_ray_origin() {
     assert!((50..150).contains(&lit), "the span crosses the edge: {lit} of 200 lit");
     assert!(flips <= 1, "{flips} lines see the edge elsewhere from afar");
 }
+
+/// Numbers a degenerate primitive is made of: zero, the tiniest, small,
+/// negative, ordinary.
+fn odd() -> impl proptest::strategy::Strategy<Value = f32> {
+    proptest::sample::select(vec![0.0f32, 1e-30, 1e-12, 1e-7, -1.0, 0.5, 1.0])
+}
+
+fn v3(a: f32, b: f32, c: f32) -> String {
+    format!("[{a:?}, {b:?}, {c:?}]")
+}
+
+/// A TOML object of any kind, with degenerate sizes among ordinary ones.
+fn degenerate_object() -> impl proptest::strategy::Strategy<Value = String> {
+    use proptest::prelude::*;
+    prop_oneof![
+        odd().prop_map(|r| format!("type = \"sphere\"\ncenter = [0, 0.5, 0]\nradius = {r:?}")),
+        (odd(), odd(), odd())
+            .prop_map(|(x, y, z)| format!("type = \"box\"\ncenter = [0, 0.5, 0]\nsize = {}", v3(x, y, z))),
+        (odd(), odd(), any::<bool>()).prop_map(|(h, r, capped)| format!(
+            "type = \"cylinder\"\nbase = [0, 0.1, 0]\ntop = {}\nradius = {r:?}\ncapped = {capped}",
+            v3(0.0, 0.1 + h, 0.0)
+        )),
+        (odd(), odd(), odd()).prop_map(|(h, r0, r1)| format!(
+            "type = \"cone\"\nbase = [0, 0.1, 0]\ntop = {}\nbase_radius = {r0:?}\ntop_radius = {r1:?}",
+            v3(0.0, 0.1 + h, 0.0)
+        )),
+        (odd(), odd(), odd()).prop_map(|(nx, ny, r)| format!(
+            "type = \"disk\"\ncenter = [0, 0.5, 0]\nnormal = {}\nradius = {r:?}",
+            v3(nx, ny, 0.0)
+        )),
+        // Collinear, repeated or tiny vertices, and ordinary triangles.
+        (odd(), odd(), odd(), 3usize..6).prop_map(|(a, b, c, n)| {
+            let pts =
+                [v3(0.0, 0.5, 0.0), v3(a, 0.5 + b, 0.0), v3(2.0 * a, 0.5 + 2.0 * b, c), v3(a, 0.5, c), v3(0.0, 0.5, a)];
+            format!("type = \"polygon\"\nvertices = [{}]", pts[..n].join(", "))
+        }),
+    ]
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(96))]
+    /// A degenerate primitive is refused with its file and line, or it
+    /// renders: finite pixels, the same on both backends.
+    #[test]
+    fn degenerate_primitives_are_refused_or_render_alike(obj in degenerate_object()) {
+        let text = format!(
+            "[camera]\neye = [0, 1.2, 4]\nlook_at = [0, 0.5, 0]\nwidth = 40\nheight = 30\n\
+             [[lights]]\nposition = [3, 5, 3]\n[materials.m]\ndiffuse = [0.6, 0.6, 0.6]\n\
+             [[objects]]\nname = \"floor\"\nmaterial = \"m\"\ntype = \"box\"\nmin = [-3, -0.1, -3]\nmax = [3, 0, 3]\n\
+             [[objects]]\nname = \"odd\"\nmaterial = \"m\"\n{obj}\n"
+        );
+        match Scene::from_toml(&text, Path::new("odd.toml")) {
+            Err(e) => {
+                let msg = e.to_string();
+                let line = msg.strip_prefix("odd.toml:").and_then(|r| r.split(':').next()).and_then(|l| l.parse::<usize>().ok());
+                proptest::prop_assert!(line.is_some_and(|l| l >= 14), "no line in {msg:?} for\n{obj}");
+            }
+            Ok(s) => {
+                let opts = RenderOptions { width: 40, height: 30, threads: 1, progress: false };
+                let mut frames = Vec::new();
+                let backends = [
+                    Backend::Bvh,
+                    #[cfg(feature = "embree")]
+                    Backend::Embree,
+                ];
+                for b in backends {
+                    let a = accel::build(&s, b).unwrap();
+                    let (f, _) = render(&s, a.as_ref(), &opts);
+                    proptest::prop_assert!(f.rgb.iter().all(|p| p.is_finite()), "{b:?}: non-finite pixel for\n{obj}");
+                    frames.push(f);
+                }
+                if let [a, b] = &frames[..] {
+                    let st = crate::compare::error_stats(&a.rgb, &b.rgb, 1e-3);
+                    proptest::prop_assert!(st.over <= 2, "backends differ on {} pixels for\n{obj}", st.over);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_camera_inside_an_object_renders_alike_and_interpolates_within_the_bound() {
+    // The eye inside a sphere, a box and a cylinder: every ray leaves
+    // through the solid's inside (seen from within, lit by nothing, or by a
+    // light inside too). Finite, the same on both backends, and
+    // interpolated pixels within ε of the base frame (the ball's: a
+    // solid holding the eye takes no interpolants, issue 11).
+    let mut interpolated = 0;
+    for (solid, light) in [
+        ("type = \"sphere\"\ncenter = [0, 1, 0]\nradius = 3", "[0, 2, 1]"),
+        ("type = \"box\"\ncenter = [0, 1, 0]\nsize = [6, 4, 6]", "[1, 2, -1]"),
+        ("type = \"cylinder\"\nbase = [0, -1, 0]\ntop = [0, 3, 0]\nradius = 3", "[20, 2, 0]"),
+    ] {
+        let text = format!(
+            "[camera]\neye = [0, 1, 1]\nlook_at = [0, 0.5, -1]\n[[lights]]\nposition = {light}\n\
+             [materials.m]\ndiffuse = [0.6, 0.5, 0.4]\n[materials.red]\ndiffuse = [0.8, 0.1, 0.1]\n\
+             [[objects]]\nname = \"room\"\nmaterial = \"m\"\n{solid}\n\
+             [[objects]]\nname = \"ball\"\nmaterial = \"red\"\ntype = \"sphere\"\ncenter = [0, 0.5, -1]\nradius = 0.4\n"
+        );
+        let s = Scene::from_toml(&text, Path::new("inside.toml")).unwrap_or_else(|e| panic!("{e}"));
+        let opts = RenderOptions { width: 120, height: 90, threads: 2, progress: false };
+        let b = accel::build(&s, Backend::Bvh).unwrap();
+        let (fb, _) = render(&s, b.as_ref(), &opts);
+        assert!(fb.rgb.iter().all(|p| p.is_finite()), "{solid}");
+        assert!(fb.rgb.iter().any(|p| p.max_element() > 0.01), "{solid}: something is lit");
+        #[cfg(feature = "embree")]
+        {
+            let e = accel::build(&s, Backend::Embree).unwrap();
+            let (fe, _) = render(&s, e.as_ref(), &opts);
+            let st = crate::compare::error_stats(&fe.rgb, &fb.rgb, 1e-3);
+            assert!(st.over <= 2, "{solid}: backends differ on {} pixels", st.over);
+        }
+        let mut session = crate::session::Session::new(s.clone());
+        session.set_resolution(120, 90).unwrap();
+        session.set_backend(Backend::Bvh);
+        session.set_interpolate(true);
+        let r = session.render().unwrap();
+        let eps = session.params().epsilon;
+        let tau = session.params().tau;
+        let classes = r.classes.expect("interpolating");
+        for (i, (x, y)) in r.frame.rgb.iter().zip(&fb.rgb).enumerate() {
+            let bound = y.max(Vec3::splat(tau)) * eps * 1.001 + Vec3::splat(1e-5);
+            if classes[i] == crate::interp::PixelClass::Interpolated {
+                interpolated += 1;
+                assert!((*x - *y).abs().cmple(bound).all(), "{solid}: pixel {i}: {x} vs {y}");
+            } else {
+                assert_eq!(x, y, "{solid}: traced pixel {i}");
+            }
+        }
+    }
+    assert!(interpolated > 0, "some pixels are interpolated");
+}
