@@ -21,18 +21,23 @@ struct Leaf {
     /// Index into `Geometry::prims`.
     object: u32,
     leaf: u32,
-    bounds: OAabb,
 }
 
-impl Boundable for Leaf {
+/// The BVH's primitive: pieces with one box (`super::equal_box_groups`).
+struct Group(OAabb);
+
+impl Boundable for Group {
     fn aabb(&self) -> OAabb {
-        self.bounds
+        self.0
     }
 }
 
 pub struct BvhAccel {
     geometry: Arc<Geometry>,
+    /// Pieces by group, the groups in BVH order: group g's are
+    /// `leaves[starts[g]..starts[g + 1]]`.
     leaves: Vec<Leaf>,
+    starts: Vec<u32>,
     bvh: Option<CwBvh>,
     /// The BVH holds the scene times `scale`, a power of two (so that the
     /// change of units is exact both ways): obvhs culls nodes nearer than
@@ -59,21 +64,26 @@ impl BvhAccel {
         let extent = if all.is_empty() { 1.0 } else { (all.max - all.min).max_element() };
         let k = if extent > 0.0 && extent < BVH_EXTENT { (BVH_EXTENT / extent).log2().floor() as i32 } else { 0 };
         let scale = 2f32.powi(k.clamp(0, 100));
-        let mut leaves: Vec<Leaf> = pieces
-            .into_iter()
-            .map(|(object, leaf, b)| Leaf {
-                object,
-                leaf,
-                bounds: OAabb::new((b.min * scale).into(), (b.max * scale).into()),
-            })
-            .collect();
-        let bvh = (!leaves.is_empty())
-            .then(|| build_cwbvh(&leaves, BvhBuildParams::medium_build(), &mut Duration::default()));
-        // Store leaves in BVH order so traversal indexes them directly.
-        if let Some(b) = &bvh {
-            leaves = b.primitive_indices.iter().map(|&i| leaves[i as usize]).collect();
+        let boxes: Vec<crate::math::Aabb> = pieces.iter().map(|p| p.2).collect();
+        let (distinct, starts, members) = super::equal_box_groups(&boxes);
+        let groups: Vec<Group> =
+            distinct.iter().map(|b| Group(OAabb::new((b.min * scale).into(), (b.max * scale).into()))).collect();
+        let bvh = (!groups.is_empty())
+            .then(|| build_cwbvh(&groups, BvhBuildParams::medium_build(), &mut Duration::default()));
+        // Groups in BVH order, so that traversal indexes them directly.
+        let order: Vec<u32> = match &bvh {
+            Some(b) => b.primitive_indices.clone(),
+            None => Vec::new(),
+        };
+        let (mut leaves, mut new_starts) = (Vec::with_capacity(pieces.len()), vec![0u32]);
+        for &g in &order {
+            for &m in &members[starts[g as usize] as usize..starts[g as usize + 1] as usize] {
+                let (object, leaf, _) = pieces[m as usize];
+                leaves.push(Leaf { object, leaf });
+            }
+            new_starts.push(leaves.len() as u32);
         }
-        BvhAccel { geometry, leaves, bvh, scale, inv: 1.0 / scale }
+        BvhAccel { geometry, leaves, starts: new_starts, bvh, scale, inv: 1.0 / scale }
     }
 
     #[inline]
@@ -82,15 +92,28 @@ impl BvhAccel {
         ORay::new(Vec3A::from(ray.o * s), Vec3A::from(ray.d), ray.tmin * s, ray.tmax * s)
     }
 
-    /// The leaf's hit in BVH units, tested on the ray in scene units (the
-    /// same ray bit for bit: the scale is a power of two).
+    /// The nearest hit of a group's pieces, in BVH units, with the piece
+    /// (index into `leaves`) and part; tested on the ray in scene units
+    /// (the same ray bit for bit: the scale is a power of two). With
+    /// `any`, the first hit found.
     #[inline]
-    fn leaf_hit(&self, id: usize, r: &ORay) -> Option<(f32, u32)> {
-        let leaf = &self.leaves[id];
+    fn group_hit(&self, id: usize, r: &ORay, any: bool) -> Option<(f32, usize, u32)> {
         let i = self.inv;
-        let ray = Ray { o: Vec3::from(r.origin) * i, d: r.direction.into(), tmin: r.tmin * i, tmax: r.tmax * i };
-        let (t, part) = self.geometry.prims[leaf.object as usize].intersect_leaf(&ray, leaf.leaf as usize)?;
-        Some((t * self.scale, part))
+        let mut ray = Ray { o: Vec3::from(r.origin) * i, d: r.direction.into(), tmin: r.tmin * i, tmax: r.tmax * i };
+        let mut best = None;
+        for k in self.starts[id] as usize..self.starts[id + 1] as usize {
+            let leaf = &self.leaves[k];
+            if let Some((t, part)) = self.geometry.prims[leaf.object as usize].intersect_leaf(&ray, leaf.leaf as usize)
+                && t < ray.tmax
+            {
+                best = Some((t * self.scale, k, part));
+                if any {
+                    break;
+                }
+                ray.tmax = t;
+            }
+        }
+        best
     }
 }
 
@@ -98,24 +121,24 @@ impl Accel for BvhAccel {
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
         let mut hit = RayHit::none();
-        let mut part = 0;
-        let found = bvh.ray_traverse(self.to_oray(ray), &mut hit, |r, id| match self.leaf_hit(id, r) {
-            Some((t, p)) if t < r.tmax => {
-                part = p;
+        let (mut part, mut piece) = (0, 0);
+        let found = bvh.ray_traverse(self.to_oray(ray), &mut hit, |r, id| match self.group_hit(id, r, false) {
+            Some((t, k, p)) if t < r.tmax => {
+                (piece, part) = (k, p);
                 t
             }
             _ => f32::INFINITY,
         });
         found.then(|| Hit {
             t: hit.t * self.inv,
-            object: self.geometry.slots[self.leaves[hit.primitive_id as usize].object as usize],
+            object: self.geometry.slots[self.leaves[piece].object as usize],
             part,
         })
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
         let Some(bvh) = self.bvh.as_ref() else { return false };
-        !bvh.ray_traverse_miss(self.to_oray(ray), |r, id| self.leaf_hit(id, r).map_or(f32::INFINITY, |h| h.0))
+        !bvh.ray_traverse_miss(self.to_oray(ray), |r, id| self.group_hit(id, r, true).map_or(f32::INFINITY, |h| h.0))
     }
 
     fn backend(&self) -> Backend {

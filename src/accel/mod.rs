@@ -148,15 +148,56 @@ pub fn brute_force(geometry: &Geometry, ray: &Ray) -> Option<Hit> {
 #[cfg(test)]
 mod tests;
 
+/// Boxes grouped where they are equal bit for bit: (the distinct boxes,
+/// and each one's members as a range of `members`). obvhs's PLOC builder
+/// merges mutual nearest neighbours and breaks ties toward one side, so n
+/// equal boxes merged one pair per pass (100 000 coincident spheres never
+/// finished building); a BVH is built over the distinct boxes and a leaf
+/// holds its group.
+pub(crate) fn equal_box_groups(boxes: &[crate::math::Aabb]) -> (Vec<crate::math::Aabb>, Vec<u32>, Vec<u32>) {
+    let key = |b: &crate::math::Aabb| {
+        let (a, c) = (b.min.to_array(), b.max.to_array());
+        [a[0], a[1], a[2], c[0], c[1], c[2]].map(f32::to_bits)
+    };
+    let mut index: rustc_hash::FxHashMap<[u32; 6], u32> = Default::default();
+    let mut group = Vec::with_capacity(boxes.len());
+    let mut distinct = Vec::new();
+    for b in boxes {
+        let g = *index.entry(key(b)).or_insert_with(|| {
+            distinct.push(*b);
+            distinct.len() as u32 - 1
+        });
+        group.push(g);
+    }
+    // Members by group, in input order within each.
+    let mut starts = vec![0u32; distinct.len() + 1];
+    for &g in &group {
+        starts[g as usize + 1] += 1;
+    }
+    for i in 0..distinct.len() {
+        starts[i + 1] += starts[i];
+    }
+    let mut next = starts.clone();
+    let mut members = vec![0u32; boxes.len()];
+    for (i, &g) in group.iter().enumerate() {
+        members[next[g as usize] as usize] = i as u32;
+        next[g as usize] += 1;
+    }
+    (distinct, starts, members)
+}
+
 /// Objects by bounding box, for queries by region (shaft culling): a BVH
 /// over object bounds (obvhs), whatever backend casts the rays. Built from
 /// the scene's live objects; rebuilt after an edit of the geometry.
 pub struct BoxIndex {
+    /// Over the distinct boxes (`equal_box_groups`).
     bvh: Option<obvhs::bvh2::Bvh2>,
     /// Bounds by slot (empty for free slots).
     bounds: Vec<crate::math::Aabb>,
-    /// Slot of each indexed object.
+    /// Slot of each indexed object, by group: group g's are
+    /// `slots[starts[g]..starts[g + 1]]`.
     slots: Vec<u32>,
+    starts: Vec<u32>,
 }
 
 struct Bounded(obvhs::aabb::Aabb);
@@ -169,18 +210,16 @@ impl obvhs::Boundable for Bounded {
 impl BoxIndex {
     pub fn new(scene: &Scene) -> Self {
         let mut bounds = vec![crate::math::Aabb::EMPTY; scene.slot_count()];
-        let mut slots = Vec::new();
+        let mut live = Vec::new();
         for (s, o) in scene.objects() {
             bounds[s as usize] = o.prim.bounds();
-            slots.push(s);
+            live.push(s);
         }
-        let prims: Vec<Bounded> = slots
-            .iter()
-            .map(|&s| {
-                let b = bounds[s as usize];
-                Bounded(obvhs::aabb::Aabb::new(b.min.into(), b.max.into()))
-            })
-            .collect();
+        let boxes: Vec<crate::math::Aabb> = live.iter().map(|&s| bounds[s as usize]).collect();
+        let (distinct, starts, members) = equal_box_groups(&boxes);
+        let slots = members.iter().map(|&i| live[i as usize]).collect();
+        let prims: Vec<Bounded> =
+            distinct.iter().map(|b| Bounded(obvhs::aabb::Aabb::new(b.min.into(), b.max.into()))).collect();
         let bvh = (!prims.is_empty()).then(|| {
             obvhs::bvh2::builder::build_bvh2(
                 &prims,
@@ -188,7 +227,7 @@ impl BoxIndex {
                 &mut std::time::Duration::default(),
             )
         });
-        BoxIndex { bvh, bounds, slots }
+        BoxIndex { bvh, bounds, slots, starts }
     }
 
     pub fn bounds(&self, object: u32) -> crate::math::Aabb {
@@ -203,9 +242,16 @@ impl BoxIndex {
         bvh.aabb_traverse(q, |bvh, node| {
             let n = &bvh.nodes[node as usize];
             for i in n.first_index..n.first_index + n.prim_count {
-                let id = self.slots[bvh.primitive_indices[i as usize] as usize];
-                if self.bounds[id as usize].overlaps(b) && !f(id) {
-                    return false;
+                let g = bvh.primitive_indices[i as usize] as usize;
+                let group = &self.slots[self.starts[g] as usize..self.starts[g + 1] as usize];
+                // One box for the whole group.
+                if !self.bounds[group[0] as usize].overlaps(b) {
+                    continue;
+                }
+                for &id in group {
+                    if !f(id) {
+                        return false;
+                    }
                 }
             }
             true

@@ -240,3 +240,63 @@ fn grazing_rays_agree_on_every_primitive() {
     }
     assert!(n > 20, "some grazing rays hit ({n})");
 }
+
+#[test]
+fn coincident_objects_are_indexed_and_hit_like_brute_force() {
+    // 20 000 equal spheres among distinct ones. obvhs's builder paired one
+    // couple of equal boxes per pass, so such a scene never finished
+    // building (100 000 took minutes); equal boxes now share a leaf. The
+    // nearest hit, the any-hit query and box queries agree with brute force.
+    let mut r = Rng::new(11);
+    let same = Sphere { center: Vec3::new(0.0, 0.0, 0.0), radius: 1.0 };
+    let mut prims: Vec<Primitive> = (0..20_000).map(|_| Primitive::new(Shape::Sphere(same.clone()), None)).collect();
+    for _ in 0..50 {
+        let c = r.vec3(6.0);
+        prims.push(Primitive::new(Shape::Sphere(Sphere { center: c, radius: 0.3 }), None));
+    }
+    let geometry = Geometry::dense(prims);
+    let b = BvhAccel::new(geometry.clone());
+    for _ in 0..300 {
+        let o = r.vec3(8.0);
+        let d = (r.vec3(1.0) - o * 0.1).normalize();
+        let ray = Ray::new(o, d);
+        let want = brute_force(&geometry, &ray);
+        let got = b.intersect(&ray);
+        assert_eq!(want.map(|h| h.t), got.map(|h| h.t), "{ray:?}");
+        if let (Some(w), Some(g)) = (want, got) {
+            // Among equal spheres any may be reported, but one of them.
+            assert!(w.object == g.object || (w.object < 20_000 && g.object < 20_000));
+        }
+        assert_eq!(b.occluded(&Ray::segment(o, d, 30.0)), brute_force(&geometry, &Ray::segment(o, d, 30.0)).is_some());
+    }
+    let mut s = crate::scene::Scene::default_scene();
+    for slot in s.objects().map(|(slot, _)| slot).collect::<Vec<_>>() {
+        s.remove_object(slot);
+    }
+    for i in 0..20_000 {
+        s.add_object(crate::scene::Object {
+            name: format!("s{i}"),
+            prim: Primitive::new(Shape::Sphere(same.clone()), None),
+            material: 0,
+        })
+        .unwrap();
+    }
+    s.add_object(crate::scene::Object {
+        name: "far".into(),
+        prim: Primitive::new(Shape::Sphere(Sphere { center: Vec3::splat(5.0), radius: 0.5 }), None),
+        material: 0,
+    })
+    .unwrap();
+    let index = BoxIndex::new(&s);
+    let count = |q: crate::math::Aabb| {
+        let mut n = 0;
+        index.query(&q, |_| {
+            n += 1;
+            true
+        });
+        n
+    };
+    assert_eq!(count(crate::math::Aabb::new(Vec3::splat(-0.1), Vec3::splat(0.1))), 20_000);
+    assert_eq!(count(crate::math::Aabb::new(Vec3::splat(4.0), Vec3::splat(6.0))), 1);
+    assert_eq!(count(crate::math::Aabb::new(Vec3::splat(-2.0), Vec3::splat(6.0))), 20_001);
+}
