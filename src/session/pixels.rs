@@ -22,6 +22,11 @@
 //! check of their shadows and reflections: their interpolant's validity
 //! covers them, and the interpolants an edit affects are invalidated.
 //!
+//! An opaque object gone from a place (deleted, moved away, made
+//! transparent) can have changed a ray only by being hit, which the ray's
+//! node records, or by blocking a shadow ray: for such a place only the
+//! shadow rays logged as blocked are tested.
+//!
 //! Segments are tested against boxes padded by a relative 1e-4 (the spawn
 //! offset of the tracer is 1e-4 of the coordinates), first by 16 × 16 tile
 //! (shafts from the tile's hit points to each light it sees, and its box of
