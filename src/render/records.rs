@@ -17,11 +17,6 @@ use crate::trace::ray_tree::BACKGROUND;
 use crate::trace::{RayCounts, Tracer};
 use glam::Vec3;
 
-/// The entries of `v` in the order of `order`'s indices.
-fn gather<T: Copy>(order: &[(u32, u32)], v: &[T]) -> Vec<T> {
-    order.iter().map(|&(_, i)| v[i as usize]).collect()
-}
-
 /// `FrameRecords::served` of a pixel no interpolant served.
 pub const NOT_SERVED: u32 = u32::MAX;
 
@@ -137,11 +132,11 @@ impl FrameRecords {
     /// copied it all again). Nodes keep their pieces' order: the spans
     /// point into them.
     pub fn concat(lights: usize, pieces: Vec<FrameRecords>) -> FrameRecords {
-        let pieces: Vec<FrameRecords> = pieces.into_iter().filter(|p| !p.is_empty()).collect();
-        let mut out = FrameRecords::new(lights);
-        if pieces.len() == 1 {
-            return pieces.into_iter().next().expect("one").sorted_alone();
+        let mut pieces: Vec<FrameRecords> = pieces.into_iter().filter(|p| !p.is_empty()).collect();
+        if pieces.len() == 1 && pieces[0].pixels.is_sorted() {
+            return pieces.pop().expect("one");
         }
+        let mut out = FrameRecords::new(lights);
         let n = pieces.iter().map(FrameRecords::len).sum();
         out.reserve(n, 0);
         out.nodes.reserve_exact(pieces.iter().map(|p| p.nodes.len()).sum());
@@ -174,35 +169,6 @@ impl FrameRecords {
             out.spans.push((s + shift[k as usize], len));
             out.contrib.extend_from_slice(&p.contrib[i * l..(i + 1) * l]);
             out.known.push(p.known[i]);
-        }
-        out
-    }
-
-    /// One piece in pixel order.
-    fn sorted_alone(self) -> FrameRecords {
-        if self.pixels.is_sorted() {
-            return self;
-        }
-        let l = self.lights;
-        let mut order: Vec<(u32, u32)> = self.pixels.iter().enumerate().map(|(i, &p)| (p, i as u32)).collect();
-        order.sort_unstable();
-        let mut out = FrameRecords {
-            pixels: order.iter().map(|&(p, _)| p).collect(),
-            values: gather(&order, &self.values),
-            classes: gather(&order, &self.classes),
-            first: gather(&order, &self.first),
-            t: gather(&order, &self.t),
-            basis: gather(&order, &self.basis),
-            served: gather(&order, &self.served),
-            spans: gather(&order, &self.spans),
-            known: gather(&order, &self.known),
-            lights: l,
-            nodes: self.nodes,
-            contrib: Vec::with_capacity(self.contrib.len()),
-        };
-        for &(_, i) in &order {
-            let i = i as usize;
-            out.contrib.extend_from_slice(&self.contrib[i * l..(i + 1) * l]);
         }
         out
     }

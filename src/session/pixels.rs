@@ -92,19 +92,20 @@ impl TileSummary {
         }
     }
 
-    /// Whether a shape may lie on a ray of the tile's trees beyond their
-    /// eye segments: for one gone, a node on it or a blocked shadow ray.
-    fn near(&self, v: &Shape) -> bool {
+    /// Whether a box may meet a ray of the tile's trees beyond their eye
+    /// segments; for the place of an object gone (`gone`: its slot), a
+    /// node on it or a blocked shadow ray.
+    fn near(&self, bounds: &Aabb, gone: Option<u32>) -> bool {
         let Some(points) = self.points else { return false };
-        if v.gone {
+        if let Some(slot) = gone {
             let mut shafts = self.shafts.iter();
-            return self.objects.binary_search(&v.slot).is_ok()
+            return self.objects.binary_search(&slot).is_ok()
                 || (0..32).filter(|&i| self.lights & (1 << i) != 0).any(|i| {
                     let s = shafts.next();
-                    self.blocked & (1 << i) != 0 && s.is_some_and(|s| s.overlaps(&v.bounds))
+                    self.blocked & (1 << i) != 0 && s.is_some_and(|s| s.overlaps(bounds))
                 });
         }
-        self.escapes || points.overlaps(&v.bounds) || self.shafts.iter().any(|s| s.overlaps(&v.bounds))
+        self.escapes || points.overlaps(bounds) || self.shafts.iter().any(|s| s.overlaps(bounds))
     }
 }
 
@@ -520,16 +521,17 @@ impl FixedView {
         shapes.extend(cleared);
         let all = shapes.iter().fold(Aabb::EMPTY, |a, b| a.union(b.bounds));
         if !shapes.is_empty() {
-            // The union, as a shape that is not gone: the tile test of the
-            // union passes whenever one of a shape's would.
-            let whole = Shape { slot: BACKGROUND, bounds: all, prim: shapes[0].prim, gone: false };
             let me: &FixedView = self;
             let hit: Vec<usize> = (0..me.tiles.len())
                 .into_par_iter()
                 .flat_map_iter(|t| {
                     let tile = &me.tiles[t];
-                    let close: Vec<&Shape> =
-                        if tile.near(&whole) { shapes.iter().filter(|v| tile.near(v)).collect() } else { Vec::new() };
+                    // The union's test passes whenever one of a shape's would.
+                    let close: Vec<&Shape> = if tile.near(&all, None) {
+                        shapes.iter().filter(|v| tile.near(&v.bounds, v.gone.then_some(v.slot))).collect()
+                    } else {
+                        Vec::new()
+                    };
                     let pixels: Vec<usize> = if close.is_empty() { Vec::new() } else { me.tile_pixels(t).collect() };
                     pixels.into_iter().filter(move |&px| !me.dirty[px] && me.tree_hits(px, &close, &all, scene))
                 })
