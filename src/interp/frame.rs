@@ -67,8 +67,8 @@ pub struct FrameOutput {
     pub interp: InterpStats,
     pub classes: Vec<PixelClass>,
     pub served: Vec<u32>,
-    /// With `record`: the rendered pixels' records, by pixel.
-    pub records: Option<FrameRecords>,
+    /// With `record`: the rendered pixels' records, in pieces.
+    pub records: Option<Vec<FrameRecords>>,
     /// Pixels interpolated by interpolants built in this frame.
     pub fresh: Vec<u32>,
 }
@@ -457,7 +457,7 @@ impl Interpolator {
             pieces.extend(rec);
         }
         pieces.extend(built);
-        let records = record.then(|| FrameRecords::concat(lights, pieces));
+        let records = record.then_some(pieces);
         fs.rays += sample_counts;
         stats.sample_rays = sample_counts;
         stats.seconds.trace = trace_start.elapsed().as_secs_f64();
@@ -474,13 +474,14 @@ impl Interpolator {
         }
         (stats.evicted, stats.evicted_handles) = self.enforce_memory_limit();
         let mut by_class: BTreeMap<PixelClass, usize> = BTreeMap::new();
-        let classes: &[PixelClass] = match (&records, compact) {
-            (Some(r), true) => &r.classes,
-            _ => &class,
+        let classes: Vec<&[PixelClass]> = match (&records, compact) {
+            (Some(r), true) => r.iter().map(|p| &p.classes[..]).collect(),
+            _ => vec![&class],
         };
-        for c in classes {
-            *by_class.entry(*c).or_default() += 1;
-            stats.pixels += 1;
+        // By runs of one class: a map entry per pixel cost milliseconds.
+        for run in classes.iter().flat_map(|c| c.chunk_by(|a, b| a == b)) {
+            *by_class.entry(run[0]).or_default() += run.len();
+            stats.pixels += run.len();
         }
         stats.interpolated = by_class.get(&PixelClass::Interpolated).copied().unwrap_or(0);
         stats.interpolated_fraction = stats.interpolated as f64 / stats.pixels.max(1) as f64;

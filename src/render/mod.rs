@@ -94,14 +94,14 @@ pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame,
 }
 
 /// Renders some pixels (all if None) with the base tracer, logging what
-/// each rests on. With `pixels`, the frame is empty: the values are in the
-/// records.
+/// each rests on (in pieces). With `pixels`, the frame is empty: the
+/// values are in the records.
 pub fn render_logged(
     scene: &Scene,
     accel: &dyn Accel,
     opts: &RenderOptions,
     pixels: Option<&[u32]>,
-) -> (Frame, FrameStats, FrameRecords) {
+) -> (Frame, FrameStats, Vec<FrameRecords>) {
     let (w, h) = (opts.width, opts.height);
     let mut camera = scene.camera.clone();
     camera.width = w;
@@ -145,9 +145,8 @@ pub fn render_logged(
         }
         pieces.push(rec);
     }
-    let all = FrameRecords::concat(scene.lights.len(), pieces);
     stats.seconds = start.elapsed().as_secs_f64();
-    (frame, stats, all)
+    (frame, stats, pieces)
 }
 
 /// Pixels as runs along rows: (y, the x of each), in pixel order; every

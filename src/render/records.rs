@@ -20,7 +20,10 @@ use glam::Vec3;
 /// `FrameRecords::served` of a pixel no interpolant served.
 pub const NOT_SERVED: u32 = u32::MAX;
 
-/// Records of some pixels of a frame, in the order of `pixels`.
+/// Records of some pixels of a frame, in the order of `pixels`. A frame's
+/// records come as the pieces its workers wrote (no pixel in two), taken
+/// in by the fixed view pixel by pixel: joining them first copied it all
+/// once more.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameRecords {
     pub pixels: Vec<u32>,
@@ -36,12 +39,17 @@ pub struct FrameRecords {
     /// Node range of each pixel in `nodes` (empty for an interpolated one).
     pub spans: Vec<(u32, u32)>,
     pub nodes: Vec<LogNode>,
+    /// The lights its nodes' blocked shadow rays went to (taken while the
+    /// nodes are in cache: the fixed view asks it of every pixel).
+    pub blocked: Vec<u32>,
     /// Lights whose parts are kept (0: none), and the parts, `lights` a
     /// pixel. An interpolated pixel's are known if its interpolant keeps
     /// them (`crate::interp::relight`).
     pub lights: usize,
     pub contrib: Vec<Vec3>,
     pub known: Vec<bool>,
+    /// The tracer's scratch list (`Log::crossed`), empty between pixels.
+    crossed: Vec<(u32, u32)>,
 }
 
 /// Lights whose parts a frame keeps per pixel (beyond, light edits redo
@@ -65,6 +73,7 @@ impl FrameRecords {
         self.basis.reserve(n);
         self.served.reserve(n);
         self.spans.reserve(n);
+        self.blocked.reserve(n);
         self.nodes.reserve(n * nodes);
         self.contrib.reserve(n * self.lights);
         self.known.reserve(n);
@@ -97,12 +106,18 @@ impl FrameRecords {
         self.push_first(px, hit);
         let start = self.nodes.len() as u32;
         let mut parts = [Vec3::ZERO; MAX_KEPT_LIGHTS];
-        let mut log = Log { nodes: &mut self.nodes, contrib: &mut parts[..self.lights], basis: Vec3::ZERO };
+        let mut log = Log {
+            nodes: &mut self.nodes,
+            contrib: &mut parts[..self.lights],
+            basis: Vec3::ZERO,
+            crossed: &mut self.crossed,
+        };
         let v = tracer.radiance_logged(ray, hit, counts, &mut log);
         let basis = log.basis;
         self.basis.push(basis);
         self.served.push(NOT_SERVED);
         self.spans.push((start, self.nodes.len() as u32 - start));
+        self.blocked.push(self.nodes[start as usize..].iter().fold(0, |b, n| b | n.blocked));
         self.contrib.extend_from_slice(&parts[..self.lights]);
         self.known.push(true);
         self.values.push(v);
@@ -119,57 +134,12 @@ impl FrameRecords {
         self.basis.push(basis);
         self.served.push(served);
         self.spans.push((self.nodes.len() as u32, 0));
+        self.blocked.push(0);
         let parts = parts.filter(|p| p.len() >= self.lights);
         match parts {
             Some(p) => self.contrib.extend_from_slice(&p[..self.lights]),
             None => self.contrib.extend(std::iter::repeat_n(Vec3::ZERO, self.lights)),
         }
         self.known.push(parts.is_some() && self.lights > 0);
-    }
-
-    /// The pieces as one set of records in pixel order, each entry copied
-    /// once (appending piece by piece regrew every list, then sorting
-    /// copied it all again). Nodes keep their pieces' order: the spans
-    /// point into them.
-    pub fn concat(lights: usize, pieces: Vec<FrameRecords>) -> FrameRecords {
-        let mut pieces: Vec<FrameRecords> = pieces.into_iter().filter(|p| !p.is_empty()).collect();
-        if pieces.len() == 1 && pieces[0].pixels.is_sorted() {
-            return pieces.pop().expect("one");
-        }
-        let mut out = FrameRecords::new(lights);
-        let n = pieces.iter().map(FrameRecords::len).sum();
-        out.reserve(n, 0);
-        out.nodes.reserve_exact(pieces.iter().map(|p| p.nodes.len()).sum());
-        let mut shift = Vec::with_capacity(pieces.len());
-        for p in &pieces {
-            shift.push(out.nodes.len() as u32);
-            out.nodes.extend_from_slice(&p.nodes);
-        }
-        let in_order = pieces.iter().all(|p| p.pixels.is_sorted())
-            && pieces.windows(2).all(|w| w[0].pixels.last() < w[1].pixels.first());
-        // (pixel, piece, index) triples sort without chasing the pieces.
-        let mut order: Vec<(u32, u32, u32)> = Vec::with_capacity(n);
-        for (k, p) in pieces.iter().enumerate() {
-            order.extend(p.pixels.iter().enumerate().map(|(i, &px)| (px, k as u32, i as u32)));
-        }
-        if !in_order {
-            order.sort_unstable();
-        }
-        let l = out.lights;
-        for &(px, k, i) in &order {
-            let (p, i) = (&pieces[k as usize], i as usize);
-            out.pixels.push(px);
-            out.values.push(p.values[i]);
-            out.classes.push(p.classes[i]);
-            out.first.push(p.first[i]);
-            out.t.push(p.t[i]);
-            out.basis.push(p.basis[i]);
-            out.served.push(p.served[i]);
-            let (s, len) = p.spans[i];
-            out.spans.push((s + shift[k as usize], len));
-            out.contrib.extend_from_slice(&p.contrib[i * l..(i + 1) * l]);
-            out.known.push(p.known[i]);
-        }
-        out
     }
 }

@@ -127,28 +127,70 @@ pub struct FixedView {
     pub camera: Camera,
     pub rgb: Vec<Vec3>,
     pub classes: Vec<PixelClass>,
-    first: Vec<u32>,
-    t: Vec<f32>,
-    basis: Vec<Vec3>,
-    served: Vec<u32>,
-    spans: Vec<(u32, u32)>,
+    px: Vec<Pixel>,
     nodes: Vec<LogNode>,
-    /// Nodes no pixel points at any more.
-    garbage: usize,
+    /// Nodes kept at the last compaction: once as many again were
+    /// appended, it is time for the next (amortised, and with no need to
+    /// read a pixel's old span when it is replaced).
+    live: usize,
     lights: usize,
     contrib: Vec<Vec3>,
-    known: Vec<bool>,
     tiles: Vec<TileSummary>,
     tiles_x: u32,
-    /// Pixels to render again, and their count.
+    /// Pixels to render again (dense and apart: every pass asks it of
+    /// every pixel it looks at), and their count.
     dirty: Vec<bool>,
     dirty_count: usize,
-    /// Pixels updated in place since they were last rendered (equal to a
-    /// fresh render up to float rounding, not bit for bit).
-    patched: Vec<bool>,
-    /// Whether `basis` still holds: a light's part scaled in place changed
-    /// D, so a later change of the diffuse colour redoes the pixel.
-    basis_known: Vec<bool>,
+}
+
+/// What the view keeps of a pixel beside its value, class and lights'
+/// parts, in one place: each pass over the pixels an edit reaches reads
+/// several of these, and one cache line is cheaper than a dozen arrays.
+#[derive(Clone, Copy, Debug)]
+struct Pixel {
+    /// Slot of the first hit (BACKGROUND for none) and its distance.
+    first: u32,
+    t: f32,
+    basis: Vec3,
+    served: u32,
+    /// Its nodes: `nodes[start..start + len]`.
+    start: u32,
+    len: u32,
+    /// The lights its nodes' blocked shadow rays went to.
+    blocked: u32,
+    flags: u8,
+}
+
+/// `Pixel::flags`: each light's part is known (`contrib`);
+const KNOWN: u8 = 1;
+/// updated in place since it was last rendered (equal to a fresh render up
+/// to float rounding, not bit for bit);
+const PATCHED: u8 = 2;
+/// `basis` still holds (a light's part scaled in place changed D, so a
+/// later change of the diffuse colour redoes the pixel).
+const BASIS_KNOWN: u8 = 4;
+
+impl Pixel {
+    const EMPTY: Pixel = Pixel {
+        first: BACKGROUND,
+        t: f32::INFINITY,
+        basis: Vec3::ZERO,
+        served: NOT_SERVED,
+        start: 0,
+        len: 0,
+        blocked: 0,
+        flags: BASIS_KNOWN,
+    };
+
+    #[inline]
+    fn has(&self, f: u8) -> bool {
+        self.flags & f != 0
+    }
+
+    #[inline]
+    fn set(&mut self, f: u8, on: bool) {
+        self.flags = if on { self.flags | f } else { self.flags & !f };
+    }
 }
 
 /// What marking took and found.
@@ -194,42 +236,45 @@ impl Shape<'_> {
 }
 
 impl FixedView {
-    /// The records of a whole frame (`records` covers every pixel).
-    pub fn new(camera: Camera, rgb: Vec<Vec3>, classes: Vec<PixelClass>, records: FrameRecords, scene: &Scene) -> Self {
+    /// The records of a whole frame (`pieces` cover every pixel).
+    pub fn new(
+        camera: Camera,
+        rgb: Vec<Vec3>,
+        classes: Vec<PixelClass>,
+        pieces: Vec<FrameRecords>,
+        scene: &Scene,
+    ) -> Self {
         let n = rgb.len();
-        debug_assert_eq!(records.len(), n);
         let tiles_x = camera.width.div_ceil(TILE);
         let tiles_y = camera.height.div_ceil(TILE);
+        let lights = pieces.first().map_or(0, |p| p.lights);
         let mut v = FixedView {
             camera,
             rgb,
             classes,
-            first: records.first,
-            t: records.t,
-            basis: records.basis,
-            served: records.served,
-            spans: records.spans,
-            nodes: records.nodes,
-            garbage: 0,
-            lights: records.lights,
-            contrib: records.contrib,
-            known: records.known,
+            px: vec![Pixel::EMPTY; n],
+            nodes: Vec::with_capacity(pieces.iter().map(|p| p.nodes.len()).sum()),
+            live: 0,
+            lights,
+            contrib: vec![Vec3::ZERO; n * lights],
             tiles: vec![TileSummary::default(); (tiles_x * tiles_y) as usize],
             tiles_x,
             dirty: vec![false; n],
             dirty_count: 0,
-            patched: vec![false; n],
-            basis_known: vec![true; n],
         };
-        for t in 0..v.tiles.len() {
-            v.summarise(t, scene);
+        debug_assert_eq!(pieces.iter().map(FrameRecords::len).sum::<usize>(), n);
+        for p in pieces {
+            v.take(p, None);
         }
+        v.live = v.nodes.len();
+        let sums: Vec<TileSummary> = (0..v.tiles.len()).into_par_iter().map(|t| v.summary(t, scene)).collect();
+        v.tiles = sums;
         v
     }
 
     pub fn bytes(&self) -> usize {
         let n = self.rgb.len();
-        n * (12 + 1 + 4 + 4 + 12 + 4 + 8 + 1 + 1)
+        n * (12 + std::mem::size_of::<PixelClass>() + std::mem::size_of::<Pixel>())
             + self.contrib.len() * 12
             + self.nodes.capacity() * std::mem::size_of::<LogNode>()
             + self.tiles.iter().map(|t| 64 + t.shafts.capacity() * std::mem::size_of::<Shaft>()).sum::<usize>()
@@ -245,12 +290,12 @@ impl FixedView {
     }
 
     pub fn served_of(&self, px: usize) -> u32 {
-        self.served[px]
+        self.px[px].served
     }
 
     /// Whether a pixel was updated in place since it was last rendered.
     pub fn patched(&self, px: usize) -> bool {
-        self.patched[px]
+        self.px[px].has(PATCHED)
     }
 
     fn mark(&mut self, px: usize) {
@@ -274,13 +319,8 @@ impl FixedView {
 
     /// The logged nodes of a pixel (debugging and tests).
     pub fn pixel_nodes(&self, px: usize) -> &[LogNode] {
-        let (s, n) = self.spans[px];
-        &self.nodes[s as usize..(s + n) as usize]
-    }
-
-    /// Recomputes a tile's summary from its pixels' nodes.
-    fn summarise(&mut self, t: usize, scene: &Scene) {
-        self.tiles[t] = self.summary(t, scene);
+        let p = &self.px[px];
+        &self.nodes[p.start as usize..(p.start + p.len) as usize]
     }
 
     /// A tile's summary, from its pixels' nodes.
@@ -292,15 +332,25 @@ impl FixedView {
     fn summary_of(&self, pixels: impl Iterator<Item = usize>, scene: &Scene) -> TileSummary {
         let mut sum = TileSummary::default();
         let mut pts = Aabb::EMPTY;
+        // Neighbours mostly name the same few: a repeat of the last one is
+        // not pushed, and the sort below sees tens of entries, not hundreds.
+        let push = |v: &mut Vec<u32>, x: u32| {
+            if v.last() != Some(&x) {
+                v.push(x);
+            }
+        };
         for px in pixels {
-            if self.served[px] != NOT_SERVED {
-                sum.handles.push(self.served[px]);
+            let p = &self.px[px];
+            if p.served != NOT_SERVED {
+                push(&mut sum.handles, p.served);
             }
-            if self.first[px] != BACKGROUND {
-                sum.objects.push(self.first[px]);
+            if p.first != BACKGROUND {
+                push(&mut sum.objects, p.first);
             }
-            sum.objects.extend(self.pixel_nodes(px).iter().filter(|n| n.object != BACKGROUND).map(|n| n.object));
             for (i, node) in self.pixel_nodes(px).iter().enumerate() {
+                if node.object != BACKGROUND {
+                    push(&mut sum.objects, node.object);
+                }
                 match node.kind {
                     NodeKind::Hit => {
                         // The eye segment (the first node's) is culled by
@@ -418,8 +468,8 @@ impl FixedView {
             return;
         }
         let set: HashSet<u32> = handles.iter().copied().collect();
-        for px in 0..self.served.len() {
-            if self.served[px] != NOT_SERVED && set.contains(&self.served[px]) {
+        for px in 0..self.px.len() {
+            if self.px[px].served != NOT_SERVED && set.contains(&self.px[px].served) {
                 self.mark(px);
             }
         }
@@ -446,7 +496,7 @@ impl FixedView {
         // Pixels of invalidated interpolants (tiles that hold them first).
         if inv.all {
             for px in 0..n {
-                if self.served[px] != NOT_SERVED {
+                if self.px[px].served != NOT_SERVED {
                     self.mark(px);
                 }
             }
@@ -463,7 +513,7 @@ impl FixedView {
                     continue;
                 }
                 for px in self.tile_pixels(t).collect::<Vec<_>>() {
-                    let s = self.served[px];
+                    let s = self.px[px].served;
                     if s != NOT_SERVED && is_dead(s) {
                         self.mark(px);
                     }
@@ -503,14 +553,12 @@ impl FixedView {
                     if self.dirty[px] {
                         continue;
                     }
+                    let p = self.px[px];
                     // The eye ray as it was cast, up to its hit.
                     let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
-                    let seg = Ray { tmax: self.t[px], ..ray };
+                    let seg = Ray { tmax: p.t, ..ray };
                     let inside = |r: &(u32, u32, u32, u32)| (r.0..r.1).contains(&x) && (r.2..r.3).contains(&y);
-                    let hit = shapes
-                        .iter()
-                        .zip(&rects)
-                        .any(|(v, r)| inside(r) && (self.first[px] == v.slot || v.meets(&seg)));
+                    let hit = shapes.iter().zip(&rects).any(|(v, r)| inside(r) && (p.first == v.slot || v.meets(&seg)));
                     if hit {
                         self.mark(px);
                     }
@@ -533,7 +581,13 @@ impl FixedView {
                         Vec::new()
                     };
                     let pixels: Vec<usize> = if close.is_empty() { Vec::new() } else { me.tile_pixels(t).collect() };
-                    pixels.into_iter().filter(move |&px| !me.dirty[px] && me.tree_hits(px, &close, &all, scene))
+                    // A pixel of one node with no shadow ray blocked has
+                    // nothing a place left can have changed.
+                    let every = close.iter().any(|v| !v.gone);
+                    pixels.into_iter().filter(move |&px| {
+                        let p = &me.px[px];
+                        !me.dirty[px] && (every || p.len > 1 || p.blocked != 0) && me.tree_hits(px, &close, &all, scene)
+                    })
                 })
                 .collect();
             for px in hit {
@@ -557,14 +611,14 @@ impl FixedView {
                 let deeper = self.pixel_nodes(px).iter().skip(1).any(|nd| nd.object == s);
                 if deeper {
                     self.mark(px);
-                } else if self.first[px] == s {
-                    match delta.filter(|_| self.basis_known[px]) {
+                } else if self.px[px].first == s {
+                    match delta.filter(|_| self.px[px].has(BASIS_KNOWN)) {
                         Some(d) => {
-                            self.rgb[px] += d * self.basis[px];
+                            self.rgb[px] += d * self.px[px].basis;
                             // The lights' parts held the old colour: a
                             // later light edit redoes the pixel.
-                            self.known[px] = false;
-                            self.patched[px] = true;
+                            self.px[px].set(KNOWN, false);
+                            self.px[px].set(PATCHED, true);
                             out.updated += 1;
                         }
                         None => self.mark(px),
@@ -583,8 +637,7 @@ impl FixedView {
             let scale = lights > 0 && ratio.is_finite();
             // Rows of pixels in parallel; each pixel's arrays are its own.
             const ROWS: usize = 8192;
-            let (nodes, spans, classes, dirty, known) =
-                (&self.nodes, &self.spans, &self.classes, &self.dirty, &self.known);
+            let (nodes, classes, dirty) = (&self.nodes, &self.classes, &self.dirty);
             let contrib_rows: Vec<&mut [Vec3]> = if lights > 0 {
                 self.contrib.chunks_mut(ROWS * lights).collect()
             } else {
@@ -593,33 +646,31 @@ impl FixedView {
             let found: Vec<(usize, Vec<usize>)> = self
                 .rgb
                 .par_chunks_mut(ROWS)
-                .zip(self.patched.par_chunks_mut(ROWS))
-                .zip(self.basis_known.par_chunks_mut(ROWS))
+                .zip(self.px.par_chunks_mut(ROWS))
                 .zip(contrib_rows)
                 .enumerate()
-                .map(|(c, (((rgb, patched), basis_known), contrib))| {
+                .map(|(c, ((rgb, pxs), contrib))| {
                     let (mut updated, mut marks) = (0, Vec::new());
                     for i in 0..rgb.len() {
-                        let px = c * ROWS + i;
+                        let (px, p) = (c * ROWS + i, &mut pxs[i]);
                         if dirty[px] {
                             continue;
                         }
-                        if scale && known[px] {
+                        if scale && p.has(KNOWN) {
                             let part = contrib[i * lights + l];
                             if part != Vec3::ZERO {
                                 rgb[i] += (ratio - Vec3::ONE) * part;
                                 contrib[i * lights + l] = part * ratio;
-                                patched[i] = true;
-                                basis_known[i] = false;
+                                p.set(PATCHED, true);
+                                p.set(BASIS_KNOWN, false);
                                 updated += 1;
                             }
                             continue;
                         }
                         let reached = if classes[px] == PixelClass::Interpolated {
-                            patched[i]
+                            p.has(PATCHED)
                         } else {
-                            let (s, k) = spans[px];
-                            nodes[s as usize..(s + k) as usize]
+                            nodes[p.start as usize..(p.start + p.len) as usize]
                                 .iter()
                                 .any(|nd| nd.kind == NodeKind::Hit && nd.lights & light_bit(l) != 0)
                         };
@@ -642,55 +693,81 @@ impl FixedView {
         out
     }
 
-    /// Takes in the records of the pixels rendered again (with their
-    /// values and classes).
-    pub fn merge(&mut self, rec: FrameRecords, scene: &Scene) {
+    /// Takes in one piece of records; with `count`, counts its pixels by
+    /// tile.
+    fn take(&mut self, rec: FrameRecords, mut count: Option<&mut [u32]>) {
         let shift = self.nodes.len() as u32;
-        // (tile, pixel) pairs, grouped by tile below.
-        let mut by_tile: Vec<(usize, usize)> = Vec::with_capacity(rec.pixels.len());
+        let l = self.lights;
+        debug_assert!(rec.lights == l || rec.is_empty());
         for (i, &px) in rec.pixels.iter().enumerate() {
             let p = px as usize;
             self.rgb[p] = rec.values[i];
             self.classes[p] = rec.classes[i];
-            self.first[p] = rec.first[i];
-            self.t[p] = rec.t[i];
-            self.basis[p] = rec.basis[i];
-            self.served[p] = rec.served[i];
-            self.garbage += self.spans[p].1 as usize;
-            let (s, len) = rec.spans[i];
-            self.spans[p] = (s + shift, len);
-            if self.lights > 0 {
-                self.contrib[p * self.lights..(p + 1) * self.lights]
-                    .copy_from_slice(&rec.contrib[i * self.lights..(i + 1) * self.lights]);
-            }
-            self.known[p] = rec.known[i];
-            self.patched[p] = false;
-            self.basis_known[p] = true;
             if self.dirty[p] {
                 self.dirty[p] = false;
                 self.dirty_count -= 1;
             }
-            by_tile.push((self.tile_of(p), p));
+            let (s, len) = rec.spans[i];
+            self.px[p] = Pixel {
+                first: rec.first[i],
+                t: rec.t[i],
+                basis: rec.basis[i],
+                served: rec.served[i],
+                start: s + shift,
+                len,
+                blocked: rec.blocked[i],
+                flags: BASIS_KNOWN | if rec.known[i] { KNOWN } else { 0 },
+            };
+            if l > 0 {
+                self.contrib[p * l..(p + 1) * l].copy_from_slice(&rec.contrib[i * l..(i + 1) * l]);
+            }
+            if let Some(c) = count.as_deref_mut() {
+                c[self.tile_of(p)] += 1;
+            }
         }
-        self.nodes.extend(rec.nodes);
-        if self.garbage * 2 > self.nodes.len() {
+        self.nodes.extend_from_slice(&rec.nodes);
+    }
+
+    /// Takes in the records of the pixels rendered again (with their
+    /// values and classes), in pieces.
+    pub fn merge(&mut self, pieces: Vec<FrameRecords>, scene: &Scene) {
+        let mut count = vec![0u32; self.tiles.len()];
+        let pixels: Vec<u32> = pieces.iter().flat_map(|p| p.pixels.iter().copied()).collect();
+        for p in pieces {
+            self.take(p, Some(&mut count));
+        }
+        if self.nodes.len() > 2 * self.live.max(1 << 16) {
             self.compact();
         }
         // A tile mostly redone is summarised again; one with a few pixels
         // redone adds theirs to what it had: a summary only prunes (every
         // pixel it lets through is tested on its own), so one that holds
-        // more than its pixels need stays right.
-        by_tile.par_sort_unstable();
-        let groups: Vec<&[(usize, usize)]> = by_tile.chunk_by(|a, b| a.0 == b.0).collect();
+        // more than its pixels need stays right. The pixels of the others
+        // are grouped by tile with a counting sort.
+        let mut start = vec![0u32; count.len() + 1];
+        for t in 0..count.len() {
+            let partial = count[t] > 0 && (count[t] as usize) * 2 < (TILE * TILE) as usize;
+            start[t + 1] = start[t] + if partial { count[t] } else { 0 };
+        }
+        let mut grouped = vec![0u32; start[count.len()] as usize];
+        let mut fill = start.clone();
+        for &px in &pixels {
+            let t = self.tile_of(px as usize);
+            if start[t + 1] > start[t] {
+                grouped[fill[t] as usize] = px;
+                fill[t] += 1;
+            }
+        }
         let me: &FixedView = self;
-        let sums: Vec<(usize, TileSummary)> = groups
+        let sums: Vec<(usize, TileSummary)> = (0..count.len())
             .into_par_iter()
-            .map(|g| {
-                let t = g[0].0;
-                if g.len() * 2 >= (TILE * TILE) as usize {
+            .filter(|&t| count[t] > 0)
+            .map(|t| {
+                let own = &grouped[start[t] as usize..start[t + 1] as usize];
+                if own.is_empty() {
                     (t, me.summary(t, scene))
                 } else {
-                    (t, me.tiles[t].union(me.summary_of(g.iter().map(|x| x.1), scene), scene))
+                    (t, me.tiles[t].union(me.summary_of(own.iter().map(|&p| p as usize), scene), scene))
                 }
             })
             .collect();
@@ -701,13 +778,13 @@ impl FixedView {
 
     /// Drops nodes no pixel points at.
     fn compact(&mut self) {
-        let mut nodes = Vec::with_capacity(self.nodes.len() - self.garbage);
-        for sp in self.spans.iter_mut() {
-            let (s, n) = *sp;
-            *sp = (nodes.len() as u32, n);
-            nodes.extend_from_slice(&self.nodes[s as usize..(s + n) as usize]);
+        let mut nodes = Vec::with_capacity(self.px.iter().map(|p| p.len as usize).sum());
+        for p in self.px.iter_mut() {
+            let s = p.start;
+            p.start = nodes.len() as u32;
+            nodes.extend_from_slice(&self.nodes[s as usize..(s + p.len) as usize]);
         }
         self.nodes = nodes;
-        self.garbage = 0;
+        self.live = self.nodes.len();
     }
 }

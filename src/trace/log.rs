@@ -75,4 +75,7 @@ pub struct Log<'a> {
     /// tex(uv) · D at the first hit: radiance grows by Δdiffuse · basis when
     /// only the first object's diffuse colour changes.
     pub basis: Vec3,
+    /// Room for the objects a shadow ray crossed, reused from ray to ray
+    /// (a list made per shadow ray was a tenth of a logged frame's time).
+    pub crossed: &'a mut Vec<(u32, u32)>,
 }

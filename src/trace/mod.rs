@@ -207,9 +207,9 @@ impl<'a> Tracer<'a> {
                 Some(lg) => {
                     lg.nodes[node.expect("logged")].lights |= light_bit(li);
                     if self.transparent {
-                        let mut met = Vec::new();
-                        let t = self.transmittance::<true>(&shadow, li as u32, &mut met);
-                        for (_, o) in met {
+                        lg.crossed.clear();
+                        let t = self.transmittance::<true>(&shadow, li as u32, lg.crossed);
+                        for &(_, o) in lg.crossed.iter() {
                             if scene.material_of(o).is_transparent() {
                                 let n = LogNode {
                                     kind: NodeKind::Filter,
