@@ -91,6 +91,15 @@ pub struct DepStore {
     /// By object slot: handles that name it (may hold handles freed since;
     /// checked on use).
     by_object: HashMap<u32, Vec<u32>>,
+    /// By handle: the lights its record sees, as light bits (the last bit
+    /// for light 31 and every one after); 0 for a free handle. An edit of
+    /// a light scans this, not the records.
+    lit: Vec<u32>,
+}
+
+/// The bit of light `l` in `DepStore::lit_bits`.
+fn lit_bit(l: u32) -> u32 {
+    1 << l.min(31)
 }
 
 impl DepStore {
@@ -111,6 +120,11 @@ impl DepStore {
         for o in named {
             self.by_object.entry(o).or_default().push(h);
         }
+        if self.lit.len() <= h as usize {
+            self.lit.resize(h as usize + 1, 0);
+        }
+        self.lit[h as usize] =
+            self.entries[h as usize].as_ref().map_or(0, |e| e.1.lit.iter().fold(0, |b, &l| b | lit_bit(l)));
         self.live += 1;
         h
     }
@@ -127,6 +141,7 @@ impl DepStore {
     /// Removes a record; its handle is reused only after `release`.
     pub fn remove(&mut self, h: u32) -> Option<(Owner, Deps)> {
         let e = self.entries.get_mut(h as usize)?.take()?;
+        self.lit[h as usize] = 0;
         self.held -= e.1.bytes() - std::mem::size_of::<Deps>() + 4 * (e.1.occluders.len() + e.1.objects.len());
         self.retired.push(h);
         self.live -= 1;
@@ -172,6 +187,16 @@ impl DepStore {
         });
     }
 
+    /// Live handles whose record sees light `l`, ascending, with their
+    /// owners.
+    pub fn seeing(&self, l: u32) -> impl Iterator<Item = (u32, &Owner)> + '_ {
+        let bit = lit_bit(l);
+        self.lit.iter().enumerate().filter(move |(_, b)| **b & bit != 0).filter_map(move |(h, _)| {
+            let (o, d) = self.entries[h].as_ref()?;
+            (l < 31 || d.lit.contains(&l)).then_some((h as u32, o))
+        })
+    }
+
     pub fn iter(&self) -> impl Iterator<Item = (u32, &Owner, &Deps)> + '_ {
         self.entries.iter().enumerate().filter_map(|(h, e)| e.as_ref().map(|(o, d)| (h as u32, o, d)))
     }
@@ -189,7 +214,7 @@ impl DepStore {
     pub fn bytes(&self) -> usize {
         self.entries.capacity() * std::mem::size_of::<Option<(Owner, Deps)>>()
             + self.held
-            + (self.free.capacity() + self.retired.capacity()) * 4
+            + (self.free.capacity() + self.retired.capacity() + self.lit.capacity()) * 4
             + self.by_object.len() * 48
     }
 }

@@ -44,7 +44,7 @@ use crate::trace::Along;
 use crate::trace::ray_tree::{Interner, PiId, RayTree};
 use deps::{DepStore, Deps, Owner, Tunnel};
 use glam::Vec3;
-use linetree::{Key, Linetree};
+use linetree::{Interpolant, Key, Linetree};
 use rayon::prelude::*;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use std::collections::BTreeMap;
@@ -659,8 +659,8 @@ impl Interpolator {
             // bound by memory latency).
             let mut sees: Vec<bool> = Vec::new();
             let mut keys: HashSet<TreeKey> = HashSet::default();
-            for (h, o, d) in e.deps.iter() {
-                if d.lit.contains(&l) && !dead.contains(&h) {
+            for (h, o) in e.deps.seeing(l) {
+                if !dead.contains(&h) {
                     if sees.len() <= h as usize {
                         sees.resize(h as usize + 1, false);
                     }
@@ -668,25 +668,27 @@ impl Interpolator {
                     keys.insert(o.key);
                 }
             }
-            let (epsilon, tau) = (self.params.epsilon, self.params.tau);
-            let verdicts: Vec<(u32, relight::Rescaled)> = self
-                .trees
-                .par_iter_mut()
-                .filter(|(key, _)| keys.contains(*key))
-                .flat_map_iter(|(key, t)| {
-                    let judge = relight::Judge {
-                        ambient: scene.settings.ambient,
-                        rho_max: bound::rho_max(scene, key.0),
-                        epsilon,
-                        tau,
-                    };
-                    t.lines
-                        .interpolants_mut()
-                        .filter_map(|it| {
-                            let h = it.deps.filter(|&h| sees.get(h as usize).copied().unwrap_or(false))?;
-                            Some((h, relight::rescale(it, l, k, &judge)))
-                        })
-                        .collect::<Vec<_>>()
+            // The interpolants to visit, gathered across trees first: one
+            // tree can hold most of them, and threads split them evenly.
+            let mut judges = Vec::new();
+            let mut its: Vec<(u32, usize, &mut Interpolant)> = Vec::new();
+            for (key, t) in self.trees.iter_mut().filter(|(key, _)| keys.contains(*key)) {
+                judges.push(relight::Judge {
+                    ambient: scene.settings.ambient,
+                    rho_max: bound::rho_max(scene, key.0),
+                    epsilon: self.params.epsilon,
+                    tau: self.params.tau,
+                });
+                let j = judges.len() - 1;
+                its.extend(t.lines.interpolants_mut().filter_map(|it| {
+                    let h = it.deps.filter(|&h| sees.get(h as usize).copied().unwrap_or(false))?;
+                    Some((h, j, it))
+                }));
+            }
+            let verdicts: Vec<(u32, relight::Rescaled)> = its
+                .par_chunks_mut(256)
+                .flat_map_iter(|chunk| {
+                    chunk.iter_mut().map(|(h, j, it)| (*h, relight::rescale(it, l, k, &judges[*j]))).collect::<Vec<_>>()
                 })
                 .collect();
             for (h, v) in verdicts {
