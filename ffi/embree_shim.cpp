@@ -129,8 +129,14 @@ static void user_intersect(const RTCIntersectFunctionNArguments *args) {
     float tnear = RTCRayN_tnear(ray, args->N, i);
     float &tfar = RTCRayN_tfar(ray, args->N, i);
     uint32_t part = 0;
-    float t = g->intersect(g->user, args->primID, org, dir, tnear, tfar, &part);
-    if (t < tfar) {
+    // Up to tfar included: a hit at the distance of the one found is taken
+    // if its primitive comes first, so that of coincident faces (a box
+    // standing on a plinth) the same one wins whatever the traversal order,
+    // which differs between single rays and packets of different rays.
+    float t = g->intersect(g->user, args->primID, org, dir, tnear, std::nextafter(tfar, INFINITY), &part);
+    bool ties = t == tfar && RTCHitN_geomID(hit, args->N, i) == args->geomID &&
+                args->primID < RTCHitN_primID(hit, args->N, i);
+    if (t < tfar || ties) {
       tfar = t;
       RTCHitN_Ng_x(hit, args->N, i) = 0.0f;
       RTCHitN_Ng_y(hit, args->N, i) = 0.0f;

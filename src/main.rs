@@ -7,8 +7,9 @@ use retrace::accel::Backend;
 use retrace::compare::error_stats;
 use retrace::interp::Params;
 use retrace::io::{self, WriteOptions};
-use retrace::scene::{EditScript, Scene};
+use retrace::scene::{CameraPath, EditScript, Scene};
 use retrace::session::Session;
+use retrace::session::path::{self, PathOptions};
 use retrace::session::script::{self, ScriptOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -118,15 +119,40 @@ impl Cells {
     }
 }
 
+/// An animation: `render --camera-path`.
+#[derive(clap::Args)]
+struct PathArgs {
+    /// Render the frames of a camera path (TOML: keyframes or frames) into --out-dir.
+    #[arg(long)]
+    camera_path: Option<PathBuf>,
+    /// Folder of the path's frames (frame-NNNN.EXT) and report [default: out/path].
+    #[arg(long)]
+    out_dir: Option<PathBuf>,
+    /// Only frames A to B-1 of the path (numbered from 0), equal to those of the whole path.
+    #[arg(long)]
+    frames: Option<String>,
+    /// With --interpolate: start the interpolants afresh every N frames (0: never); ranges that
+    /// begin on a multiple of N render no frame before them.
+    #[arg(long, default_value_t = 0)]
+    reuse_span: usize,
+    /// Also render each frame with the base tracer, for time and error.
+    #[arg(long)]
+    baseline: bool,
+    /// Extension of the path's frames.
+    #[arg(long, default_value = "exr")]
+    format: String,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene (TOML or NFF; the built-in three-sphere scene if none).
     Render {
         #[command(flatten)]
         view: View,
-        /// Output image; the extension picks the format (.exr .hdr .tif: linear float; .png .jpg: sRGB 8-bit).
-        #[arg(short, long, default_value = "out/render.png")]
-        output: PathBuf,
+        /// Output image; the extension picks the format (.exr .hdr .tif: linear float; .png .jpg:
+        /// sRGB 8-bit) [default: out/render.png].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
         /// Write statistics as JSON.
         #[arg(long)]
         stats: Option<PathBuf>,
@@ -145,6 +171,8 @@ enum Command {
         error_image: Option<PathBuf>,
         #[command(flatten)]
         cells: Cells,
+        #[command(flatten)]
+        path: PathArgs,
     },
     /// Run an edit session: render the scene, then apply each step of an edit script and
     /// render again, reusing what the edits left; frames, error-coded images and reports go to
@@ -210,8 +238,20 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render { view, output, stats, exposure, half, interpolate, error_image, cells } => {
-            cmd_render(&view, &output, stats.as_deref(), exposure, half, interpolate, error_image.as_deref(), cells)
+        Command::Render { view, output, stats, exposure, half, interpolate, error_image, cells, path } => {
+            match path.camera_path.clone() {
+                Some(_) if output.is_some() || stats.is_some() || error_image.is_some() || half || exposure.is_some() => {
+                    Err("--camera-path writes frames to --out-dir: -o, --stats, --error-image, --half and --exposure do not go with it".into())
+                }
+                Some(p) => cmd_path(&view, &p, &path, interpolate, cells),
+                None if path.out_dir.is_some() || path.frames.is_some() || path.baseline || path.reuse_span > 0 => {
+                    Err("--out-dir, --frames, --reuse-span and --baseline need --camera-path".into())
+                }
+                None => {
+                    let output = output.unwrap_or_else(|| PathBuf::from("out/render.png"));
+                    cmd_render(&view, &output, stats.as_deref(), exposure, half, interpolate, error_image.as_deref(), cells)
+                }
+            }
         }
         Command::Session { view, edits, out_dir, save_scenes, no_baseline, no_interpolate, format, cells } => {
             let opts = ScriptOptions { out_dir, save_scenes, baseline: !no_baseline, format, progress: true };
@@ -341,6 +381,44 @@ fn cmd_render(
             .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
         say!("wrote {}", p.display());
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_path(view: &View, file: &Path, args: &PathArgs, interpolate: bool, cells: Cells) -> Res<ExitCode> {
+    if !interpolate && (cells.given() || args.reuse_span > 0) {
+        return Err("--epsilon, --memory-limit, --min-pixels, --max-depth and --reuse-span need --interpolate".into());
+    }
+    let params = cells.params()?;
+    let scene = view.load()?;
+    // The whole path is read and checked before any frame is rendered.
+    let path = CameraPath::load(file, &scene)?;
+    let frames = match &args.frames {
+        Some(r) => retrace::scene::parse_range(r, path.len())?,
+        None => 0..path.len(),
+    };
+    let mut session = view.session(scene)?;
+    session.set_params(params)?;
+    session.set_interpolate(interpolate);
+    let out_dir = args.out_dir.clone().unwrap_or_else(|| PathBuf::from("out/path"));
+    let opts = PathOptions {
+        out_dir: out_dir.clone(),
+        format: args.format.clone(),
+        frames,
+        span: args.reuse_span,
+        baseline: args.baseline,
+        progress: true,
+    };
+    let r = path::run(&mut session, &view.scene_path(), &path, &opts).map_err(|e| e.to_string())?;
+    say!(
+        "{} frames in {:.3} s{}",
+        r.frames.len(),
+        r.seconds,
+        match (r.base_seconds, r.over_bound) {
+            (Some(b), Some(o)) => format!(" (base tracer {b:.3} s, {o} pixels over the bound)"),
+            _ => String::new(),
+        }
+    );
+    say!("wrote {} and {}", out_dir.join("report.md").display(), out_dir.join("report.json").display());
     Ok(ExitCode::SUCCESS)
 }
 

@@ -362,3 +362,58 @@ fn a_bad_edit_script_stops_before_any_step() {
         assert!(!out.join("step-00.exr").exists(), "nothing rendered before the script was checked");
     }
 }
+
+/// A camera path renders its frames and report; bad paths and flags are
+/// refused before any frame, naming the file and line.
+#[test]
+fn camera_paths_render_and_bad_ones_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = path(&dir, "walk.toml");
+    let keys = "[[keys]]\ntime = 0\neye = [0, 1, 6]\nlook_at = [0, 0.5, 0]\n[[keys]]\ntime = 0.5\neye = [1, 1, 5]\nlook_at = [0, 0.5, 0]\n";
+    std::fs::write(&good, format!("fps = 4\n{keys}")).unwrap();
+    let out = path(&dir, "frames");
+    let o = retrace(&[
+        "render",
+        "--camera-path",
+        &good,
+        "--out-dir",
+        &out,
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--format",
+        "png",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    for f in 0..3 {
+        assert!(dir.path().join(format!("frames/frame-{f:04}.png")).is_file(), "frame {f}");
+    }
+    assert!(!dir.path().join("frames/frame-0003.png").exists());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("frames/report.json")).unwrap()).unwrap();
+    assert_eq!(report["frames"].as_array().unwrap().len(), 3);
+    let bad = path(&dir, "bad.toml");
+    for (body, want) in [
+        (format!("fps = 4\n{keys}[[keys]]\ntime = 0.25\neye = [1, 1, 5]\nlook_at = [0, 0, 0]\n"), format!("{bad}:10:")),
+        ("[[keys]]\ntime = 0\neye = [0, 1, 6]\nlook_at = [0, 1, 6]\n[[keys]]\ntime = 1\neye = [1, 1, 1]\nlook_at = [0, 0, 0]\n".into(), format!("{bad}:1:")),
+        ("[[frames]]\neye = [0, 1, 6]\nlook_at = [0, 0, 0]\nzoom = 2\n".into(), format!("{bad}:4:")),
+        ("fps = 4\n[[frames]]\neye = [0, 1, 6]\nlook_at = [0, 0, 0]\n".into(), "`fps` goes with `keys`".into()),
+    ] {
+        std::fs::write(&bad, &body).unwrap();
+        let o = retrace(&["render", "--camera-path", &bad, "--out-dir", &path(&dir, "none")]);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(&want), "{want} not in {}", text(&o));
+        assert!(!dir.path().join("none").exists(), "nothing is written for a bad path");
+    }
+    for args in [
+        vec!["render", "--camera-path", &good, "--frames", "2..1"],
+        vec!["render", "--camera-path", &good, "--frames", "0..9"],
+        vec!["render", "--camera-path", &good, "-o", "x.png"],
+        vec!["render", "--frames", "0..1"],
+        vec!["render", "--camera-path", &good, "--reuse-span", "2"],
+    ] {
+        let o = retrace(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+    }
+}

@@ -300,3 +300,58 @@ fn coincident_objects_are_indexed_and_hit_like_brute_force() {
     assert_eq!(count(crate::math::Aabb::new(Vec3::splat(4.0), Vec3::splat(6.0))), 1);
     assert_eq!(count(crate::math::Aabb::new(Vec3::splat(-2.0), Vec3::splat(6.0))), 20_001);
 }
+
+/// Of coincident faces (a box standing on a plinth, as in the museum, or
+/// copies of one object) the same object is hit whatever rays share a
+/// packet with a ray: the one that comes first. Embree's traversal order
+/// differs between single rays and packets, and the interpolating
+/// renderer, casting its eye rays in other packets than the base tracer,
+/// saw another object than it on such pixels.
+#[test]
+fn coincident_faces_are_hit_alike_by_single_rays_and_any_packet() {
+    let mut r = Rng::new(5);
+    // Three copies of each of 60 boxes and spheres, in shuffled order.
+    let mut shapes = Vec::new();
+    for _ in 0..60 {
+        let c = r.vec3(6.0);
+        let shape = if r.f32() < 0.5 {
+            Shape::Cuboid(Cuboid { min: c - Vec3::splat(0.4), max: c + Vec3::new(0.4, 0.7, 0.3) })
+        } else {
+            Shape::Sphere(Sphere { center: c, radius: 0.45 })
+        };
+        shapes.extend([shape.clone(), shape.clone(), shape]);
+    }
+    for i in (1..shapes.len()).rev() {
+        shapes.swap(i, r.below(i + 1));
+    }
+    let prims: Vec<Primitive> = shapes.into_iter().map(|s| Primitive::new(s, None)).collect();
+    let backends: Vec<Box<dyn Accel>> = vec![
+        #[cfg(feature = "embree")]
+        Box::new(EmbreeAccel::new(Geometry::dense(prims.clone())).unwrap()),
+        Box::new(BvhAccel::new(Geometry::dense(prims))),
+    ];
+    for accel in &backends {
+        let rays: Vec<Ray> = (0..8192)
+            .map(|_| {
+                let o = r.vec3(12.0);
+                Ray::new(o, (r.vec3(4.0) - o).normalize())
+            })
+            .collect();
+        let single: Vec<Option<Hit>> = rays.iter().map(|ray| accel.intersect(ray)).collect();
+        assert!(single.iter().filter(|h| h.is_some()).count() > 1000);
+        for size in [16, 9, 5] {
+            let mut shuffled: Vec<usize> = (0..rays.len()).collect();
+            for i in (1..shuffled.len()).rev() {
+                shuffled.swap(i, r.below(i + 1));
+            }
+            let group: Vec<Ray> = shuffled.iter().map(|&i| rays[i]).collect();
+            let mut hits = vec![None; rays.len()];
+            for (rs, hs) in group.chunks(size).zip(hits.chunks_mut(size)) {
+                accel.intersect_many(rs, hs, false);
+            }
+            for (k, &i) in shuffled.iter().enumerate() {
+                assert_eq!(hits[k].map(|h| (h.t, h.object)), single[i].map(|h| (h.t, h.object)), "{:?}", rays[i]);
+            }
+        }
+    }
+}

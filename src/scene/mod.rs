@@ -11,6 +11,7 @@
 
 mod edit;
 mod nff;
+mod path;
 mod texture;
 mod toml;
 mod write;
@@ -18,6 +19,7 @@ mod write;
 pub use edit::{
     Change, Edit, EditError, EditScript, LightChange, MaterialChange, Motion, Restyled, Selector, Step, ViewChange,
 };
+pub use path::{CameraPath, MAX_PATH_FRAMES, parse_range};
 pub use texture::Texture;
 
 use crate::geometry::Primitive;

@@ -27,6 +27,7 @@ pub const DEFAULT_EPSILON: f32 = Params::DEFAULT_EPSILON;
 /// The most worker threads a session takes (more only adds overhead).
 pub const MAX_THREADS: usize = 256;
 
+pub mod path;
 pub mod pixels;
 pub mod script;
 

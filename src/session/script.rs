@@ -130,7 +130,7 @@ fn describe(step: &crate::scene::Step) -> String {
 }
 
 /// Pixels over ε·max(L, τ) of the base frame.
-fn over_bound(base: &[Vec3], frame: &[Vec3], eps: f32, tau: f32) -> usize {
+pub(super) fn over_bound(base: &[Vec3], frame: &[Vec3], eps: f32, tau: f32) -> usize {
     base.iter().zip(frame).filter(|(b, f)| (**f - **b).abs().cmpgt(b.max(Vec3::splat(tau)) * eps).any()).count()
 }
 
@@ -144,7 +144,7 @@ fn error_image(classes: &[PixelClass], rebuilt: &[u32]) -> Vec<Vec3> {
     img
 }
 
-fn write_text(path: &Path, text: &str) -> Result<(), Box<dyn std::error::Error>> {
+pub(super) fn write_text(path: &Path, text: &str) -> Result<(), Box<dyn std::error::Error>> {
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, text).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
     std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display()))?;

@@ -241,3 +241,87 @@ fn traced_sessions_redo_only_what_edits_reach() {
     }
     assert!(still >= 40, "{still}");
 }
+
+/// Three keyframes on the default scene, sampled at 4 frames a second.
+const WALK: &str = "fps = 4
+[[keys]]
+time = 0
+eye = [0, 1, 6]
+look_at = [0, 0.5, 0]
+[[keys]]
+time = 1
+eye = [2, 1.5, 5]
+look_at = [0, 0.5, 0]
+[[keys]]
+time = 1.5
+eye = [3, 1, 3]
+look_at = [0, 0.3, 0]
+fov = 50
+";
+
+/// Renders frames of the walk with interpolants, against the base tracer.
+fn walk(frames: std::ops::Range<usize>, span: usize, dir: &std::path::Path) -> path::PathReport {
+    let scene = Scene::default_scene();
+    let p = crate::scene::CameraPath::parse(WALK, std::path::Path::new("walk.toml"), &scene).unwrap();
+    let mut s = Session::new(scene);
+    s.set_resolution(96, 72).unwrap();
+    s.set_threads(2).unwrap();
+    s.set_interpolate(true);
+    let opts = path::PathOptions {
+        out_dir: dir.to_path_buf(),
+        format: "exr".into(),
+        frames,
+        span,
+        baseline: true,
+        progress: false,
+    };
+    path::run(&mut s, std::path::Path::new("<default>"), &p, &opts).unwrap()
+}
+
+#[test]
+fn a_camera_path_passes_through_its_keys() {
+    let scene = Scene::default_scene();
+    let p = crate::scene::CameraPath::parse(WALK, std::path::Path::new("walk.toml"), &scene).unwrap();
+    assert_eq!(p.len(), 7, "1.5 s at 4 frames a second, both ends");
+    for (f, eye, fov) in [
+        (0, Vec3::new(0.0, 1.0, 6.0), scene.camera.fov),
+        (4, Vec3::new(2.0, 1.5, 5.0), scene.camera.fov),
+        (6, Vec3::new(3.0, 1.0, 3.0), 50.0),
+    ] {
+        assert!((p.frames[f].eye - eye).length() < 1e-5, "frame {f}: {:?}", p.frames[f].eye);
+        assert!((p.frames[f].fov - fov).abs() < 1e-4);
+    }
+    // Between keys the eye moves on, never back (the spline does not overshoot here).
+    let xs: Vec<f32> = p.frames.iter().map(|c| c.eye.x).collect();
+    assert!(xs.windows(2).all(|w| w[1] > w[0]), "{xs:?}");
+}
+
+/// A range of a path (one render-farm chunk) equals the same frames of the
+/// whole path, pixel for pixel: it replays the frames of its reuse span
+/// before it. Interpolants carry over along the path, and start afresh at
+/// each span; the bound holds on every frame.
+#[test]
+fn a_range_of_a_camera_path_equals_the_whole_path() {
+    let dirs: Vec<tempfile::TempDir> = (0..4).map(|_| tempfile::tempdir().unwrap()).collect();
+    let whole = walk(0..7, 0, dirs[0].path());
+    let part = walk(4..7, 0, dirs[1].path());
+    let spans = walk(0..7, 3, dirs[2].path());
+    let chunk = walk(3..7, 3, dirs[3].path());
+    assert_eq!((part.replayed, chunk.replayed), (4, 0));
+    for r in [&whole, &part, &spans, &chunk] {
+        assert_eq!(r.over_bound, Some(0));
+    }
+    let image = |d: &tempfile::TempDir, f: usize| {
+        crate::io::read_image(&d.path().join(format!("frame-{f:04}.exr"))).unwrap().rgb()
+    };
+    for f in 4..7 {
+        assert_eq!(image(&dirs[0], f), image(&dirs[1], f), "frame {f} of a range differs from the whole path's");
+    }
+    for f in 3..7 {
+        assert_eq!(image(&dirs[2], f), image(&dirs[3], f), "frame {f} of a chunk differs from the spans'");
+    }
+    // Later frames use cells earlier ones built, but not across a span.
+    assert!(whole.frames[1..].iter().any(|f| f.reused_fraction > 0.0), "{:?}", whole.frames);
+    assert_eq!(spans.frames[3].reused_fraction, 0.0);
+    assert!(whole.frames[3].reused_fraction > 0.0);
+}
