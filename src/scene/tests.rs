@@ -168,6 +168,11 @@ fn shipped_scenes_load() {
             for i in 0..script.steps.len() {
                 script.apply(i, &mut s).unwrap_or_else(|e| panic!("{e}"));
             }
+        } else if let Some(scene) = name.strip_suffix("_walk.toml") {
+            // A camera path: every camera of it is one of its scene's.
+            let s = Scene::load(&dir.join(format!("{scene}.toml"))).unwrap();
+            let path = super::CameraPath::load(&p, &s).unwrap_or_else(|e| panic!("{e}"));
+            assert!(path.len() >= 60, "{}", p.display());
         } else if matches!(p.extension().and_then(|e| e.to_str()), Some("toml" | "nff")) {
             let s = Scene::load(&p).unwrap_or_else(|e| panic!("{e}"));
             assert!(s.object_count() != 0, "{}", p.display());
