@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The main job: renders the built-in default scene with both backends,
 # compares them, renders it again with radiance interpolants, runs an edit
-# session of it (scenes/three_spheres_edits.toml), renders the museum, and
-# writes images and a report to out/.
+# session of it (scenes/three_spheres_edits.toml), renders a camera path
+# about it with interpolants carried from frame to frame
+# (scenes/three_spheres_walk.toml), renders the museum, and writes images
+# and a report to out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
@@ -14,6 +16,7 @@ $bin render -o out/default.exr --backend embree --stats out/default.embree.json
 $bin render -o out/default.bvh.exr --backend bvh --stats out/default.bvh.json
 $bin render -o out/default.interp.exr --interpolate --error-image out/default.error.png --stats out/default.interp.json
 $bin session --edits scenes/three_spheres_edits.toml --out-dir out/session --save-scenes
+$bin render --camera-path scenes/three_spheres_walk.toml --interpolate --baseline --out-dir out/walk --format png --width 320 --height 240
 $bin render scenes/museum.toml -o out/museum.png --stats out/museum.json
 {
   echo "# retrace report ($(date -u +%Y-%m-%dT%H:%M:%SZ), $(nproc) cores)"
@@ -32,6 +35,10 @@ $bin render scenes/museum.toml -o out/museum.png --stats out/museum.json
   echo "## Default scene, an edit session (frames and error-coded images in out/session)"
   echo
   sed -n '/^| step/,/^$/p' out/session/report.md
+  echo
+  echo "## Default scene, a camera path with interpolants carried over (frames in out/walk)"
+  echo
+  tail -n 1 out/walk/report.md
   for f in out/default.embree.json out/default.bvh.json out/default.interp.json out/museum.json; do
     echo "### $f"; echo '```json'; cat "$f"; echo '```'
   done
