@@ -52,7 +52,7 @@ pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame,
     let tracer = Tracer::new(scene, accel);
     let tiles: Vec<(u32, u32)> =
         (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
-    let bar = progress_bar(opts.progress, tiles.len() as u64);
+    let bar = progress_bar(opts.progress, tiles.len() as u64, "{pos}/{len} tiles ({eta} left)");
     let start = Instant::now();
     let work = || {
         tiles
@@ -185,13 +185,15 @@ pub fn run_in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     }
 }
 
-fn progress_bar(show: bool, len: u64) -> indicatif::ProgressBar {
+/// A progress bar of `len` units (hidden unless `show`) whose line reads
+/// `what` after the bar (indicatif's template keys: {pos}, {len}, {msg}...).
+pub(crate) fn progress_bar(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
     if !show {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(len);
     if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{spinner} {elapsed_precise} [{bar:40}] {pos}/{len} tiles ({eta} left)")
+        indicatif::ProgressStyle::with_template(&format!("{{spinner}} {{elapsed_precise}} [{{bar:40}}] {what}"))
     {
         bar.set_style(style.progress_chars("=> "));
     }

@@ -494,12 +494,7 @@ impl EditScript {
     /// defines are added to `scene` now: they are new names, so no render
     /// sees a difference).
     pub fn load(path: &Path, scene: &mut Scene) -> Result<EditScript, SceneError> {
-        let bytes = std::fs::read(path).map_err(|e| SceneError {
-            file: path.to_path_buf(),
-            line: 0,
-            column: 0,
-            message: format!("cannot read edit script: {e}"),
-        })?;
+        let bytes = super::read_file(path, "edit script")?;
         Self::parse(utf8(&bytes, path)?, path, scene)
     }
 

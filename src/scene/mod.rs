@@ -388,12 +388,7 @@ impl Scene {
 
     /// Loads a scene by extension: `.nff` is NFF, anything else TOML.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let bytes = std::fs::read(path).map_err(|e| SceneError {
-            file: path.to_path_buf(),
-            line: 0,
-            column: 0,
-            message: format!("cannot read scene: {e}"),
-        })?;
+        let bytes = read_file(path, "scene")?;
         let text = utf8(&bytes, path)?;
         let is_nff = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("nff"));
         if is_nff { nff::parse(text, path) } else { toml::parse(text, path) }
@@ -547,6 +542,17 @@ impl Scene {
             None => (m.diffuse, m.diffuse),
         }
     }
+}
+
+/// The bytes of a file the scene reader takes (`what`: scene, edit
+/// script, ...), or an error naming it.
+pub(crate) fn read_file(path: &Path, what: &str) -> Result<Vec<u8>, SceneError> {
+    std::fs::read(path).map_err(|e| SceneError {
+        file: path.to_path_buf(),
+        line: 0,
+        column: 0,
+        message: format!("cannot read {what}: {e}"),
+    })
 }
 
 /// The text of a scene or edit file, or an error naming the line and

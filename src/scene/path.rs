@@ -8,7 +8,7 @@
 //! format is documented in `scenes/README.md`, "Camera paths".
 
 use super::toml::{Ctx, Table, root};
-use super::{Camera, Scene, SceneError, utf8};
+use super::{Camera, Scene, SceneError, read_file, utf8};
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 
@@ -34,12 +34,7 @@ struct Key {
 
 impl CameraPath {
     pub fn load(path: &Path, scene: &Scene) -> Result<CameraPath, SceneError> {
-        let bytes = std::fs::read(path).map_err(|e| SceneError {
-            file: path.to_path_buf(),
-            line: 0,
-            column: 0,
-            message: format!("cannot read camera path: {e}"),
-        })?;
+        let bytes = read_file(path, "camera path")?;
         Self::parse(utf8(&bytes, path)?, path, scene)
     }
 

@@ -120,7 +120,7 @@ pub fn run(
         base = Some(b);
     }
     let start = first_rendered(&opts.frames, opts.span, interpolate);
-    let bar = progress(opts.progress, (opts.frames.end - start) as u64);
+    let bar = crate::render::progress_bar(opts.progress, (opts.frames.end - start) as u64, "frame {pos}/{len}");
     let wopts = WriteOptions { exposure: session.scene().settings.exposure, half: false };
     for f in start..opts.frames.end {
         if interpolate && opts.span > 0 && f % opts.span == 0 && f > start {
@@ -169,19 +169,6 @@ pub fn run(
     }
     bar.finish_and_clear();
     Ok(report)
-}
-
-fn progress(show: bool, len: u64) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let b = indicatif::ProgressBar::new(len);
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{spinner} {elapsed_precise} [{bar:40}] frame {pos}/{len}")
-    {
-        b.set_style(style.progress_chars("=> "));
-    }
-    b
 }
 
 /// The report as a table.

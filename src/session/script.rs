@@ -220,17 +220,7 @@ pub fn run(
     let fail = |done: &Vec<StepReport>, e: Box<dyn std::error::Error>| ScriptError { done: done.clone(), error: e };
     std::fs::create_dir_all(&opts.out_dir)
         .map_err(|e| fail(&done, format!("cannot create {}: {e}", opts.out_dir.display()).into()))?;
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(script.steps.len() as u64 + 1);
-        if let Ok(style) =
-            indicatif::ProgressStyle::with_template("{spinner} {elapsed_precise} [{bar:40}] step {pos}/{len} {msg}")
-        {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = crate::render::progress_bar(opts.progress, script.steps.len() as u64 + 1, "step {pos}/{len} {msg}");
     let mut last_memory = 0usize;
     for step in 0..=script.steps.len() {
         let mut report = StepReport { step, ..Default::default() };
