@@ -45,6 +45,9 @@ pub struct FrameReport {
     pub reused_fraction: f64,
     pub interpolants: usize,
     pub interpolants_built: usize,
+    /// Bytes of interpolants and linetrees after the frame (they grow along
+    /// the path up to `--memory-limit`).
+    pub memory_bytes: usize,
     pub base_seconds: Option<f64>,
     pub accuracy: Option<Accuracy>,
     pub file: String,
@@ -147,6 +150,7 @@ pub fn run(
             fr.reused_fraction = s.interpolated.saturating_sub(r.fresh.len()) as f64 / n;
             fr.interpolants = s.interpolants;
             fr.interpolants_built = s.interpolants_built;
+            fr.memory_bytes = session.memory().total();
         }
         if let Some(b) = base.as_mut() {
             b.set_camera(c.eye, c.look_at, c.up, c.fov).map_err(|e| fail(&report, Box::new(e)))?;
@@ -196,19 +200,20 @@ pub fn markdown(r: &PathReport) -> String {
     }
     let _ = writeln!(
         s,
-        "| frame | seconds | base tracer (s) | interpolated | of them reused | interpolants built | max error | pixels over the bound |"
+        "| frame | seconds | base tracer (s) | interpolated | of them reused | interpolants built | memory (MB) | max error | pixels over the bound |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for f in &r.frames {
         let _ = writeln!(
             s,
-            "| {} | {:.3} | {} | {:.1}% | {:.1}% | {} | {} | {} |",
+            "| {} | {:.3} | {} | {:.1}% | {:.1}% | {} | {:.1} | {} | {} |",
             f.frame,
             f.seconds,
             f.base_seconds.map_or("—".into(), |b| format!("{b:.3}")),
             100.0 * f.interpolated_fraction,
             100.0 * f.reused_fraction,
             f.interpolants_built,
+            f.memory_bytes as f64 / 1e6,
             f.accuracy.as_ref().map_or("—".into(), |a| format!("{:.4}", a.max)),
             f.accuracy.as_ref().map_or("—".into(), |a| a.over_bound.to_string()),
         );
