@@ -162,11 +162,11 @@ pub fn run(
             fr.accuracy = Some(Accuracy { max: e.max, p999: e.p999, over_bound: over });
         }
         report.seconds += fr.seconds;
+        if let (Some(b), Some(a)) = (fr.base_seconds, &fr.accuracy) {
+            *report.base_seconds.get_or_insert(0.0) += b;
+            *report.over_bound.get_or_insert(0) += a.over_bound;
+        }
         report.frames.push(fr);
-        report.base_seconds = base.is_some().then(|| report.frames.iter().filter_map(|f| f.base_seconds).sum());
-        report.over_bound = base
-            .is_some()
-            .then(|| report.frames.iter().filter_map(|f| f.accuracy.as_ref()).map(|a| a.over_bound).sum());
         let json = serde_json::to_string_pretty(&report).map_err(|e| fail(&report, Box::new(e)))?;
         write_text(&opts.out_dir.join("report.json"), &(json + "\n")).map_err(|e| fail(&report, e))?;
         write_text(&opts.out_dir.join("report.md"), &markdown(&report)).map_err(|e| fail(&report, e))?;
