@@ -229,6 +229,27 @@ impl Primitive {
 
     /// Every line meets the surface in one interval at most (or, for flat
     /// shapes, one point): what radiance interpolants require.
+    /// A box holding the texture coordinates of the part's points within
+    /// `region`, where they are affine in the point (box faces, polygons;
+    /// untransformed): the region's corners bound them then. None for the
+    /// rest (angles on curved parts, disks, meshes, CSG).
+    pub fn uv_range(&self, part: u32, region: &Aabb) -> Option<(Vec2, Vec2)> {
+        if self.xform.is_some() {
+            return None;
+        }
+        let uv = |p: Vec3| match &self.shape {
+            Shape::Cuboid(b) => Some(b.surface(p, part).uv),
+            Shape::Polygon(g) => Some(g.surface(p).uv),
+            _ => None,
+        };
+        let mut r = (Vec2::INFINITY, Vec2::NEG_INFINITY);
+        for c in region.corners() {
+            let u = uv(c)?;
+            r = (r.0.min(u), r.1.max(u));
+        }
+        Some(r)
+    }
+
     pub fn is_convex(&self) -> bool {
         match &self.shape {
             Shape::Sphere(_) | Shape::Cuboid(_) | Shape::Disk(_) => true,

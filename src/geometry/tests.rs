@@ -320,3 +320,49 @@ fn bounds_contain_every_hit() {
         }
     }
 }
+
+#[test]
+fn uv_ranges_hold_the_uvs_of_every_surface_point_in_the_region() {
+    use crate::testing::Rng;
+    let mut r = Rng::new(41);
+    let b = cube([-1.0, 0.5, 2.0], [3.0, 1.5, 2.5]);
+    let poly = prim(Shape::Polygon(
+        Polygon::new(vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(2.0, 0.3, 0.1), Vec3::new(1.5, 2.0, 0.4)]).unwrap(),
+    ));
+    for _ in 0..400 {
+        for (p, part) in [(&b, r.below(6) as u32), (&poly, 0)] {
+            // A region around a point of the part, and points of the part in it.
+            let bounds = p.bounds();
+            let c = bounds.min + (bounds.max - bounds.min) * Vec3::new(r.f32(), r.f32(), r.f32());
+            let region = Aabb::new(c - r.vec3(0.6).abs(), c + r.vec3(0.6).abs());
+            let (lo, hi) = p.uv_range(part, &region).expect("affine uv");
+            for _ in 0..20 {
+                let q = region.min + (region.max - region.min) * Vec3::new(r.f32(), r.f32(), r.f32());
+                let uv = match &p.shape {
+                    // The point projected onto the face's plane.
+                    Shape::Cuboid(cb) => {
+                        let axis = (part / 2) as usize;
+                        let mut on = q;
+                        on[axis] = if part % 2 == 0 { cb.min[axis] } else { cb.max[axis] };
+                        if !region.contains(on) {
+                            continue;
+                        }
+                        cb.surface(on, part).uv
+                    }
+                    Shape::Polygon(g) => {
+                        let on = q - g.normal * (q - g.vertices[0]).dot(g.normal);
+                        if !region.contains(on) {
+                            continue;
+                        }
+                        g.surface(on).uv
+                    }
+                    _ => unreachable!(),
+                };
+                let slack = 1e-5 * (1.0 + uv.abs().max_element());
+                assert!(uv.cmpge(lo - slack).all() && uv.cmple(hi + slack).all(), "{uv} outside {lo}..{hi}");
+            }
+        }
+    }
+    // Angles are not affine in the point: no range.
+    assert!(sphere([0.0; 3], 1.0).uv_range(0, &Aabb::new(Vec3::ZERO, Vec3::ONE)).is_none());
+}

@@ -8,7 +8,11 @@
 //! ⅛ Σ_k sup |∂²f/∂u_k²| (each 1D linear interpolation errs by
 //! ⅛ h² sup |f''| and the tensor-product steps do not amplify errors); the
 //! second derivatives of D and R are bounded over the whole cell by
-//! interval arithmetic on second-order jets along each axis. ρd (a
+//! interval arithmetic on second-order jets along each axis. Each light's
+//! term is also bounded by its whole range over the cell (the interpolant
+//! is a convex combination of corner values), whichever is smaller: far
+//! from a highlight the lobe is small everywhere and its curvature bound
+//! loose. ρd (a
 //! texture) is exact per pixel, so the check covers every ρd the material
 //! can give ([`CellBound::within`]).
 //!
@@ -188,6 +192,28 @@ impl Mul for Jet {
     }
 }
 
+/// A point or vector affine in the line coordinates: at0 + Σ q_i·per_i.
+struct Affine {
+    at0: Vec3,
+    per: [Vec3; 4],
+}
+
+impl Affine {
+    fn jet(c0: f64, c: [f64; 4], q: &[Jet; 4]) -> Jet {
+        (0..4).fold(Jet::constant(c0), |acc, i| acc + q[i].scale(c[i]))
+    }
+
+    fn jet3(&self, q: &[Jet; 4]) -> Jet3 {
+        Jet3(std::array::from_fn(|j| Affine::jet(self.at0[j] as f64, self.per.map(|p| p[j] as f64), q)))
+    }
+
+    /// n·x, itself affine.
+    fn dot(&self, n: Vec3, q: &[Jet; 4]) -> Jet {
+        let d = |p: Vec3| p.as_dvec3().dot(n.as_dvec3());
+        Affine::jet(d(self.at0), self.per.map(d), q)
+    }
+}
+
 /// A point or vector of jets.
 #[derive(Clone, Copy, Debug)]
 struct Jet3([Jet; 3]);
@@ -210,11 +236,12 @@ impl Jet3 {
     fn times(self, k: Jet) -> Jet3 {
         Jet3(std::array::from_fn(|i| self.0[i] * k))
     }
-    fn dot(self, n: Vec3) -> Jet {
-        (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i].scale(n[i] as f64))
-    }
     fn dot_j(self, o: Jet3) -> Jet {
         (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i] * o.0[i])
+    }
+    fn cross(self, o: Jet3) -> Jet3 {
+        let (a, b) = (self.0, o.0);
+        Jet3([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
     }
     fn length_squared(self) -> Jet {
         (0..3).fold(Jet::constant(0.0), |acc, i| acc + self.0[i].square())
@@ -338,69 +365,139 @@ pub fn flat_error(
     corners: &[&RayTree; 16],
     offset: f32,
 ) -> Option<(CellBound, Vec<CellBound>)> {
-    let m = &scene.materials[scene.object(pi.object).material];
     let part = curved(scene, pi.object, pi.part)?;
     // A flat part's plane n·x = k, from the corner hits (all on it).
     let n0 = corners[0].normal;
     let k = corners.iter().map(|t| n0.dot(t.point) as f64).sum::<f64>() / 16.0;
+    let surface = Surface { part, n0, k };
     let (lo, hi) = cell.bounds();
+    let q: [Iv; 4] = std::array::from_fn(|i| Iv::new(lo[i] as f64, hi[i] as f64));
+    let width: [f64; 4] = std::array::from_fn(|i| (hi[i] - lo[i]) as f64);
+    let sups = box_sups(scene, space, fp, &surface, pi, q, width, offset)?;
     let ambient = scene.settings.ambient;
-    let glossy = m.specular.max_element() > 0.0;
-    let a2 = (m.roughness as f64).powi(2);
     let mut out = CellBound {
         err_d: [0.0; 3],
         d_lo: [ambient.x as f64, ambient.y as f64, ambient.z as f64],
         err_r: [0.0; 3],
         r_lo: [0.0; 3],
     };
-    let zero = CellBound { err_d: [0.0; 3], d_lo: [0.0; 3], err_r: [0.0; 3], r_lo: [0.0; 3] };
-    let mut terms = vec![zero; pi.lights.len()];
+    let terms: Vec<CellBound> = sups.iter().map(Sups::bound).collect();
+    for t in &terms {
+        for ch in 0..3 {
+            out.err_d[ch] += t.err_d[ch];
+            out.d_lo[ch] += t.d_lo[ch];
+            out.err_r[ch] += t.err_r[ch];
+            out.r_lo[ch] += t.r_lo[ch];
+        }
+    }
+    Some((out, terms))
+}
+
+/// The surface the bound intersects: the part, and a flat part's plane.
+struct Surface {
+    part: Part,
+    n0: Vec3,
+    k: f64,
+}
+
+/// One light's sups over the cell, per axis and channel: |D''| and |R''|
+/// (in the cell's local coordinates), and lower bounds of D and R.
+#[derive(Clone, Copy, Default)]
+struct Sups {
+    dd_d: [[f64; 3]; 4],
+    dd_r: [[f64; 3]; 4],
+    d_lo: [f64; 3],
+    r_lo: [f64; 3],
+    d_hi: [f64; 3],
+    r_hi: [f64; 3],
+}
+
+impl Sups {
+    fn bound(&self) -> CellBound {
+        let mut b = CellBound { d_lo: self.d_lo, r_lo: self.r_lo, ..CellBound::default() };
+        for axis in 0..4 {
+            add_axis(&mut b, &self.dd_d[axis], &self.dd_r[axis]);
+        }
+        // Interpolation weights are convex, so the interpolant lies within
+        // the corners' values and errs by at most the term's whole range.
+        for ch in 0..3 {
+            b.err_d[ch] = b.err_d[ch].min(self.d_hi[ch] - self.d_lo[ch]);
+            b.err_r[ch] = b.err_r[ch].min(self.r_hi[ch] - self.r_lo[ch]);
+        }
+        b
+    }
+}
+
+/// Each light's sups over the box `q` of line coordinates (the cell),
+/// whose derivatives are taken along the cell's axes (`width` each).
+#[allow(clippy::too_many_arguments)]
+fn box_sups(
+    scene: &Scene,
+    space: &LineSpace,
+    fp: FacePair,
+    surface: &Surface,
+    pi: &PiNode,
+    q: [Iv; 4],
+    width: [f64; 4],
+    offset: f32,
+) -> Option<Vec<Sups>> {
+    let m = &scene.materials[scene.object(pi.object).material];
+    let glossy = m.specular.max_element() > 0.0;
+    let a2 = (m.roughness as f64).powi(2);
+    let mut sups = vec![Sups::default(); pi.lights.len()];
+    // The endpoints are affine in (a, b, c, d): read the map off the line
+    // space at the unit points. Whatever is affine in them is evaluated
+    // from its own coefficients, each line coordinate once, so its
+    // intervals are exact (a difference of two jets would not be).
+    let (f0, b0) = space.endpoints(fp, [0.0; 4]);
+    let units: [(Vec3, Vec3); 4] = std::array::from_fn(|i| {
+        let mut u = [0.0f32; 4];
+        u[i] = 1.0;
+        let (f, b) = space.endpoints(fp, u);
+        (f - f0, b - b0)
+    });
+    let front_map = Affine { at0: f0, per: units.map(|u| u.0) };
+    let dir_map = Affine { at0: b0 - f0, per: units.map(|u| u.1 - u.0) };
     for axis in 0..4 {
-        // Line coordinates over the cell, as jets along `axis`.
+        // Line coordinates over the box, as jets along `axis`.
         let q: [Jet; 4] = std::array::from_fn(|i| Jet {
-            v: Iv::new(lo[i] as f64, hi[i] as f64),
-            d: Iv::point(if i == axis { (hi[i] - lo[i]) as f64 } else { 0.0 }),
+            v: q[i],
+            d: Iv::point(if i == axis { width[i] } else { 0.0 }),
             dd: Iv::point(0.0),
         });
-        // The endpoints are affine in (a, b, c, d): read the map off the
-        // line space at the unit points.
-        let (f0, b0) = space.endpoints(fp, [0.0; 4]);
-        let unit = |i: usize| {
-            let mut u = [0.0f32; 4];
-            u[i] = 1.0;
-            let (f, b) = space.endpoints(fp, u);
-            (f - f0, b - b0)
-        };
-        let mut front = Jet3::constant(f0);
-        let mut back = Jet3::constant(b0);
-        for (i, qi) in q.iter().enumerate() {
-            let (df, db) = unit(i);
-            front = front + Jet3(std::array::from_fn(|j| qi.scale(df[j] as f64)));
-            back = back + Jet3(std::array::from_fn(|j| qi.scale(db[j] as f64)));
-        }
-        let w = back - front;
+        let front = front_map.jet3(&q);
+        let w = dir_map.jet3(&q);
         // The hit o + t·w and the normal there (facing the ray, as the
         // corners' trees record it); shadow and shading rays leave from
         // the hit lifted along n by the spawn offset.
-        let (hit, n) = match part {
+        let (hit, n) = match surface.part {
             Part::Flat => {
                 // t = (k − n·o)/(n·w).
-                let t = (Jet::constant(k) - front.dot(n0)) * w.dot(n0).recip()?;
+                let n0 = surface.n0;
+                let t = (Jet::constant(surface.k) - front_map.dot(n0, &q)) * dir_map.dot(n0, &q).recip()?;
                 (front + w.times(t), Jet3::constant(n0))
             }
             Part::Sphere { center, radius } => {
                 let p = front - Jet3::constant(center);
-                let t = first_root(w.length_squared(), p.dot_j(w), p.length_squared(), radius)?;
+                let t = first_root(w.length_squared(), p.dot_j(w), p.cross(w).length_squared(), radius)?;
                 let x = front + w.times(t);
                 (x, (x - Jet3::constant(center)).times(Jet::constant(1.0 / radius as f64)))
             }
             Part::Cylinder { base, axis, radius } => {
-                // Components across the axis.
-                let across = |v: Jet3| v - Jet3::constant(axis).times(v.dot(axis));
-                let (p, wp) = (across(front - Jet3::constant(base)), across(w));
-                let t = first_root(wp.length_squared(), p.dot_j(wp), p.length_squared(), radius)?;
+                // In a frame (u, v) across the axis: the ray's offset from
+                // the axis and its direction there.
+                let (u, v) = axis.any_orthonormal_pair();
+                let from = Affine { at0: f0 - base, per: front_map.per };
+                let (px, py) = (from.dot(u, &q), from.dot(v, &q));
+                let (wx, wy) = (dir_map.dot(u, &q), dir_map.dot(v, &q));
+                let a = wx.square() + wy.square();
+                let b = px * wx + py * wy;
+                let t = first_root(a, b, (px * wy - py * wx).square(), radius)?;
                 let x = front + w.times(t);
-                (x, across(x - Jet3::constant(base)).times(Jet::constant(1.0 / radius as f64)))
+                let inv = 1.0 / radius as f64;
+                let (hx, hy) = ((px + wx * t).scale(inv), (py + wy * t).scale(inv));
+                let n = Jet3(std::array::from_fn(|j| hx.scale(u[j] as f64) + hy.scale(v[j] as f64)));
+                (x, n)
             }
         };
         let x = hit + n.times(Jet::constant(offset as f64));
@@ -411,8 +508,7 @@ pub fn flat_error(
         } else {
             None
         };
-        for (&l, term) in pi.lights.iter().zip(terms.iter_mut()) {
-            let (mut dd_d, mut dd_r) = ([0.0f64; 3], [0.0f64; 3]);
+        for (&l, s) in pi.lights.iter().zip(sups.iter_mut()) {
             let light = &scene.lights[l as usize];
             let to = Jet3::constant(light.position) - x;
             let r = to.length_squared().sqrt()?;
@@ -427,11 +523,8 @@ pub fn flat_error(
             // three.
             let g = cos_r * (r * denom).recip()?;
             let colour = light.emission().to_array().map(f64::from);
-            accumulate(&mut dd_d, &mut term.d_lo, colour, g, axis == 0);
-            let Some((v, cos_o)) = view else {
-                add_axis(term, &dd_d, &dd_r);
-                continue;
-            };
+            accumulate(&mut s.dd_d[axis], (&mut s.d_lo, &mut s.d_hi), colour, g, axis == 0);
+            let Some((v, cos_o)) = view else { continue };
             // Ward's lobe: ρs · colour · falloff · √(cos θi / cos θo) ·
             // exp(−tan²δ/α²) / (4α²), δ the half vector's angle.
             if !cos_o.v.positive() {
@@ -448,19 +541,10 @@ pub fn flat_error(
             let tan2 = (Jet::constant(1.0) - cos2) * cos2.recip()?;
             let lobe = tan2.scale(-1.0 / a2).exp() * (cos_r * inv_r * cos_o.recip()?).sqrt()? * denom.recip()?;
             let weight = (light.emission() * m.specular).to_array().map(|c| c as f64 / (4.0 * a2));
-            accumulate(&mut dd_r, &mut term.r_lo, weight, lobe, axis == 0);
-            add_axis(term, &dd_d, &dd_r);
+            accumulate(&mut s.dd_r[axis], (&mut s.r_lo, &mut s.r_hi), weight, lobe, axis == 0);
         }
     }
-    for t in &terms {
-        for ch in 0..3 {
-            out.err_d[ch] += t.err_d[ch];
-            out.d_lo[ch] += t.d_lo[ch];
-            out.err_r[ch] += t.err_r[ch];
-            out.r_lo[ch] += t.r_lo[ch];
-        }
-    }
-    Some((out, terms))
+    Some(sups)
 }
 
 /// One axis's second-derivative bounds into a light's error terms.
@@ -471,22 +555,26 @@ fn add_axis(term: &mut CellBound, dd_d: &[f64; 3], dd_r: &[f64; 3]) {
     }
 }
 
-/// The nearer root t of A t² + 2B t + (C − R²) = 0 (the ray enters from
-/// outside: t = (−B − √(B² − A(C − R²)))/A), None if the discriminant or A
-/// may vanish over the cell.
-fn first_root(a: Jet, b: Jet, c: Jet, radius: f32) -> Option<Jet> {
-    let c = c - Jet::constant((radius as f64).powi(2));
-    let disc = (b.square() - a * c).sqrt()?;
+/// The nearer root t of |p + t·w|² = R² with A = |w|², B = p·w and
+/// X = |p × w|² (the ray enters from outside: t = (−B − √(B² − A(|p|² −
+/// R²)))/A), None if the discriminant or A may vanish over the cell. The
+/// discriminant is taken as A·R² − X (Lagrange's identity): B² and A·|p|²
+/// are large and nearly equal, and their intervals, taken apart, would
+/// overlap zero over any but the smallest cell.
+fn first_root(a: Jet, b: Jet, x: Jet, radius: f32) -> Option<Jet> {
+    let disc = (a.scale((radius as f64).powi(2)) - x).sqrt()?;
     Some((Jet::constant(0.0) - b - disc) * a.recip()?)
 }
 
-/// Adds a term weight·f per channel: |f''| to the second-derivative
-/// bound, and (once, on the first axis) f's lower bound to the value's.
-fn accumulate(dd: &mut [f64; 3], lo: &mut [f64; 3], weight: [f64; 3], f: Jet, first: bool) {
-    for ((d, l), w) in dd.iter_mut().zip(lo.iter_mut()).zip(weight) {
-        *d += w * f.dd.mag();
+/// Adds a term weight·f per channel (f ≥ 0): |f''| to the
+/// second-derivative bound, and (once, on the first axis) f's bounds to
+/// the value's.
+fn accumulate(dd: &mut [f64; 3], (lo, hi): (&mut [f64; 3], &mut [f64; 3]), weight: [f64; 3], f: Jet, first: bool) {
+    for ch in 0..3 {
+        dd[ch] += weight[ch] * f.dd.mag();
         if first {
-            *l += w * f.v.lo.max(0.0);
+            lo[ch] += weight[ch] * f.v.lo.max(0.0);
+            hi[ch] += weight[ch] * f.v.hi.max(0.0);
         }
     }
 }

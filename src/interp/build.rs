@@ -120,29 +120,50 @@ pub(super) fn build_cells(
                         return Tested { outcome: Ok((a, deps)), fresh, counts: c };
                     }
                 }
-                let mut parts = [[Vec3::ZERO; MAX_SPLIT_LIGHTS]; predicate::TESTS.len()];
-                let tests: [Option<Along>; predicate::TESTS.len()] = std::array::from_fn(|t| {
-                    let k = cell.point(predicate::TESTS[t]);
-                    if let Some(v) = tree.tests.get(&(k, pi))
-                        && (!ctx.relight || v.is_none() || tree.test_parts.contains_key(&(k, pi)))
-                    {
-                        if let Some(p) = tree.test_parts.get(&(k, pi)) {
-                            parts[t] = *p;
+                // The 25 tests first; a glossy cell that passes them gets the
+                // slanted ones too, and must pass all.
+                let glossy = ctx.scene.material_of(o).specular.max_element() > 0.0;
+                let mut points: Vec<[u32; 4]> = predicate::TESTS.to_vec();
+                let mut parts: Vec<[Vec3; MAX_SPLIT_LIGHTS]> = Vec::new();
+                let mut tests: Vec<Option<Along>> = Vec::new();
+                let mut outcome = Err(Reason::Nonlinear);
+                for round in 0..2 {
+                    if round == 1 {
+                        if !glossy || outcome.is_err() {
+                            break;
                         }
-                        return *v;
+                        points.extend_from_slice(&predicate::SLANT_TESTS);
                     }
-                    let ray = space.ray(fp, key_coords(k));
-                    c.primary += 1;
-                    let mut split = ctx.relight.then(LightSplit::default);
-                    let v = tracer.radiance_along(&ray, pi, ctx.interner, 0, Vec3::ONE, &mut c, split.as_mut());
-                    let p = split.map(|s| s.part);
-                    parts[t] = p.unwrap_or_default();
-                    fresh.push((k, pi, v, p));
-                    v
-                });
-                let outcome = predicate::linearity(ctx, &corners, &tests).map(|mut a| {
+                    for &at in &points[tests.len()..] {
+                        let k = cell.point(at);
+                        let mut part = [Vec3::ZERO; MAX_SPLIT_LIGHTS];
+                        let v = match tree.tests.get(&(k, pi)) {
+                            Some(v) if !ctx.relight || v.is_none() || tree.test_parts.contains_key(&(k, pi)) => {
+                                if let Some(p) = tree.test_parts.get(&(k, pi)) {
+                                    part = *p;
+                                }
+                                *v
+                            }
+                            _ => {
+                                let ray = space.ray(fp, key_coords(k));
+                                c.primary += 1;
+                                let mut split = ctx.relight.then(LightSplit::default);
+                                let v =
+                                    tracer.radiance_along(&ray, pi, ctx.interner, 0, Vec3::ONE, &mut c, split.as_mut());
+                                let p = split.map(|s| s.part);
+                                part = p.unwrap_or_default();
+                                fresh.push((k, pi, v, p));
+                                v
+                            }
+                        };
+                        parts.push(part);
+                        tests.push(v);
+                    }
+                    outcome = predicate::linearity(ctx, &corners, &points, &tests);
+                }
+                let outcome = outcome.map(|mut a| {
                     if let (true, Some(d)) = (ctx.relight, deps.as_ref()) {
-                        a.relight = test_relight(ctx, d, &corners, &a, &tests, &parts);
+                        a.relight = test_relight(ctx, d, &corners, &a, &points, &tests, &parts);
                     }
                     (predicate::Accepted { hits, ..a }, deps)
                 });
@@ -240,15 +261,16 @@ fn test_relight(
     deps: &Deps,
     corners: &[&Sample; 16],
     a: &Accepted,
-    tests: &[Option<Along>; predicate::TESTS.len()],
-    parts: &[[Vec3; MAX_SPLIT_LIGHTS]; predicate::TESTS.len()],
+    points: &[[u32; 4]],
+    tests: &[Option<Along>],
+    parts: &[[Vec3; MAX_SPLIT_LIGHTS]],
 ) -> Option<Box<Relight>> {
     let mut rl = Relight::from_corners(&deps.lit, corners)?;
     let mut ranges = [None; MAX_SPLIT_LIGHTS];
     for (j, l) in rl.lights().enumerate() {
         let at: Option<Vec<(Along, [f32; 4], Vec3)>> = tests
             .iter()
-            .zip(predicate::TESTS)
+            .zip(points)
             .zip(parts)
             .map(|((t, q), p)| t.map(|t| (t, q.map(|x| x as f32 / 4.0), p[l as usize])))
             .collect();

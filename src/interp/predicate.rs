@@ -12,6 +12,11 @@
 //! 4. interpolated radiance matches traced radiance within ε at interior
 //!    test rays (a sampled non-linearity test: the floor the TOG paper's
 //!    interval bound improves on; it can miss error peaks between tests).
+//!    Two of its holes, found on the museum walk, are closed: a glossy
+//!    cell gets test rays at its most slanted lines too (`SLANT_TESTS`),
+//!    and textures met beyond the root count with their whole swing over
+//!    the region the cell's rays hit (`texture_swing`). Where `super::bound`
+//!    applies it proves the cell without test rays.
 
 use super::deps::{Deps, Tunnel, feasible};
 use super::linetree::quadrilinear;
@@ -48,6 +53,39 @@ pub const TESTS: [[u32; 4]; 25] = {
         t[21 + f][1] = faces[f][0];
         t[21 + f][3] = faces[f][1];
         f += 1;
+    }
+    t
+};
+
+/// More test rays for a glossy cell the interval bound could not prove.
+/// The most slanted rays of a cell, at the corners of its (a, c) or (b, d)
+/// plane, cross a highlight at the far ends of its directions; the 25 tests
+/// above all lie well inside that plane, so a highlight there passes them
+/// (found on a marble column of the museum walk). These cover those rays:
+/// each corner of one plane with a 3 × 3 grid of the other.
+pub const SLANT_TESTS: [[u32; 4]; 72] = {
+    let mut t = [[0u32; 4]; 72];
+    let corners = [[0, 0], [0, 4], [4, 0], [4, 4]];
+    let mut i = 0;
+    let mut plane = 0;
+    while plane < 2 {
+        let mut c = 0;
+        while c < 4 {
+            let mut g = 0;
+            while g < 9 {
+                let (x, y) = (1 + g % 3, 1 + g / 3);
+                // plane 0: (a, c) at the corner, (b, d) on the grid.
+                t[i] = if plane == 0 {
+                    [corners[c][0], x, corners[c][1], y]
+                } else {
+                    [x, corners[c][0], y, corners[c][1]]
+                };
+                i += 1;
+                g += 1;
+            }
+            c += 1;
+        }
+        plane += 1;
     }
     t
 };
@@ -138,18 +176,22 @@ pub fn discontinuities(
 pub fn linearity(
     ctx: &Context,
     corners: &[&Sample; 16],
-    tests: &[Option<Along>; TESTS.len()],
+    points: &[[u32; 4]],
+    tests: &[Option<Along>],
 ) -> Result<Accepted, Reason> {
     let mut accepted = corner_values(corners, false);
+    let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("corners hit"));
+    let swing = texture_swing(ctx, &trees, Vec3::ONE).ok_or(Reason::Nonlinear)?;
     let (diffuse, rest) = (&accepted.diffuse, &accepted.rest);
     // (D, R) interpolated and traced at each test ray.
-    let mut parts = Vec::with_capacity(TESTS.len());
-    for (s, q) in tests.iter().zip(TESTS) {
+    let mut parts = Vec::with_capacity(tests.len());
+    for (s, q) in tests.iter().zip(points) {
         let Some(t) = s else { return Err(Reason::RayTree) };
         let at = q.map(|x| x as f32 / 4.0);
         let (di, ri) = (quadrilinear(diffuse, at), quadrilinear(rest, at));
         let interp = t.rho_d * di + ri;
-        let err = (interp - t.radiance).abs();
+        // Between the tests a texture seen beyond the root can swing.
+        let err = (interp - t.radiance).abs() + swing;
         // A fraction of ε at the tests leaves room for the error between them.
         let bound = t.radiance.max(Vec3::splat(ctx.tau)) * (ctx.epsilon * TEST_MARGIN);
         if err.cmpgt(bound).any() {
@@ -166,7 +208,8 @@ pub fn linearity(
         let (mut lo, mut hi) = (0.0f64, RHO_CAP);
         for &(di, ri, d, r, _) in &parts {
             let (a, b, d, r) = ((di[ch] - d[ch]) as f64, (ri[ch] - r[ch]) as f64, d[ch] as f64, r[ch] as f64);
-            let f = |x: f64| (x * a + b).abs() - m * (x * d + r).max(tau);
+            let sw = swing[ch] as f64;
+            let f = |x: f64| (x * a + b).abs() + sw - m * (x * d + r).max(tau);
             match feasible(f, &[-b / a, (tau - r) / d], now_lo, now_hi, RHO_CAP) {
                 Some((l, h)) => (lo, hi) = (lo.max(l), hi.min(h)),
                 None => (lo, hi) = (f64::INFINITY, f64::NEG_INFINITY),
@@ -175,6 +218,52 @@ pub fn linearity(
         (accepted.rho_lo[ch], accepted.rho_hi[ch]) = (lo as f32, hi as f32);
     }
     Ok(accepted)
+}
+
+/// How far textures met beyond the root can move the radiance of the
+/// cell's rays, per channel: at each textured node, its weight along the
+/// tree times the swing of ρd over the region the cell's rays hit there
+/// times the diffusely reflected light (the largest at the corners: D is
+/// smooth, the tests see its variation). The root's texture needs none:
+/// interpolation keeps ρd out and looks it up per pixel. Interpolating
+/// corners that saw one texel or square cannot know what lies between
+/// them; found on the museum walk, where a bronze reflected the mirror
+/// reflecting the striped walls. None if a region cannot be bounded.
+pub fn texture_swing(ctx: &Context, nodes: &[&RayTree; 16], weight: Vec3) -> Option<Vec3> {
+    let pi = ctx.interner.get(nodes[0].pi);
+    if pi.object == BACKGROUND {
+        return Some(Vec3::ZERO);
+    }
+    let m = ctx.scene.material_of(pi.object);
+    let mut swing = Vec3::ZERO;
+    for child in [0, 1] {
+        let kids: Option<Vec<&RayTree>> =
+            nodes.iter().map(|n| if child == 0 { n.reflected.as_deref() } else { n.refracted.as_deref() }).collect();
+        let Some(kids) = kids else { continue };
+        let kids: [&RayTree; 16] = std::array::from_fn(|i| kids[i]);
+        let kpi = ctx.interner.get(kids[0].pi);
+        if kpi.object == BACKGROUND {
+            continue;
+        }
+        // The tracer's weights (`Tracer::secondary`); a reflection gains
+        // the transmitted part under total internal reflection.
+        let k =
+            if child == 0 { m.reflect + if m.is_transparent() { m.transmit } else { Vec3::ZERO } } else { m.transmit };
+        let w = weight * k;
+        let next = ctx.scene.material_of(kpi.object);
+        if let Some(t) = next.texture {
+            let region = start_region(ctx, kpi.object, &kids)?;
+            let tex = &ctx.scene.textures[t];
+            let (lo, hi) = match ctx.scene.object(kpi.object).prim.uv_range(kids[0].part, &region) {
+                Some((a, b)) => tex.range_over(a, b),
+                None => (tex.min(), tex.max()),
+            };
+            let d = kids.iter().fold(Vec3::ZERO, |a, k| a.max(k.diffuse_light));
+            swing += w * next.diffuse * (hi - lo) * d;
+        }
+        swing += texture_swing(ctx, &kids, w)?;
+    }
+    Some(swing)
 }
 
 /// A box holding every hit point of the cell's rays, and every point its

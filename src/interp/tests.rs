@@ -621,3 +621,59 @@ fn relit_corners_equal_samples_traced_at_the_new_emission() {
     assert!(checked > 50, "{checked} interpolants checked");
     assert!(worst < 1e-4, "a corner off by {worst} (relative)");
 }
+
+/// What a texture seen in a mirror can add between 16 corner rays: the
+/// mirror floor reflects them onto a wall with `wall` (a material), its
+/// stripes `scale` pairs per unit of u (the wall is 10 wide).
+fn mirrored_swing(wall: &str) -> Vec3 {
+    let t = format!(
+        "[camera]\neye = [0, 2, 5]\nlook_at = [0, 0, 0]\n[[lights]]\nposition = [0, 6, 3]\n\
+         [textures.stripes]\nkind = \"stripes\"\nscale = {{SCALE}}\na = 0.9\nb = 0.2\n\
+         [materials.mirror]\ndiffuse = 0.02\nreflect = 0.9\n\
+         [materials.striped]\ntexture = \"stripes\"\ndiffuse = 0.8\n[materials.plain]\ndiffuse = 0.8\n\
+         [[objects]]\nname = \"floor\"\nmaterial = \"mirror\"\ntype = \"box\"\nmin = [-4, -0.1, -4]\nmax = [4, 0, 4]\n\
+         [[objects]]\nname = \"wall\"\nmaterial = \"{}\"\ntype = \"box\"\nmin = [-5, 0, -6]\nmax = [5, 8, -5]\n",
+        wall.split(':').next().unwrap()
+    )
+    .replace("{SCALE}", wall.split(':').nth(1).unwrap_or("1"));
+    let s = Scene::from_toml(&t, Path::new("mirror.toml")).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
+    let tracer = Tracer::new(&s, a.as_ref());
+    let interner = Interner::new();
+    let index = BoxIndex::new(&s);
+    let ctx = predicate::Context {
+        scene: &s,
+        index: &index,
+        interner: &interner,
+        world: s.bounds().padded(0.01, 1e-6),
+        epsilon: 0.05,
+        tau: 0.02,
+        scale: tracer.scale,
+        relight: false,
+    };
+    let mut c = RayCounts::default();
+    let trees: Vec<RayTree> = (0..16)
+        .map(|i| {
+            let p = Vec3::new(-0.3 + 0.2 * (i % 4) as f32, 0.0, -0.3 + 0.2 * (i / 4) as f32);
+            let eye = s.camera.eye;
+            tracer.radiance_on(&Ray::new(eye, (p - eye).normalize()), 0, &interner, &mut c, None).1
+        })
+        .collect();
+    let nodes: [&RayTree; 16] = std::array::from_fn(|i| &trees[i]);
+    assert!(nodes.iter().all(|n| n.reflected.is_some()), "every corner sees the wall in the mirror");
+    predicate::texture_swing(&ctx, &nodes, Vec3::ONE).expect("a bounded region")
+}
+
+#[test]
+fn textures_seen_in_a_mirror_swing_by_their_stripes_over_the_cell() {
+    // Stripes far finer than the corners' spacing on the wall: whatever the
+    // corners saw, the cell's rays see both colours, weighted by the
+    // mirror (0.9), the wall's diffuse 0.8 and the light on the wall.
+    let fine = mirrored_swing("striped:300");
+    assert!(fine.min_element() > 0.0, "{fine}");
+    let d = fine / (0.9 * 0.8 * 0.7);
+    assert!(d.min_element() > 0.0 && d.max_element() < 1.0, "light on the wall {d}");
+    // One stripe covers the cell's region; a plain wall: nothing to swing.
+    assert_eq!(mirrored_swing("striped:0.01"), Vec3::ZERO);
+    assert_eq!(mirrored_swing("plain"), Vec3::ZERO);
+}

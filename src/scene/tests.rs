@@ -425,3 +425,38 @@ fn hostile_magnitudes_and_partial_meshes_are_located_errors() {
         assert_eq!(e.line, line, "{body}: {e}");
     }
 }
+
+#[test]
+fn texture_ranges_hold_every_value_in_their_rectangle() {
+    use crate::testing::Rng;
+    use glam::Vec2;
+    let mut r = Rng::new(7);
+    let texels: Vec<Vec3> = (0..35).map(|_| Vec3::new(r.f32(), r.f32(), r.f32())).collect();
+    let textures = [
+        Texture::Checker { a: Vec3::new(0.9, 0.2, 0.1), b: Vec3::new(0.1, 0.5, 0.7), scale: Vec2::new(7.0, 3.0) },
+        Texture::Stripes { a: Vec3::splat(0.8), b: Vec3::splat(0.3), scale: 11.0 },
+        Texture::image("t.png".into(), 7, 5, texels.into(), Vec2::new(2.0, 3.0)),
+    ];
+    for t in &textures {
+        let mut single = 0;
+        for _ in 0..2000 {
+            // Rectangles from a texel's width to several periods wide.
+            let lo = Vec2::new(r.range(-2.0, 2.0), r.range(-2.0, 2.0));
+            let size = 10f32.powf(r.range(-3.0, 0.3));
+            let hi = lo + Vec2::new(size * r.f32(), size * r.f32());
+            let (a, b) = t.range_over(lo, hi);
+            assert!(a.cmple(b).all());
+            assert!(a.cmpge(t.min()).all() && b.cmple(t.max()).all(), "within the texture's own range");
+            for _ in 0..50 {
+                let uv = lo + (hi - lo) * Vec2::new(r.f32(), r.f32());
+                let v = t.eval(uv);
+                assert!(v.cmpge(a).all() && v.cmple(b).all(), "{v} at {uv} outside {a}..{b} over {lo}..{hi}");
+            }
+            single += (a == b) as usize;
+        }
+        // Small rectangles inside one square or stripe see one value.
+        if !matches!(t, Texture::Image { .. }) {
+            assert!(single > 100, "{single} single-valued ranges");
+        }
+    }
+}
