@@ -1,6 +1,8 @@
 //! Writes `scenes/balls.nff`: Haines' SPD "balls" (sphereflake) at size
 //! factor 2, 91 spheres on a ground polygon, in the SPD's own NFF layout.
-//! Run `cargo run --example balls`.
+//! Run `cargo run --example balls`; `cargo run --example balls -- N FILE`
+//! writes size factor N (1 to 6: 10 to 597 871 spheres) to FILE instead
+//! (the scaling benchmark, `scripts/bench.sh`).
 
 use glam::Vec3;
 use std::fmt::Write;
@@ -42,8 +44,23 @@ fn main() {
     s.push_str("f 1 0.75 0.33 0.8 0 0 0 0\n");
     s.push_str("p 4\n12 12 -0.5\n-12 12 -0.5\n-12 -12 -0.5\n12 -12 -0.5\n");
     s.push_str("f 1 0.9 0.7 0.5 0.5 3 0 0\n");
-    flake(&mut s, Vec3::ZERO, 0.5, Vec3::Z, 2);
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/balls.nff");
-    std::fs::write(path, s).unwrap();
-    println!("wrote scenes/balls.nff");
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let size: u32 = match args.first().map(|a| a.parse()) {
+        None => 2,
+        Some(Ok(n)) if (1..=6).contains(&n) => n,
+        Some(_) => {
+            eprintln!("usage: balls [SIZE 1-6] [FILE]");
+            std::process::exit(2);
+        }
+    };
+    flake(&mut s, Vec3::ZERO, 0.5, Vec3::Z, size);
+    let path = match args.get(1) {
+        Some(f) => std::path::PathBuf::from(f),
+        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/balls.nff"),
+    };
+    if let Err(e) = std::fs::write(&path, s) {
+        eprintln!("cannot write {}: {e}", path.display());
+        std::process::exit(1);
+    }
+    println!("wrote {}", path.display());
 }

@@ -199,8 +199,23 @@ struct Affine {
 }
 
 impl Affine {
+    /// c0 + Σ c_i·q_i in one pass (it runs for every coordinate of every
+    /// axis of every cell the bound tries): each part's ends summed, widened
+    /// by the terms' size, which covers the rounding of the sums.
     fn jet(c0: f64, c: [f64; 4], q: &[Jet; 4]) -> Jet {
-        (0..4).fold(Jet::constant(c0), |acc, i| acc + q[i].scale(c[i]))
+        let part = |at0: f64, of: fn(&Jet) -> Iv| {
+            let (mut lo, mut hi, mut size) = (at0, at0, at0.abs());
+            for i in 0..4 {
+                let x = of(&q[i]);
+                let (a, b) = (x.lo * c[i], x.hi * c[i]);
+                lo += a.min(b);
+                hi += a.max(b);
+                size += a.abs().max(b.abs());
+            }
+            let m = size * WIDEN + f64::MIN_POSITIVE;
+            Iv { lo: lo - m, hi: hi + m }
+        };
+        Jet { v: part(c0, |j| j.v), d: part(0.0, |j| j.d), dd: part(0.0, |j| j.dd) }
     }
 
     fn jet3(&self, q: &[Jet; 4]) -> Jet3 {
@@ -355,7 +370,11 @@ pub fn rho_max(scene: &Scene, object: u32) -> Vec3 {
 /// `corners` are the cell's corner trees; `offset` is the spawn offset at
 /// the cell (see the module note). Also each light's term, in the order of
 /// the tree's lights: the bound is their sum with the ambient's lower bound
-/// (relighting scales them, `super::relight`).
+/// (relighting scales them, `super::relight`). None too where `accept`
+/// refuses the bound: it is asked after each axis as well, since the
+/// error only grows with the axes still to come, so a hopeless cell stops
+/// early.
+#[allow(clippy::too_many_arguments)]
 pub fn flat_error(
     scene: &Scene,
     space: &LineSpace,
@@ -364,6 +383,7 @@ pub fn flat_error(
     pi: &PiNode,
     corners: &[&RayTree; 16],
     offset: f32,
+    accept: &dyn Fn(&CellBound) -> bool,
 ) -> Option<(CellBound, Vec<CellBound>)> {
     let part = curved(scene, pi.object, pi.part)?;
     // A flat part's plane n·x = k, from the corner hits (all on it).
@@ -373,7 +393,14 @@ pub fn flat_error(
     let (lo, hi) = cell.bounds();
     let q: [Iv; 4] = std::array::from_fn(|i| Iv::new(lo[i] as f64, hi[i] as f64));
     let width: [f64; 4] = std::array::from_fn(|i| (hi[i] - lo[i]) as f64);
-    let sups = box_sups(scene, space, fp, &surface, pi, q, width, offset)?;
+    let sups = box_sups(scene, space, fp, &surface, pi, q, width, offset, &|s| accept(&total(scene, s).0))?;
+    let (out, terms) = total(scene, &sups);
+    accept(&out).then_some((out, terms))
+}
+
+/// The cell's bound from each light's sups: their sum with the ambient's
+/// lower bound, and each light's term.
+fn total(scene: &Scene, sups: &[Sups]) -> (CellBound, Vec<CellBound>) {
     let ambient = scene.settings.ambient;
     let mut out = CellBound {
         err_d: [0.0; 3],
@@ -390,7 +417,7 @@ pub fn flat_error(
             out.r_lo[ch] += t.r_lo[ch];
         }
     }
-    Some((out, terms))
+    (out, terms)
 }
 
 /// The surface the bound intersects: the part, and a flat part's plane.
@@ -440,6 +467,7 @@ fn box_sups(
     q: [Iv; 4],
     width: [f64; 4],
     offset: f32,
+    keep_going: &dyn Fn(&[Sups]) -> bool,
 ) -> Option<Vec<Sups>> {
     let m = &scene.materials[scene.object(pi.object).material];
     let glossy = m.specular.max_element() > 0.0;
@@ -542,6 +570,9 @@ fn box_sups(
             let lobe = tan2.scale(-1.0 / a2).exp() * (cos_r * inv_r * cos_o.recip()?).sqrt()? * denom.recip()?;
             let weight = (light.emission() * m.specular).to_array().map(|c| c as f64 / (4.0 * a2));
             accumulate(&mut s.dd_r[axis], (&mut s.r_lo, &mut s.r_hi), weight, lobe, axis == 0);
+        }
+        if axis < 3 && !keep_going(&sups) {
+            return None;
         }
     }
     Some(sups)

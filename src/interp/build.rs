@@ -103,8 +103,9 @@ pub(super) fn build_cells(
                     let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
                     let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
                     let rho_max = bound::rho_max(ctx.scene, o);
-                    if let Some((bd, terms)) = bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset)
-                        && bd.within(rho_max, ctx.epsilon, ctx.tau)
+                    let within = |b: &bound::CellBound| b.within(rho_max, ctx.epsilon, ctx.tau);
+                    if let Some((bd, terms)) =
+                        bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset, &within)
                     {
                         let mut a = predicate::corner_values(&corners, true);
                         (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);

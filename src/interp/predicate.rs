@@ -58,34 +58,22 @@ pub const TESTS: [[u32; 4]; 25] = {
 };
 
 /// More test rays for a glossy cell the interval bound could not prove.
-/// The most slanted rays of a cell, at the corners of its (a, c) or (b, d)
-/// plane, cross a highlight at the far ends of its directions; the 25 tests
-/// above all lie well inside that plane, so a highlight there passes them
-/// (found on a marble column of the museum walk). These cover those rays:
-/// each corner of one plane with a 3 × 3 grid of the other.
-pub const SLANT_TESTS: [[u32; 4]; 72] = {
-    let mut t = [[0u32; 4]; 72];
+/// The most slanted lines of a cell, at the corners of its (a, c) or
+/// (b, d) plane, cross a highlight at the far ends of its directions; the
+/// 25 tests above all lie well inside that plane, so a highlight there
+/// passes them (found on a marble column of the museum walk). These cover
+/// those lines: each corner of one plane with the 2 × 2 grid of child
+/// centres of the other.
+pub const SLANT_TESTS: [[u32; 4]; 32] = {
+    let mut t = [[0u32; 4]; 32];
     let corners = [[0, 0], [0, 4], [4, 0], [4, 4]];
     let mut i = 0;
-    let mut plane = 0;
-    while plane < 2 {
-        let mut c = 0;
-        while c < 4 {
-            let mut g = 0;
-            while g < 9 {
-                let (x, y) = (1 + g % 3, 1 + g / 3);
-                // plane 0: (a, c) at the corner, (b, d) on the grid.
-                t[i] = if plane == 0 {
-                    [corners[c][0], x, corners[c][1], y]
-                } else {
-                    [x, corners[c][0], y, corners[c][1]]
-                };
-                i += 1;
-                g += 1;
-            }
-            c += 1;
-        }
-        plane += 1;
+    while i < 32 {
+        let (plane, c, g) = (i / 16, i / 4 % 4, i % 4);
+        let (x, y) = (1 + 2 * (g % 2) as u32, 1 + 2 * (g / 2) as u32);
+        // plane 0: (a, c) at the corner, (b, d) on the grid.
+        t[i] = if plane == 0 { [corners[c][0], x, corners[c][1], y] } else { [x, corners[c][0], y, corners[c][1]] };
+        i += 1;
     }
     t
 };

@@ -264,7 +264,7 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
         let trees: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
         let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
         let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), tr.scale);
-        let Some((b, _)) = bound::flat_error(s, &space, fp, &cell, &node, &trees, offset) else { continue };
+        let Some((b, _)) = bound::flat_error(s, &space, fp, &cell, &node, &trees, offset, &|_| true) else { continue };
         if b.within(bound::rho_max(s, 0), eps, tau) {
             accepted += 1;
         } else {

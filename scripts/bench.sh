@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# Scaling benchmarks: frame time and peak memory against resolution (the
+# museum, 300×225 to 2400×1800) and against primitive count (the SPD's
+# sphereflake "balls" at size factors 1 to 5: 10 to 66 430 spheres), for
+# both backends, base tracer and interpolated (ε 0.05). One process per
+# frame, so that its peak resident memory is the frame's own.
+#   bash scripts/bench.sh [OUT_DIR]     (default out/scaling; ~15 minutes)
+# Writes OUT_DIR/scaling.csv and OUT_DIR/scaling.md (the tables README
+# shows, with each series' growth rate: the slope of log time and log
+# memory against log work between its first and last row).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-out/scaling}
+if [ ! -x /usr/bin/time ]; then
+  echo "error: /usr/bin/time is needed for peak memory: apt-get install time" >&2
+  exit 1
+fi
+cargo build --release --quiet
+cargo build --release --quiet --example balls
+mkdir -p "$out/scenes"
+bin=target/release/retrace
+csv="$out/scaling.csv"
+echo "series,scene,backend,mode,width,height,primitives,seconds,peak_mb,interpolated_fraction" > "$csv"
+
+# One frame: its seconds and interpolated fraction from --stats, its peak
+# resident memory from time(1).
+frame() { # series scene backend mode width height
+  local series=$1 scene=$2 backend=$3 mode=$4 w=$5 h=$6 flags=()
+  [ "$mode" = interpolated ] && flags=(--interpolate --epsilon 0.05)
+  /usr/bin/time -f "%M" -o "$out/rss.txt" "$bin" render "$scene" --backend "$backend" \
+    --width "$w" --height "$h" "${flags[@]}" -o "$out/frame.exr" --stats "$out/stats.json" > /dev/null 2>&1
+  python3 - "$out/stats.json" "$out/rss.txt" "$series" "$scene" "$backend" "$mode" "$w" "$h" >> "$csv" <<'EOF'
+import json, sys
+s = json.load(open(sys.argv[1]))
+rss = int(open(sys.argv[2]).read().split()[-1]) / 1024
+f = s.get("interpolated_fraction", 0.0)
+print(",".join(sys.argv[3:9] + [str(s["primitives"]), f"{s['seconds']:.4f}", f"{rss:.1f}", f"{f:.4f}"]))
+EOF
+  echo "  $series $backend $mode ${w}x$h: $(tail -1 "$csv" | cut -d, -f8-)"
+}
+
+echo "resolution (museum):"
+for r in 300x225 600x450 1200x900 2400x1800; do
+  for b in embree bvh; do
+    for m in base interpolated; do
+      frame resolution scenes/museum.toml "$b" "$m" "${r%x*}" "${r#*x}"
+    done
+  done
+done
+echo "primitives (sphereflakes, 600x600):"
+for n in 1 2 3 4 5; do
+  target/release/examples/balls "$n" "$out/scenes/balls$n.nff" > /dev/null
+  for b in embree bvh; do
+    for m in base interpolated; do
+      frame primitives "$out/scenes/balls$n.nff" "$b" "$m" 600 600
+    done
+  done
+done
+
+python3 - "$csv" > "$out/scaling.md" <<'EOF'
+import csv, math, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+cpu = open("/proc/cpuinfo").read()
+print(f"Machine: {cpu.split('model name')[1].split(':')[1].splitlines()[0].strip()}, "
+      f"{cpu.count('processor')} threads; one process per frame.\n")
+for series, work, label in [("resolution", lambda r: int(r["width"]) * int(r["height"]), "pixels"),
+                            ("primitives", lambda r: int(r["primitives"]), "primitives")]:
+    rs = [r for r in rows if r["series"] == series]
+    keys = sorted({(r["backend"], r["mode"]) for r in rs})
+    sizes = sorted({work(r) for r in rs})
+    print(f"| {label} | " + " | ".join(f"{b} {m} (s / MB)" for b, m in keys) + " |")
+    print("|---" * (len(keys) + 1) + "|")
+    for n in sizes:
+        cells = []
+        for k in keys:
+            r = next(r for r in rs if work(r) == n and (r["backend"], r["mode"]) == k)
+            extra = f", {float(r['interpolated_fraction']):.0%} interp." if k[1] == "interpolated" else ""
+            cells.append(f"{float(r['seconds']):.3f} / {float(r['peak_mb']):.0f}{extra}")
+        print(f"| {n} | " + " | ".join(cells) + " |")
+    slopes = []
+    for k in keys:
+        a = next(r for r in rs if work(r) == sizes[0] and (r["backend"], r["mode"]) == k)
+        b = next(r for r in rs if work(r) == sizes[-1] and (r["backend"], r["mode"]) == k)
+        x = math.log(sizes[-1] / sizes[0])
+        slope = lambda f: math.log(max(float(b[f]), 1e-9) / max(float(a[f]), 1e-9)) / x
+        slopes.append(f"time ∝ {label}^{slope('seconds'):.2f}, memory ∝ {label}^{slope('peak_mb'):.2f}")
+    print("| growth | " + " | ".join(slopes) + " |\n")
+EOF
+cat "$out/scaling.md"
