@@ -1,5 +1,5 @@
 //! Builds, with feature `embree`, the Embree shim (cc + bindgen) and, with
-//! feature `oiio`, the OpenImageIO bridge (cxx). Every probe fails with one line naming the
+//! feature `oiio`, the OpenImageIO bridge (cxx) and plugin. Every probe fails with one line naming the
 //! Debian package to install, never a bare link error later.
 
 use std::env;
@@ -100,25 +100,48 @@ fn build_embree_shim(out: &Path) {
     bindings.write_to_file(out.join("embree_shim.rs")).unwrap_or_else(|e| fail(&format!("cannot write bindings: {e}")));
 }
 
-/// Returns the libraries it links, for the C link line.
-fn build_oiio() -> Vec<String> {
+/// The bridge (cxx) goes into the library; OpenImageIO into a plugin of its
+/// own, `libretrace_oiio.so`, which the bridge loads at the first image.
+/// Nothing here links OpenImageIO, so a command without images starts
+/// without its 260 libraries.
+fn build_oiio(out: &Path) {
     println!("cargo:rerun-if-changed=ffi/oiio_bridge.h");
     println!("cargo:rerun-if-changed=ffi/oiio_bridge.cc");
+    println!("cargo:rerun-if-changed=ffi/oiio_plugin.cc");
     println!("cargo:rerun-if-changed=src/io/oiio.rs");
     if Command::new("pkg-config").arg("--version").output().is_err() {
         fail("pkg-config not found: apt-get install pkg-config");
     }
-    // Emits the link flags for cargo as well.
-    let lib = pkg_config::Config::new().probe("OpenImageIO").unwrap_or_else(|e| {
+    let lib = pkg_config::Config::new().cargo_metadata(false).probe("OpenImageIO").unwrap_or_else(|e| {
         fail(&format!(
             "OpenImageIO not found by pkg-config ({}): apt-get install libopenimageio-dev (or build with --no-default-features)",
             e.to_string().lines().next().unwrap_or_default()
         ))
     });
     let mut build = cxx_build::bridge("src/io/oiio.rs");
-    build.file("ffi/oiio_bridge.cc").flag_if_supported("-std=c++17").includes(&lib.include_paths);
+    build.file("ffi/oiio_bridge.cc").flag_if_supported("-std=c++17");
     build.compile("retrace_oiio");
-    lib.libs.iter().map(|l| format!("-l{l}")).collect()
+    println!("cargo:rustc-link-lib=dylib=dl");
+    // The plugin, with the C++ compiler cc would use.
+    let so = out.join("libretrace_oiio.so");
+    let compiler = cc::Build::new().cpp(true).pic(true).get_compiler();
+    let mut cmd = compiler.to_command();
+    cmd.args(["-shared", "-fPIC", "-std=c++17", "-O2", "-o"]).arg(&so).arg("ffi/oiio_plugin.cc");
+    for p in &lib.include_paths {
+        cmd.arg("-I").arg(p);
+    }
+    for p in &lib.link_paths {
+        cmd.arg("-L").arg(p);
+    }
+    for l in &lib.libs {
+        cmd.arg(format!("-l{l}"));
+    }
+    match cmd.status() {
+        Ok(s) if s.success() => {}
+        Ok(s) => fail(&format!("building the OpenImageIO plugin failed ({s}): {cmd:?}")),
+        Err(e) => fail(&format!("cannot run the C++ compiler for the OpenImageIO plugin: {e}")),
+    }
+    println!("cargo:rustc-env=RETRACE_OIIO_PLUGIN_BUILT={}", so.display());
 }
 
 fn main() {
@@ -130,7 +153,9 @@ fn main() {
         libs.push("-lembree3".to_string());
     }
     if env::var_os("CARGO_FEATURE_OIIO").is_some() {
-        libs.extend(build_oiio());
+        // The bridge loads the plugin with dlopen: -ldl, which Rust's
+        // standard library needs anyway (below).
+        build_oiio(&out);
     }
     // The shim and the bridge are C++.
     if !libs.is_empty() {

@@ -1,56 +1,83 @@
 #include "retrace/ffi/oiio_bridge.h"
 #include "retrace/src/io/oiio.rs.h"
 
-#include <OpenImageIO/imageio.h>
+#include <dlfcn.h>
 
+#include <cstring>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
 namespace retrace {
 
-static std::runtime_error failure(const std::string &what, const std::string &path,
-                                  const std::string &detail) {
-  return std::runtime_error(what + " " + path + ": " +
-                            (detail.empty() ? std::string("unknown OpenImageIO error") : detail));
+namespace {
+
+// The plugin's entry points (ffi/oiio_plugin.cc), loaded once.
+struct Plugin {
+  int (*write)(const char *, uint32_t, uint32_t, uint32_t, const float *, uint32_t, int, char *,
+               size_t);
+  int (*read)(const char *, uint32_t *, uint32_t *, uint32_t *, int *, float **, char *, size_t);
+  void (*free)(float *);
+};
+
+const Plugin &plugin(rust::Str at) {
+  static std::mutex lock;
+  static Plugin loaded{};
+  static std::string error;
+  std::lock_guard<std::mutex> guard(lock);
+  if (loaded.write) return loaded;
+  std::string path(at);
+  void *h = dlopen(path.c_str(), RTLD_LAZY | RTLD_LOCAL);
+  if (!h) {
+    const char *e = dlerror();
+    throw std::runtime_error("cannot load the OpenImageIO plugin " + path + " (" +
+                             (e ? e : "unknown error") +
+                             "); set RETRACE_OIIO_PLUGIN to its path, or build with "
+                             "--no-default-features for the image crate");
+  }
+  Plugin p{};
+  p.write = reinterpret_cast<decltype(p.write)>(dlsym(h, "retrace_oiio_write"));
+  p.read = reinterpret_cast<decltype(p.read)>(dlsym(h, "retrace_oiio_read"));
+  p.free = reinterpret_cast<decltype(p.free)>(dlsym(h, "retrace_oiio_free"));
+  if (!p.write || !p.read || !p.free)
+    throw std::runtime_error("the OpenImageIO plugin " + path + " lacks retrace's entry points");
+  loaded = p;
+  return loaded;
 }
 
-void oiio_write(rust::Str path_str, uint32_t width, uint32_t height, uint32_t channels,
-                rust::Slice<const float> pixels, uint32_t bits, bool half_float) {
+}  // namespace
+
+void oiio_write(rust::Str plugin_path, rust::Str path_str, uint32_t width, uint32_t height,
+                uint32_t channels, rust::Slice<const float> pixels, uint32_t bits,
+                bool half_float) {
   std::string path(path_str);
   if (pixels.size() != size_t(width) * height * channels)
     throw std::runtime_error("pixel buffer size does not match the image size");
-  auto out = OIIO::ImageOutput::create(path);
-  if (!out) throw failure("cannot write", path, OIIO::geterror());
-  OIIO::TypeDesc format = OIIO::TypeDesc::FLOAT;
-  if (half_float)
-    format = OIIO::TypeDesc::HALF;
-  else if (bits == 8)
-    format = OIIO::TypeDesc::UINT8;
-  else if (bits == 16)
-    format = OIIO::TypeDesc::UINT16;
-  OIIO::ImageSpec spec(int(width), int(height), int(channels), format);
-  if (!out->open(path, spec)) throw failure("cannot open", path, out->geterror());
-  if (!out->write_image(OIIO::TypeDesc::FLOAT, pixels.data()))
-    throw failure("cannot write", path, out->geterror());
-  if (!out->close()) throw failure("cannot close", path, out->geterror());
+  const Plugin &p = plugin(plugin_path);
+  char err[1024] = {0};
+  if (p.write(path.c_str(), width, height, channels, pixels.data(), bits, half_float ? 1 : 0, err,
+              sizeof err))
+    throw std::runtime_error(err);
 }
 
-ImageData oiio_read(rust::Str path_str) {
+ImageData oiio_read(rust::Str plugin_path, rust::Str path_str) {
   std::string path(path_str);
-  auto in = OIIO::ImageInput::open(path);
-  if (!in) throw failure("cannot read", path, OIIO::geterror());
-  const OIIO::ImageSpec &spec = in->spec();
+  const Plugin &p = plugin(plugin_path);
+  char err[1024] = {0};
+  uint32_t w = 0, h = 0, c = 0;
+  int integer = 0;
+  float *buf = nullptr;
+  if (p.read(path.c_str(), &w, &h, &c, &integer, &buf, err, sizeof err))
+    throw std::runtime_error(err);
   ImageData img;
-  img.width = uint32_t(spec.width);
-  img.height = uint32_t(spec.height);
-  img.channels = uint32_t(spec.nchannels);
-  img.integer = !spec.format.is_floating_point();
-  size_t n = size_t(spec.width) * spec.height * spec.nchannels;
+  img.width = w;
+  img.height = h;
+  img.channels = c;
+  img.integer = integer != 0;
+  size_t n = size_t(w) * h * c;
   img.pixels.reserve(n);
-  for (size_t i = 0; i < n; i++) img.pixels.push_back(0.0f);
-  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, img.pixels.data()))
-    throw failure("cannot decode", path, in->geterror());
-  in->close();
+  for (size_t i = 0; i < n; i++) img.pixels.push_back(buf[i]);
+  p.free(buf);
   return img;
 }
 

@@ -64,8 +64,13 @@ fn link_line_names_the_library_and_its_dependencies() {
     let lib = flags.iter().position(|f| f.ends_with("libretrace.a")).unwrap();
     let first = flags.iter().position(|f| f.starts_with("-l")).expect("-l flags");
     assert!(lib < first, "-l flags come after the archive");
-    // Each library this build links, and no other.
-    for (l, built) in [("-lembree3", cfg!(feature = "embree")), ("-lOpenImageIO", cfg!(feature = "oiio"))] {
+    // Each library this build links, and no other: OpenImageIO is a plugin
+    // the library loads (with dlopen) at the first image.
+    for (l, built) in [
+        ("-lembree3", cfg!(feature = "embree")),
+        ("-lOpenImageIO", false),
+        ("-lstdc++", cfg!(any(feature = "embree", feature = "oiio"))),
+    ] {
         assert_eq!(flags.iter().any(|f| f == l), built, "{l} in {flags:?}");
     }
     assert!(Path::new(&flags[lib]).exists(), "{} exists", flags[lib]);

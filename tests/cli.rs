@@ -135,7 +135,54 @@ fn the_binary_links_what_its_features_ask() {
     assert!(o.status.success(), "{}", text(&o));
     let libs = String::from_utf8_lossy(&o.stdout);
     assert_eq!(libs.contains("libembree3"), cfg!(feature = "embree"), "{libs}");
-    assert_eq!(libs.contains("libOpenImageIO"), cfg!(feature = "oiio"), "{libs}");
+    // OpenImageIO is never linked: its plugin is, and is loaded at the
+    // first image.
+    assert!(!libs.contains("libOpenImageIO"), "{libs}");
+    if let Some(plugin) = retrace::io::oiio_plugin() {
+        let o = Command::new("ldd").arg(&plugin).output().expect("ldd runs");
+        assert!(o.status.success(), "{}: {}", plugin.display(), text(&o));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("libOpenImageIO"), "{}", text(&o));
+    }
+}
+
+#[test]
+fn commands_without_images_do_not_load_openimageio() {
+    // The dynamic linker lists every library it loads (LD_DEBUG=libs).
+    let o = Command::new(env!("CARGO_BIN_EXE_retrace")).arg("--help").env("LD_DEBUG", "libs").output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let loaded = String::from_utf8_lossy(&o.stderr);
+    assert!(loaded.contains("calling init"), "LD_DEBUG says what it loads: {loaded}");
+    assert!(!loaded.contains("libOpenImageIO"), "{loaded}");
+    // An image does load it (with feature `oiio`), and is written.
+    let dir = tempfile::tempdir().unwrap();
+    let img = path(&dir, "x.exr");
+    let o = Command::new(env!("CARGO_BIN_EXE_retrace"))
+        .args(["render", "-o", &img, "--width", "16", "--height", "12"])
+        .env("LD_DEBUG", "libs")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(String::from_utf8_lossy(&o.stderr).contains("libOpenImageIO"), cfg!(feature = "oiio"));
+    assert!(std::path::Path::new(&img).exists());
+}
+
+#[test]
+fn a_missing_openimageio_plugin_is_a_clear_error() {
+    if !cfg!(feature = "oiio") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let img = path(&dir, "x.exr");
+    let o = Command::new(env!("CARGO_BIN_EXE_retrace"))
+        .args(["render", "-o", &img, "--width", "16", "--height", "12"])
+        .env("RETRACE_OIIO_PLUGIN", "/nonexistent/libretrace_oiio.so")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("cannot load the OpenImageIO plugin /nonexistent/libretrace_oiio.so"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(!std::path::Path::new(&img).exists());
 }
 
 #[test]

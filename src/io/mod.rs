@@ -192,6 +192,15 @@ fn read_with_image_crate(path: &Path) -> Result<Image, IoError> {
     Ok(Image { width: rgb.width(), height: rgb.height(), channels: 3, pixels: rgb.into_raw(), integer })
 }
 
+/// The OpenImageIO plugin this build loads at its first image (None
+/// without feature `oiio`).
+pub fn oiio_plugin() -> Option<PathBuf> {
+    #[cfg(feature = "oiio")]
+    return Some(oiio::plugin());
+    #[cfg(not(feature = "oiio"))]
+    None
+}
+
 /// Which image library this build writes with.
 pub fn library() -> &'static str {
     if cfg!(feature = "oiio") { "OpenImageIO" } else { "image crate" }

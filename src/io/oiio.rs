@@ -1,10 +1,14 @@
 //! The cxx bridge to OpenImageIO (`ffi/oiio_bridge.{h,cc}`). C++ exceptions
-//! arrive as `Err` with OIIO's own message.
+//! arrive as `Err` with OIIO's own message. OpenImageIO itself is in a
+//! plugin the bridge loads at the first image (`plugin`), so that commands
+//! without images never load its libraries.
 #![allow(unsafe_code)]
 
 use super::Image;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+// The bridge passes the plugin path with each call: 8 arguments.
+#[allow(clippy::too_many_arguments)]
 #[cxx::bridge(namespace = "retrace")]
 mod bridge {
     struct ImageData {
@@ -18,6 +22,7 @@ mod bridge {
     unsafe extern "C++" {
         include!("retrace/ffi/oiio_bridge.h");
         fn oiio_write(
+            plugin_path: &str,
             path: &str,
             width: u32,
             height: u32,
@@ -26,7 +31,21 @@ mod bridge {
             bits: u32,
             half_float: bool,
         ) -> Result<()>;
-        fn oiio_read(path: &str) -> Result<ImageData>;
+        fn oiio_read(plugin_path: &str, path: &str) -> Result<ImageData>;
+    }
+}
+
+/// Where the plugin is: `RETRACE_OIIO_PLUGIN` if set, else beside the
+/// executable (an installed copy), else where the build put it.
+pub fn plugin() -> PathBuf {
+    const NAME: &str = "libretrace_oiio.so";
+    if let Some(p) = std::env::var_os("RETRACE_OIIO_PLUGIN") {
+        return PathBuf::from(p);
+    }
+    let beside = std::env::current_exe().ok().and_then(|e| Some(e.parent()?.join(NAME)));
+    match beside {
+        Some(b) if b.exists() => b,
+        _ => PathBuf::from(env!("RETRACE_OIIO_PLUGIN_BUILT")),
     }
 }
 
@@ -43,11 +62,14 @@ pub(super) fn write(
     bits: u32,
     half: bool,
 ) -> Result<(), String> {
-    bridge::oiio_write(path_str(path)?, w, h, channels, data, bits, half).map_err(|e| e.what().to_string())
+    let p = plugin();
+    bridge::oiio_write(path_str(&p)?, path_str(path)?, w, h, channels, data, bits, half)
+        .map_err(|e| e.what().to_string())
 }
 
 pub(super) fn read(path: &Path) -> Result<Image, String> {
-    let d = bridge::oiio_read(path_str(path)?).map_err(|e| e.what().to_string())?;
+    let p = plugin();
+    let d = bridge::oiio_read(path_str(&p)?, path_str(path)?).map_err(|e| e.what().to_string())?;
     if d.channels == 0 {
         return Err("image has no channels".into());
     }
