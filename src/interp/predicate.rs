@@ -225,10 +225,7 @@ pub fn texture_swing(ctx: &Context, nodes: &[&RayTree; 16], weight: Vec3) -> Opt
     let m = ctx.scene.material_of(pi.object);
     let mut swing = Vec3::ZERO;
     for child in [0, 1] {
-        let kids: Option<Vec<&RayTree>> =
-            nodes.iter().map(|n| if child == 0 { n.reflected.as_deref() } else { n.refracted.as_deref() }).collect();
-        let Some(kids) = kids else { continue };
-        let kids: [&RayTree; 16] = std::array::from_fn(|i| kids[i]);
+        let Some(kids) = children(nodes, child) else { continue };
         let kpi = ctx.interner.get(kids[0].pi);
         if kpi.object == BACKGROUND {
             continue;
@@ -252,6 +249,15 @@ pub fn texture_swing(ctx: &Context, nodes: &[&RayTree; 16], weight: Vec3) -> Opt
         swing += texture_swing(ctx, &kids, w)?;
     }
     Some(swing)
+}
+
+/// The 16 nodes' reflected (child 0) or refracted (1) children, if all
+/// have one (equal trees: then all do).
+fn children<'a>(nodes: &[&'a RayTree; 16], child: usize) -> Option<[&'a RayTree; 16]> {
+    let kids: Option<Vec<&RayTree>> =
+        nodes.iter().map(|n| if child == 0 { n.reflected.as_deref() } else { n.refracted.as_deref() }).collect();
+    let kids = kids?;
+    Some(std::array::from_fn(|i| kids[i]))
 }
 
 /// A box holding every hit point of the cell's rays, and every point its
@@ -356,10 +362,7 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32, m
         }
     }
     for child in [0, 1] {
-        let kids: Option<Vec<&RayTree>> =
-            nodes.iter().map(|n| if child == 0 { n.reflected.as_deref() } else { n.refracted.as_deref() }).collect();
-        let Some(kids) = kids else { continue };
-        let kids: [&RayTree; 16] = std::array::from_fn(|i| kids[i]);
+        let Some(kids) = children(nodes, child) else { continue };
         let kpi = ctx.interner.get(kids[0].pi);
         let ends = if kpi.object == BACKGROUND {
             // Clip the escaping rays to the scene's bounds.

@@ -299,6 +299,20 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
     (accepted, rejected)
 }
 
+/// The predicate's context at ε 0.05, τ 0.02.
+fn context<'a>(s: &'a Scene, index: &'a BoxIndex, interner: &'a Interner, scale: f32) -> predicate::Context<'a> {
+    predicate::Context {
+        scene: s,
+        index,
+        interner,
+        world: s.bounds().padded(0.01, 1e-6),
+        epsilon: 0.05,
+        tau: 0.02,
+        scale,
+        relight: false,
+    }
+}
+
 /// Discontinuity tests on 16 rays from the camera to a 4 × 4 grid of
 /// floor points x ∈ [0.5, 2], z ∈ [-0.5, 0.5], under a light at (0, 8, 0),
 /// with boxes (x0, x1, height) of z ∈ [-1, 1] over it. Also says how many
@@ -326,18 +340,8 @@ fn floor_cell_of(boxes: &[(f32, f32, f32, &str)]) -> (Result<(), Reason>, usize)
     let s = Scene::from_toml(&t, Path::new("floor.toml")).unwrap();
     let a = accel::build(&s, Backend::default()).unwrap();
     let tracer = Tracer::new(&s, a.as_ref());
-    let interner = Interner::new();
-    let index = BoxIndex::new(&s);
-    let ctx = predicate::Context {
-        scene: &s,
-        index: &index,
-        interner: &interner,
-        world: s.bounds().padded(0.01, 1e-6),
-        epsilon: 0.05,
-        tau: 0.02,
-        scale: tracer.scale,
-        relight: false,
-    };
+    let (interner, index) = (Interner::new(), BoxIndex::new(&s));
+    let ctx = context(&s, &index, &interner, tracer.scale);
     let mut c = RayCounts::default();
     let samples: Vec<Sample> = (0..16)
         .map(|i| {
@@ -639,18 +643,8 @@ fn mirrored_swing(wall: &str) -> Vec3 {
     let s = Scene::from_toml(&t, Path::new("mirror.toml")).unwrap();
     let a = accel::build(&s, Backend::default()).unwrap();
     let tracer = Tracer::new(&s, a.as_ref());
-    let interner = Interner::new();
-    let index = BoxIndex::new(&s);
-    let ctx = predicate::Context {
-        scene: &s,
-        index: &index,
-        interner: &interner,
-        world: s.bounds().padded(0.01, 1e-6),
-        epsilon: 0.05,
-        tau: 0.02,
-        scale: tracer.scale,
-        relight: false,
-    };
+    let (interner, index) = (Interner::new(), BoxIndex::new(&s));
+    let ctx = context(&s, &index, &interner, tracer.scale);
     let mut c = RayCounts::default();
     let trees: Vec<RayTree> = (0..16)
         .map(|i| {
