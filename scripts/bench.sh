@@ -5,9 +5,10 @@
 # both backends, base tracer and interpolated (ε 0.05). One process per
 # frame, so that its peak resident memory is the frame's own.
 #   bash scripts/bench.sh [OUT_DIR]     (default out/scaling; ~15 minutes)
-# Writes OUT_DIR/scaling.csv and OUT_DIR/scaling.md (the tables README
-# shows, with each series' growth rate: the slope of log time and log
-# memory against log work between its first and last row).
+# Writes OUT_DIR/scaling.csv, and from it (scripts/scaling_report.py)
+# OUT_DIR/scaling.md (the tables README shows, with each series' growth
+# rate: the slope of log time and log memory against log work between its
+# first and last row) and the log-log plots OUT_DIR/scaling-*.svg.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/scaling}
@@ -57,33 +58,5 @@ for n in 1 2 3 4 5; do
   done
 done
 
-python3 - "$csv" > "$out/scaling.md" <<'EOF'
-import csv, math, sys
-rows = list(csv.DictReader(open(sys.argv[1])))
-cpu = open("/proc/cpuinfo").read()
-print(f"Machine: {cpu.split('model name')[1].split(':')[1].splitlines()[0].strip()}, "
-      f"{cpu.count('processor')} threads; one process per frame.\n")
-for series, work, label in [("resolution", lambda r: int(r["width"]) * int(r["height"]), "pixels"),
-                            ("primitives", lambda r: int(r["primitives"]), "primitives")]:
-    rs = [r for r in rows if r["series"] == series]
-    keys = sorted({(r["backend"], r["mode"]) for r in rs})
-    sizes = sorted({work(r) for r in rs})
-    print(f"| {label} | " + " | ".join(f"{b} {m} (s / MB)" for b, m in keys) + " |")
-    print("|---" * (len(keys) + 1) + "|")
-    for n in sizes:
-        cells = []
-        for k in keys:
-            r = next(r for r in rs if work(r) == n and (r["backend"], r["mode"]) == k)
-            extra = f", {float(r['interpolated_fraction']):.0%} interp." if k[1] == "interpolated" else ""
-            cells.append(f"{float(r['seconds']):.3f} / {float(r['peak_mb']):.0f}{extra}")
-        print(f"| {n} | " + " | ".join(cells) + " |")
-    slopes = []
-    for k in keys:
-        a = next(r for r in rs if work(r) == sizes[0] and (r["backend"], r["mode"]) == k)
-        b = next(r for r in rs if work(r) == sizes[-1] and (r["backend"], r["mode"]) == k)
-        x = math.log(sizes[-1] / sizes[0])
-        slope = lambda f: math.log(max(float(b[f]), 1e-9) / max(float(a[f]), 1e-9)) / x
-        slopes.append(f"time ∝ {label}^{slope('seconds'):.2f}, memory ∝ {label}^{slope('peak_mb'):.2f}")
-    print("| growth | " + " | ".join(slopes) + " |\n")
-EOF
+python3 scripts/scaling_report.py "$csv" "$out" > "$out/scaling.md"
 cat "$out/scaling.md"
