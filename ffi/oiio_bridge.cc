@@ -3,7 +3,6 @@
 
 #include <dlfcn.h>
 
-#include <cstring>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -23,7 +22,6 @@ struct Plugin {
 const Plugin &plugin(rust::Str at) {
   static std::mutex lock;
   static Plugin loaded{};
-  static std::string error;
   std::lock_guard<std::mutex> guard(lock);
   if (loaded.write) return loaded;
   std::string path(at);
