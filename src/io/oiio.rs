@@ -35,11 +35,12 @@ mod bridge {
     }
 }
 
-/// Where the plugin is: `RETRACE_OIIO_PLUGIN` if set, else beside the
+/// Where the plugin is: `RETRACE_OIIO_PLUGIN` if set and not empty, else beside the
 /// executable (an installed copy), else where the build put it.
 pub fn plugin() -> PathBuf {
     const NAME: &str = "libretrace_oiio.so";
-    if let Some(p) = std::env::var_os("RETRACE_OIIO_PLUGIN") {
+    // Empty counts as unset (dlopen of "" would open the program itself).
+    if let Some(p) = std::env::var_os("RETRACE_OIIO_PLUGIN").filter(|p| !p.is_empty()) {
         return PathBuf::from(p);
     }
     let beside = std::env::current_exe().ok().and_then(|e| Some(e.parent()?.join(NAME)));
