@@ -108,6 +108,7 @@ fn build_oiio(out: &Path) {
     println!("cargo:rerun-if-changed=ffi/oiio_bridge.h");
     println!("cargo:rerun-if-changed=ffi/oiio_bridge.cc");
     println!("cargo:rerun-if-changed=ffi/oiio_plugin.cc");
+    println!("cargo:rerun-if-changed=ffi/oiio_plugin.h");
     println!("cargo:rerun-if-changed=src/io/oiio.rs");
     if Command::new("pkg-config").arg("--version").output().is_err() {
         fail("pkg-config not found: apt-get install pkg-config");

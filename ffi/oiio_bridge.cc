@@ -1,5 +1,6 @@
 #include "retrace/ffi/oiio_bridge.h"
 #include "retrace/src/io/oiio.rs.h"
+#include "retrace/ffi/oiio_plugin.h"
 
 #include <dlfcn.h>
 
@@ -13,10 +14,9 @@ namespace {
 
 // The plugin's entry points (ffi/oiio_plugin.cc), loaded once.
 struct Plugin {
-  int (*write)(const char *, uint32_t, uint32_t, uint32_t, const float *, uint32_t, int, char *,
-               size_t);
-  int (*read)(const char *, uint32_t *, uint32_t *, uint32_t *, int *, float **, char *, size_t);
-  void (*free)(float *);
+  decltype(&retrace_oiio_write_v2) write;
+  decltype(&retrace_oiio_read_v2) read;
+  decltype(&retrace_oiio_free) free;
 };
 
 const Plugin &plugin(rust::Str at) {
@@ -34,8 +34,8 @@ const Plugin &plugin(rust::Str at) {
                              "--no-default-features for the image crate");
   }
   Plugin p{};
-  p.write = reinterpret_cast<decltype(p.write)>(dlsym(h, "retrace_oiio_write"));
-  p.read = reinterpret_cast<decltype(p.read)>(dlsym(h, "retrace_oiio_read"));
+  p.write = reinterpret_cast<decltype(p.write)>(dlsym(h, "retrace_oiio_write_v2"));
+  p.read = reinterpret_cast<decltype(p.read)>(dlsym(h, "retrace_oiio_read_v2"));
   p.free = reinterpret_cast<decltype(p.free)>(dlsym(h, "retrace_oiio_free"));
   if (!p.write || !p.read || !p.free)
     throw std::runtime_error("the OpenImageIO plugin " + path + " lacks retrace's entry points");
@@ -47,14 +47,15 @@ const Plugin &plugin(rust::Str at) {
 
 void oiio_write(rust::Str plugin_path, rust::Str path_str, uint32_t width, uint32_t height,
                 uint32_t channels, rust::Slice<const float> pixels, uint32_t bits,
-                bool half_float) {
+                bool half_float, Window window) {
   std::string path(path_str);
   if (pixels.size() != size_t(width) * height * channels)
     throw std::runtime_error("pixel buffer size does not match the image size");
   const Plugin &p = plugin(plugin_path);
   char err[1024] = {0};
-  if (p.write(path.c_str(), width, height, channels, pixels.data(), bits, half_float ? 1 : 0, err,
-              sizeof err))
+  retrace_oiio_window win{window.x, window.y, window.full_width, window.full_height};
+  if (p.write(path.c_str(), width, height, channels, pixels.data(), bits, half_float ? 1 : 0, win,
+              err, sizeof err))
     throw std::runtime_error(err);
 }
 
@@ -65,13 +66,15 @@ ImageData oiio_read(rust::Str plugin_path, rust::Str path_str) {
   uint32_t w = 0, h = 0, c = 0;
   int integer = 0;
   float *buf = nullptr;
-  if (p.read(path.c_str(), &w, &h, &c, &integer, &buf, err, sizeof err))
+  retrace_oiio_window win{0, 0, 0, 0};
+  if (p.read(path.c_str(), &w, &h, &c, &integer, &buf, &win, err, sizeof err))
     throw std::runtime_error(err);
   ImageData img;
   img.width = w;
   img.height = h;
   img.channels = c;
   img.integer = integer != 0;
+  img.window = Window{win.x, win.y, win.full_width, win.full_height};
   size_t n = size_t(w) * h * c;
   img.pixels.reserve(n);
   for (size_t i = 0; i < n; i++) img.pixels.push_back(buf[i]);

@@ -8,12 +8,13 @@
 
 namespace retrace {
 struct ImageData;
+struct Window;
 
 // Writes `pixels` (width * height * channels floats, rows top to bottom).
 // `bits` is the per-channel storage: 8 or 16 (integer), 16 (half, with
 // `half_float`) or 32 (float). The format follows the file extension.
 void oiio_write(rust::Str plugin_path, rust::Str path, uint32_t width, uint32_t height, uint32_t channels,
-                rust::Slice<const float> pixels, uint32_t bits, bool half_float);
+                rust::Slice<const float> pixels, uint32_t bits, bool half_float, Window window);
 
 // Reads an image as floats (integer formats map to [0, 1]).
 ImageData oiio_read(rust::Str plugin_path, rust::Str path);

@@ -4,6 +4,8 @@
 // 260 libraries OpenImageIO pulls in then cost nothing to a command that
 // reads and writes no image (`retrace --help` took 0.43 s and 134 MB).
 // A plain C interface, so that no C++ exception or type crosses dlopen.
+#include "oiio_plugin.h"
+
 #include <OpenImageIO/imageio.h>
 
 #include <cstdint>
@@ -30,10 +32,9 @@ int fail(char *err, size_t err_len, const std::string &what, const char *path,
 
 extern "C" {
 
-// Writes w * h * c floats (rows top to bottom); bits 8 or 16 (integer), 16
-// with half (half float) or 32 (float). 0 on success.
-int retrace_oiio_write(const char *path, uint32_t w, uint32_t h, uint32_t c, const float *pixels,
-                       uint32_t bits, int half, char *err, size_t err_len) {
+int retrace_oiio_write_v2(const char *path, uint32_t w, uint32_t h, uint32_t c,
+                          const float *pixels, uint32_t bits, int half,
+                          struct retrace_oiio_window window, char *err, size_t err_len) {
   try {
     auto out = OIIO::ImageOutput::create(path);
     if (!out) return fail(err, err_len, "cannot write", path, OIIO::geterror());
@@ -45,6 +46,14 @@ int retrace_oiio_write(const char *path, uint32_t w, uint32_t h, uint32_t c, con
     else if (bits == 16)
       format = OIIO::TypeDesc::UINT16;
     OIIO::ImageSpec spec(int(w), int(h), int(c), format);
+    if (window.full_width > 0) {
+      spec.x = window.x;
+      spec.y = window.y;
+      spec.full_x = 0;
+      spec.full_y = 0;
+      spec.full_width = int(window.full_width);
+      spec.full_height = int(window.full_height);
+    }
     if (!out->open(path, spec)) return fail(err, err_len, "cannot open", path, out->geterror());
     if (!out->write_image(OIIO::TypeDesc::FLOAT, pixels))
       return fail(err, err_len, "cannot write", path, out->geterror());
@@ -57,10 +66,9 @@ int retrace_oiio_write(const char *path, uint32_t w, uint32_t h, uint32_t c, con
   }
 }
 
-// Reads an image as floats (integer formats map to [0, 1]) into a buffer
-// the caller frees with retrace_oiio_free. 0 on success.
-int retrace_oiio_read(const char *path, uint32_t *w, uint32_t *h, uint32_t *c, int *integer,
-                      float **pixels, char *err, size_t err_len) {
+int retrace_oiio_read_v2(const char *path, uint32_t *w, uint32_t *h, uint32_t *c, int *integer,
+                         float **pixels, struct retrace_oiio_window *window, char *err,
+                         size_t err_len) {
   try {
     auto in = OIIO::ImageInput::open(path);
     if (!in) return fail(err, err_len, "cannot read", path, OIIO::geterror());
@@ -80,6 +88,12 @@ int retrace_oiio_read(const char *path, uint32_t *w, uint32_t *h, uint32_t *c, i
     *c = uint32_t(spec.nchannels);
     *integer = !spec.format.is_floating_point();
     *pixels = buf;
+    bool whole = spec.x == spec.full_x && spec.y == spec.full_y && spec.width == spec.full_width &&
+                 spec.height == spec.full_height;
+    *window = retrace_oiio_window{0, 0, 0, 0};
+    if (!whole && spec.full_width > 0 && spec.full_height > 0)
+      *window = retrace_oiio_window{spec.x - spec.full_x, spec.y - spec.full_y,
+                                    uint32_t(spec.full_width), uint32_t(spec.full_height)};
     return 0;
   } catch (const std::exception &e) {
     return fail(err, err_len, "cannot read", path, e.what());

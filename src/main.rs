@@ -7,6 +7,7 @@ use retrace::accel::Backend;
 use retrace::compare::error_stats;
 use retrace::interp::Params;
 use retrace::io::{self, WriteOptions};
+use retrace::render::Region;
 use retrace::scene::{CameraPath, EditScript, Scene};
 use retrace::session::Session;
 use retrace::session::path::{self, PathOptions};
@@ -119,6 +120,43 @@ impl Cells {
     }
 }
 
+/// One frame's outputs: `render` without `--camera-path`.
+#[derive(clap::Args)]
+struct Still {
+    /// Output image; the extension picks the format (.exr .hdr .tif: linear float; .png .jpg:
+    /// sRGB 8-bit) [default: out/render.png].
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Write statistics as JSON.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// Exposure for 8-bit output (default: the scene's).
+    #[arg(long, allow_negative_numbers = true)]
+    exposure: Option<f32>,
+    /// EXR with 16-bit half floats.
+    #[arg(long)]
+    half: bool,
+    /// Write the error-coded image (blue interpolated, green silhouette, yellow ray tree or
+    /// shaft, magenta non-linear, light grey cheaper to trace, grey never).
+    #[arg(long)]
+    error_image: Option<PathBuf>,
+    /// Render only pixels x0..x1 by y0..y1 of the frame, as an EXR tile that keeps its place
+    /// (`retrace merge` or oiiotool put tiles together).
+    #[arg(long)]
+    region: Option<String>,
+}
+
+impl Still {
+    fn given(&self) -> bool {
+        self.output.is_some()
+            || self.stats.is_some()
+            || self.error_image.is_some()
+            || self.half
+            || self.exposure.is_some()
+            || self.region.is_some()
+    }
+}
+
 /// An animation: `render --camera-path`.
 #[derive(clap::Args)]
 struct PathArgs {
@@ -141,6 +179,9 @@ struct PathArgs {
     /// Extension of the path's frames.
     #[arg(long, default_value = "exr")]
     format: String,
+    /// Read and check the scene and path, print the frame count, render nothing.
+    #[arg(long)]
+    dry_run: bool,
 }
 
 #[derive(Subcommand)]
@@ -149,30 +190,30 @@ enum Command {
     Render {
         #[command(flatten)]
         view: View,
-        /// Output image; the extension picks the format (.exr .hdr .tif: linear float; .png .jpg:
-        /// sRGB 8-bit) [default: out/render.png].
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Write statistics as JSON.
-        #[arg(long)]
-        stats: Option<PathBuf>,
-        /// Exposure for 8-bit output (default: the scene's).
-        #[arg(long, allow_negative_numbers = true)]
-        exposure: Option<f32>,
-        /// EXR with 16-bit half floats.
-        #[arg(long)]
-        half: bool,
+        #[command(flatten)]
+        still: Still,
         /// Interpolate radiance where the error predicate allows (radiance interpolants).
         #[arg(long)]
         interpolate: bool,
-        /// Write the error-coded image (blue interpolated, green silhouette, yellow ray tree or
-        /// shaft, magenta non-linear, light grey cheaper to trace, grey never).
-        #[arg(long)]
-        error_image: Option<PathBuf>,
         #[command(flatten)]
         cells: Cells,
         #[command(flatten)]
         path: PathArgs,
+    },
+    /// Put tiles rendered with --region (EXR, each knowing its place) together into one frame.
+    Merge {
+        /// The tiles: together they must cover the frame, each pixel once.
+        #[arg(required = true)]
+        tiles: Vec<PathBuf>,
+        /// The frame; the extension picks the format.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Exposure for 8-bit output.
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+        exposure: f32,
+        /// EXR with 16-bit half floats.
+        #[arg(long)]
+        half: bool,
     },
     /// Run an edit session: render the scene, then apply each step of an edit script and
     /// render again, reusing what the edits left; frames, error-coded images and reports go to
@@ -238,21 +279,15 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render { view, output, stats, exposure, half, interpolate, error_image, cells, path } => {
-            match path.camera_path.clone() {
-                Some(_) if output.is_some() || stats.is_some() || error_image.is_some() || half || exposure.is_some() => {
-                    Err("--camera-path writes frames to --out-dir: -o, --stats, --error-image, --half and --exposure do not go with it".into())
-                }
-                Some(p) => cmd_path(&view, &p, &path, interpolate, cells),
-                None if path.out_dir.is_some() || path.frames.is_some() || path.baseline || path.reuse_span > 0 => {
-                    Err("--out-dir, --frames, --reuse-span and --baseline need --camera-path".into())
-                }
-                None => {
-                    let output = output.unwrap_or_else(|| PathBuf::from("out/render.png"));
-                    cmd_render(&view, &output, stats.as_deref(), exposure, half, interpolate, error_image.as_deref(), cells)
-                }
+        Command::Render { view, still, interpolate, cells, path } => match path.camera_path.clone() {
+            Some(_) if still.given() => Err("--camera-path writes frames to --out-dir: -o, --stats, --error-image, --half, --exposure and --region do not go with it".into()),
+            Some(p) => cmd_path(&view, &p, &path, interpolate, cells),
+            None if path.out_dir.is_some() || path.frames.is_some() || path.baseline || path.reuse_span > 0 || path.dry_run => {
+                Err("--out-dir, --frames, --reuse-span, --baseline and --dry-run need --camera-path".into())
             }
-        }
+            None => cmd_render(&view, &still, interpolate, cells),
+        },
+        Command::Merge { tiles, output, exposure, half } => cmd_merge(&tiles, &output, exposure, half),
         Command::Session { view, edits, out_dir, save_scenes, no_baseline, no_interpolate, format, cells } => {
             let opts = ScriptOptions { out_dir, save_scenes, baseline: !no_baseline, format, progress: true };
             cmd_session(&view, &edits, opts, !no_interpolate, cells)
@@ -285,17 +320,18 @@ fn ensure_parent(path: &Path) -> Res<()> {
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
-fn cmd_render(
-    view: &View,
-    output: &Path,
-    stats_path: Option<&Path>,
-    exposure: Option<f32>,
-    half: bool,
-    interpolate: bool,
-    error_image: Option<&Path>,
-    cells: Cells,
-) -> Res<ExitCode> {
+fn cmd_render(view: &View, still: &Still, interpolate: bool, cells: Cells) -> Res<ExitCode> {
+    let default = PathBuf::from("out/render.png");
+    let output = still.output.as_deref().unwrap_or(&default);
+    let (stats_path, exposure, half, error_image) =
+        (still.stats.as_deref(), still.exposure, still.half, still.error_image.as_deref());
+    if still.region.is_some() && !output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+        return Err(format!(
+            "--region writes an EXR tile (it keeps the tile's place in the frame): {} is not .exr",
+            output.display()
+        )
+        .into());
+    }
     if exposure.is_some_and(|e| !(e > 0.0 && e.is_finite())) {
         return Err("--exposure must be a positive number".into());
     }
@@ -313,11 +349,15 @@ fn cmd_render(
     let mut session = view.session(scene)?;
     session.set_params(params)?;
     session.set_interpolate(interpolate);
+    if let Some(text) = &still.region {
+        let (w, h) = session.resolution();
+        session.set_region(Some(Region::parse(text, w, h)?))?;
+    }
     let build_start = std::time::Instant::now();
     session.accel()?;
     let build_seconds = build_start.elapsed().as_secs_f64();
     let r = session.render()?;
-    let (w, h) = session.resolution();
+    let (w, h) = (r.frame.width, r.frame.height);
     if let (Some(p), Some(classes)) = (error_image, &r.classes) {
         let coded: Vec<_> = classes.iter().map(|c| c.color()).collect();
         io::write_rgb(p, w, h, &coded, WriteOptions::default())?;
@@ -332,7 +372,7 @@ fn cmd_render(
         );
     }
     let scene = session.scene();
-    let wopts = WriteOptions { exposure: exposure.unwrap_or(scene.settings.exposure), half };
+    let wopts = WriteOptions { exposure: exposure.unwrap_or(scene.settings.exposure), half, window: session.window() };
     io::write_rgb(output, w, h, &r.frame.rgb, wopts)?;
     say!(
         "wrote {} ({w}×{h}, {} primitives, {}, {:.3} s render + {:.3} s build)",
@@ -349,6 +389,7 @@ fn cmd_render(
             "scene": scene.source.display().to_string(),
             "width": w,
             "height": h,
+            "region": session.region().map(|r| [r.x0, r.y0, r.x1, r.y1]),
             "seconds": r.stats.seconds,
             "build_seconds": build_seconds,
             "primitives": scene.primitive_count(),
@@ -396,6 +437,11 @@ fn cmd_path(view: &View, file: &Path, args: &PathArgs, interpolate: bool, cells:
         Some(r) => retrace::scene::parse_range(r, path.len())?,
         None => 0..path.len(),
     };
+    if args.dry_run {
+        // The count alone on stdout, for scripts (scripts/slurm/submit.sh).
+        say!("{}", path.len());
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut session = view.session(scene)?;
     session.set_params(params)?;
     session.set_interpolate(interpolate);
@@ -419,6 +465,17 @@ fn cmd_path(view: &View, file: &Path, args: &PathArgs, interpolate: bool, cells:
         }
     );
     say!("wrote {} and {}", out_dir.join("report.md").display(), out_dir.join("report.json").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_merge(tiles: &[PathBuf], output: &Path, exposure: f32, half: bool) -> Res<ExitCode> {
+    if !(exposure > 0.0 && exposure.is_finite()) {
+        return Err("--exposure must be a positive number".into());
+    }
+    ensure_parent(output)?;
+    let (w, h, rgb) = io::merge_tiles(tiles)?;
+    io::write_rgb(output, w, h, &rgb, WriteOptions { exposure, half, window: None })?;
+    say!("wrote {} ({w}×{h}, from {} tiles)", output.display(), tiles.len());
     Ok(ExitCode::SUCCESS)
 }
 

@@ -464,3 +464,66 @@ fn camera_paths_render_and_bad_ones_are_refused() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
     }
 }
+
+#[test]
+fn tiles_rendered_with_region_merge_into_the_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let museum = scene("museum.toml");
+    let size = ["--width", "150", "--height", "100"];
+    let full = path(&dir, "full.exr");
+    let o = retrace(&[&["render", &museum, "-o", &full][..], &size].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    // Three tiles, one of them interpolated: the base tracer's tiles are the
+    // frame's pixels bit for bit, the interpolated one within the bound.
+    let mut tiles = Vec::new();
+    for (i, (region, interpolate)) in
+        [("0,0,150,37", false), ("0,37,61,100", true), ("61,37,150,100", false)].iter().enumerate()
+    {
+        let t = path(&dir, &format!("tile-{i}.exr"));
+        let mut args = vec!["render", &museum, "-o", &t, "--region", region];
+        args.extend(size);
+        if *interpolate {
+            args.push("--interpolate");
+        }
+        let o = retrace(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        tiles.push(t);
+    }
+    let merged = path(&dir, "merged.exr");
+    let o = retrace(&["merge", &tiles[2], &tiles[0], &tiles[1], "-o", &merged]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("150×100, from 3 tiles"), "{}", text(&o));
+    let o = retrace(&["compare", &full, &merged, "--epsilon", "0.06", "--max-fraction", "0"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let exact = |a: &str| retrace(&["compare", &full, a, "--max-error", "0"]).status.success();
+    let base_only = path(&dir, "base.exr");
+    let t1 = path(&dir, "tile-1b.exr");
+    let o = retrace(&[&["render", &museum, "-o", &t1, "--region", "0,37,61,100"][..], &size].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    let o = retrace(&["merge", &tiles[0], &t1, &tiles[2], "-o", &base_only]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(exact(&base_only), "base tiles put together are the frame, bit for bit");
+    // Refused, with the reason: a gap, an overlap, a region off the frame,
+    // a tile that cannot keep its place, a region with a camera path.
+    let o = retrace(&["merge", &tiles[0], &tiles[2], "-o", &merged]);
+    assert!(!o.status.success() && text(&o).contains("uncovered"), "{}", text(&o));
+    let o = retrace(&["merge", &tiles[0], &tiles[1], &tiles[2], &t1, "-o", &merged]);
+    assert!(!o.status.success() && text(&o).contains("overlaps"), "{}", text(&o));
+    let t = path(&dir, "t.exr");
+    let o = retrace(&[&["render", &museum, "-o", &t, "--region", "0,0,151,10"][..], &size].concat());
+    assert!(!o.status.success() && text(&o).contains("--region must be"), "{}", text(&o));
+    let png = path(&dir, "t.png");
+    let o = retrace(&[&["render", &museum, "-o", &png, "--region", "0,0,10,10"][..], &size].concat());
+    assert!(!o.status.success() && text(&o).contains("EXR"), "{}", text(&o));
+    assert!(!Path::new(&png).exists());
+    let walk = scene("museum_walk.toml");
+    let o = retrace(&["render", &museum, "--camera-path", &walk, "--region", "0,0,10,10"]);
+    assert!(!o.status.success() && text(&o).contains("--region"), "{}", text(&o));
+    // A dry run of a path prints its frame count and renders nothing.
+    let out = path(&dir, "walk");
+    let o = retrace(&["render", &museum, "--camera-path", &walk, "--dry-run", "--out-dir", &out]);
+    assert!(o.status.success(), "{}", text(&o));
+    let n: usize = String::from_utf8_lossy(&o.stdout).trim().parse().expect("a count");
+    assert!(n >= 60, "the walk has {n} frames");
+    assert!(!Path::new(&out).exists());
+}

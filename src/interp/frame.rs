@@ -18,8 +18,8 @@ use super::{InterpStats, Interpolator, PixelClass, Reason, Tree, TreeKey, predic
 use crate::accel::{Accel, Hit};
 use crate::geometry::line_space::Tiles;
 use crate::math::Ray;
-use crate::render::{Frame, FrameRecords, FrameStats, pixel_runs, run_in_pool};
-use crate::scene::{EyeRays, Scene};
+use crate::render::{Frame, FrameRecords, FrameStats, Region, pixel_runs, run_in_pool};
+use crate::scene::{Camera, EyeRays, Scene};
 use crate::trace::{MAX_SPLIT_LIGHTS, RayCounts, Tracer};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -49,11 +49,24 @@ pub struct FrameOptions {
     /// Interpolate blocks of pixels from their corners' eye rays where that
     /// is proven safe (`try_block`); false: every pixel casts its own.
     pub blocks: bool,
+    /// Only this rectangle of the width × height frame, as an image of its
+    /// own size (`pixels` then index the rectangle).
+    pub region: Option<Region>,
 }
 
 impl FrameOptions {
     pub fn new(width: u32, height: u32, threads: usize) -> Self {
-        FrameOptions { width, height, threads, pixels: None, builds: true, served: false, record: false, blocks: true }
+        FrameOptions {
+            width,
+            height,
+            threads,
+            pixels: None,
+            builds: true,
+            served: false,
+            record: false,
+            blocks: true,
+            region: None,
+        }
     }
 }
 
@@ -334,25 +347,23 @@ impl Interpolator {
 
     fn render_frame(&mut self, scene: &Scene, accel: &dyn Accel, opts: &FrameOptions) -> FrameOutput {
         let start = Instant::now();
-        let (w, h) = (opts.width, opts.height);
         self.frame += 1;
-        let mut camera = scene.camera.clone();
-        camera.width = w;
-        camera.height = h;
+        let (w, h, eye) = Region::frame_rays(&scene.camera, opts.width, opts.height, opts.region);
+        let camera = Camera { width: opts.width, height: opts.height, ..scene.camera.clone() };
         let n = (w as usize) * (h as usize);
         // A partial frame keeps its values in its records alone.
         let compact = opts.pixels.is_some();
         let record = opts.record || compact;
         let full = if compact { 0 } else { n };
         let tracer = Tracer::new(scene, accel);
-        let eye = camera.rays();
         // Cells too sparse to build are marked for one view: a new camera
-        // (or resolution) clears the marks.
-        if self.last_camera.as_ref() != Some(&camera) {
+        // (or resolution, or region) clears the marks.
+        let view = (camera, opts.region);
+        if self.last_camera.as_ref() != Some(&view) {
             // Wraps after 2^32 views; a mark that old is long overwritten.
             self.view = self.view.wrapping_add(1);
             self.sight = self.sight.wrapping_add(1);
-            self.last_camera = Some(camera.clone());
+            self.last_camera = Some(view);
         }
         let mut stats = InterpStats { epsilon: self.params.epsilon, ..Default::default() };
         let mut fs = FrameStats::default();
@@ -361,7 +372,7 @@ impl Interpolator {
         let mut served = if opts.served { vec![NOT_SERVED; full] } else { Vec::new() };
 
         // 1. The image pass.
-        let runs = self.image_pass(scene, accel, &tracer, &eye, opts, record);
+        let runs = self.image_pass(scene, accel, &tracer, &eye, (w, h), opts, record);
         let mut waiting = Vec::with_capacity(runs.iter().map(|r| r.waiting.len()).sum());
         let mut pieces = Vec::with_capacity(runs.len() + 1);
         for run in runs {
@@ -509,20 +520,21 @@ impl Interpolator {
         }
     }
 
-    /// Step 1: on a whole frame with interpolants to reuse, bands of
+    /// Step 1 (on the w × h image rendered): on a whole frame with interpolants to reuse, bands of
     /// blocks (`blocks`); otherwise a parallel pass over runs of pixels
     /// (whole rows, or the pixels asked for), their eye rays cast in 16-ray
     /// packets.
+    #[allow(clippy::too_many_arguments)]
     fn image_pass(
         &self,
         scene: &Scene,
         accel: &dyn Accel,
         tracer: &Tracer,
         eye: &EyeRays,
+        (w, h): (u32, u32),
         opts: &FrameOptions,
         record: bool,
     ) -> Vec<Run> {
-        let (w, h) = (opts.width, opts.height);
         let lights = scene.lights.len();
         if opts.blocks && opts.pixels.is_none() && self.interpolant_count() > 0 {
             return (0..h.div_ceil(BLOCK))

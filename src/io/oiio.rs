@@ -4,19 +4,28 @@
 //! without images never load its libraries.
 #![allow(unsafe_code)]
 
-use super::Image;
+use super::{Image, Window};
 use std::path::{Path, PathBuf};
 
-// The bridge passes the plugin path with each call: 8 arguments.
+// The bridge passes the plugin path with each call: 9 arguments.
 #[allow(clippy::too_many_arguments)]
 #[cxx::bridge(namespace = "retrace")]
 mod bridge {
+    /// `retrace_oiio_window` (ffi/oiio_plugin.h): full_width 0 for a whole frame.
+    struct Window {
+        x: i32,
+        y: i32,
+        full_width: u32,
+        full_height: u32,
+    }
+
     struct ImageData {
         width: u32,
         height: u32,
         channels: u32,
         integer: bool,
         pixels: Vec<f32>,
+        window: Window,
     }
 
     unsafe extern "C++" {
@@ -30,6 +39,7 @@ mod bridge {
             pixels: &[f32],
             bits: u32,
             half_float: bool,
+            window: Window,
         ) -> Result<()>;
         fn oiio_read(plugin_path: &str, path: &str) -> Result<ImageData>;
     }
@@ -54,6 +64,7 @@ fn path_str(path: &Path) -> Result<&str, String> {
     path.to_str().ok_or_else(|| "path is not valid UTF-8".to_string())
 }
 
+#[allow(clippy::too_many_arguments)]
 pub(super) fn write(
     path: &Path,
     w: u32,
@@ -62,9 +73,14 @@ pub(super) fn write(
     data: &[f32],
     bits: u32,
     half: bool,
+    window: Option<Window>,
 ) -> Result<(), String> {
     let p = plugin();
-    bridge::oiio_write(path_str(&p)?, path_str(path)?, w, h, channels, data, bits, half)
+    let window = match window {
+        Some(t) => bridge::Window { x: t.x, y: t.y, full_width: t.full_width, full_height: t.full_height },
+        None => bridge::Window { x: 0, y: 0, full_width: 0, full_height: 0 },
+    };
+    bridge::oiio_write(path_str(&p)?, path_str(path)?, w, h, channels, data, bits, half, window)
         .map_err(|e| e.what().to_string())
 }
 
@@ -74,5 +90,8 @@ pub(super) fn read(path: &Path) -> Result<Image, String> {
     if d.channels == 0 {
         return Err("image has no channels".into());
     }
-    Ok(Image { width: d.width, height: d.height, channels: d.channels, pixels: d.pixels, integer: d.integer })
+    let t = &d.window;
+    let window =
+        (t.full_width > 0).then_some(Window { x: t.x, y: t.y, full_width: t.full_width, full_height: t.full_height });
+    Ok(Image { width: d.width, height: d.height, channels: d.channels, pixels: d.pixels, integer: d.integer, window })
 }

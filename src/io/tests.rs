@@ -12,7 +12,7 @@ fn exr_round_trips_linear_floats() {
     let px = gradient(w, h);
     for half in [false, true] {
         let p = dir.path().join(format!("a{half}.exr"));
-        write_rgb(&p, w, h, &px, WriteOptions { exposure: 1.0, half }).unwrap();
+        write_rgb(&p, w, h, &px, WriteOptions { exposure: 1.0, half, window: None }).unwrap();
         let img = read_image(&p).unwrap();
         assert_eq!((img.width, img.height, img.integer), (w, h, false));
         let tol = if half { 2e-3 } else { 0.0 };
@@ -99,4 +99,53 @@ fn the_pure_rust_fallback_writes_every_format() {
             assert!((img.rgb()[5] - Vec3::from_slice(&data[15..18])).abs().max_element() < 1e-6);
         }
     }
+}
+
+/// Writes the (x0, y0, w, h) rectangle of a `full` frame as a tile.
+fn tile(dir: &Path, name: &str, full: (u32, u32), px: &[Vec3], (x0, y0, w, h): (u32, u32, u32, u32)) -> PathBuf {
+    let p = dir.join(name);
+    let rgb: Vec<Vec3> =
+        (0..h).flat_map(|y| (0..w).map(move |x| ((y0 + y) * full.0 + x0 + x) as usize)).map(|i| px[i]).collect();
+    let window = Window { x: x0 as i32, y: y0 as i32, full_width: full.0, full_height: full.1 };
+    write_rgb(&p, w, h, &rgb, WriteOptions { window: Some(window), ..Default::default() }).unwrap();
+    p
+}
+
+#[test]
+fn tiles_keep_their_place_and_merge_into_the_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (23, 11);
+    let px = gradient(w, h);
+    let a = tile(dir.path(), "a.exr", (w, h), &px, (0, 0, 9, 11));
+    let b = tile(dir.path(), "b.exr", (w, h), &px, (9, 0, 14, 4));
+    let c = tile(dir.path(), "c.exr", (w, h), &px, (9, 4, 14, 7));
+    let img = read_image(&b).unwrap();
+    assert_eq!((img.width, img.height), (14, 4));
+    assert_eq!(img.window, Some(Window { x: 9, y: 0, full_width: w, full_height: h }));
+    // Whichever library wrote the tile, the pure-Rust reader agrees.
+    assert_eq!(read_with_image_crate(&b).unwrap(), img);
+    // A whole frame has no window.
+    let whole = dir.path().join("whole.exr");
+    write_rgb(&whole, w, h, &px, WriteOptions::default()).unwrap();
+    assert_eq!(read_image(&whole).unwrap().window, None);
+    // In any order, the tiles are the frame, bit for bit.
+    let (mw, mh, rgb) = merge_tiles(&[c.clone(), a.clone(), b.clone()]).unwrap();
+    assert_eq!((mw, mh), (w, h));
+    assert_eq!(rgb, px);
+    // A gap, an overlap, a tile of another frame, a whole frame among
+    // tiles, a tile outside PNG: each refused, naming the file.
+    let gap = merge_tiles(&[a.clone(), b.clone()]).unwrap_err();
+    assert!(gap.message.contains("98 pixels") && gap.message.contains("(9, 4)"), "{gap}");
+    let twice = tile(dir.path(), "twice.exr", (w, h), &px, (8, 3, 2, 2));
+    let over = merge_tiles(&[a.clone(), b.clone(), c.clone(), twice.clone()]).unwrap_err();
+    assert!(over.path == twice && over.message.contains("overlaps"), "{over}");
+    let other = tile(dir.path(), "other.exr", (w + 1, h), &gradient(w + 1, h), (0, 0, 9, 11));
+    let e = merge_tiles(&[a.clone(), other.clone()]).unwrap_err();
+    assert!(e.path == other && e.message.contains("24×11"), "{e}");
+    assert!(merge_tiles(&[whole, a]).is_err());
+    assert!(merge_tiles(&[]).is_err());
+    let png = dir.path().join("t.png");
+    let window = Some(Window { x: 0, y: 0, full_width: 4, full_height: 4 });
+    let e = write_rgb(&png, 2, 2, &px[..4], WriteOptions { window, ..Default::default() }).unwrap_err();
+    assert!(e.message.contains("EXR"), "{e}");
 }

@@ -101,6 +101,8 @@ impl Camera {
             aspect: self.width as f32 / self.height as f32,
             width: self.width as f32,
             height: self.height as f32,
+            x0: 0.0,
+            y0: 0.0,
         }
     }
 
@@ -144,9 +146,20 @@ pub struct EyeRays {
     aspect: f32,
     width: f32,
     height: f32,
+    /// Where this image's top left lies in the camera's (a tile's origin).
+    x0: f32,
+    y0: f32,
 }
 
 impl EyeRays {
+    /// The rays of the tile whose top left pixel is (x0, y0) of this image:
+    /// pixel (x, y) of the tile gets the ray of pixel (x0 + x, y0 + y).
+    pub fn shifted(mut self, x0: u32, y0: u32) -> EyeRays {
+        self.x0 += x0 as f32;
+        self.y0 += y0 as f32;
+        self
+    }
+
     /// The ray through image point (x, y), in pixels from the top left.
     pub fn ray(&self, x: f32, y: f32) -> Ray {
         Ray::new(self.eye, self.direction(x, y).normalize())
@@ -157,6 +170,7 @@ impl EyeRays {
     /// pixel (the block interpolation relies on it).
     #[inline]
     pub fn direction(&self, x: f32, y: f32) -> Vec3 {
+        let (x, y) = (x + self.x0, y + self.y0);
         let sx = (2.0 * x / self.width - 1.0) * self.half * self.aspect;
         let sy = (1.0 - 2.0 * y / self.height) * self.half;
         self.w + self.u * sx + self.v * sy

@@ -14,7 +14,7 @@ use crate::interp::{
     FrameOptions, FrameOutput, InterpStats, Interpolator, Invalidation, Memory, ParamError, Params, PixelClass,
 };
 use crate::io::{self, IoError, WriteOptions};
-use crate::render::{self, Frame, FrameStats, RenderOptions};
+use crate::render::{self, Frame, FrameStats, Region, RenderOptions};
 use crate::scene::{Camera, Change, Edit, EditError, EditScript, Scene, SceneError, ViewChange, check_image_size};
 use glam::Vec3;
 use std::fmt;
@@ -98,6 +98,8 @@ pub struct Session {
     width: u32,
     height: u32,
     threads: usize,
+    /// Only this rectangle of the frame (a tile), if set.
+    region: Option<Region>,
     params: Params,
     interpolate: bool,
     editable: bool,
@@ -121,6 +123,7 @@ impl Session {
             width,
             height,
             threads: 0,
+            region: None,
             params: Params::default(),
             interpolate: false,
             editable: false,
@@ -146,6 +149,36 @@ impl Session {
         }
         (self.width, self.height) = (width, height);
         Ok(())
+    }
+
+    /// Renders only `region` of the frame, as an image of its size, with the
+    /// whole frame's eye rays: tiles rendered so are the whole frame put
+    /// together (bit for bit with the base tracer). Not with edits, whose
+    /// fixed-view records cover the whole frame.
+    pub fn set_region(&mut self, region: Option<Region>) -> Result<(), SessionError> {
+        if let Some(r) = region {
+            r.check(self.width, self.height).map_err(SessionError::Invalid)?;
+            if self.editable {
+                return Err(SessionError::Invalid("a region is not rendered in an editable session".into()));
+            }
+        }
+        self.region = region;
+        Ok(())
+    }
+
+    pub fn region(&self) -> Option<Region> {
+        self.region
+    }
+
+    /// Where the frames rendered lie in the whole frame: the region's place,
+    /// which a tile's EXR keeps (None without a region).
+    pub fn window(&self) -> Option<io::Window> {
+        self.region.map(|r| io::Window {
+            x: r.x0 as i32,
+            y: r.y0 as i32,
+            full_width: self.width,
+            full_height: self.height,
+        })
     }
 
     /// Worker threads, 0 = all cores; at most [`MAX_THREADS`]. The image does
@@ -231,6 +264,9 @@ impl Session {
     /// plain render pays nothing for them, and an edit drops every
     /// interpolant it could touch.
     pub fn set_editable(&mut self, on: bool) -> Result<(), SessionError> {
+        if on && self.region.is_some() {
+            return Err(SessionError::Invalid("a region is not rendered in an editable session".into()));
+        }
         if on != self.editable {
             self.editable = on;
             self.reset_interpolants()?;
@@ -300,10 +336,13 @@ impl Session {
         }
         let accel = self.accel.as_deref().expect("built above");
         let record = self.editable;
-        let (w, h, threads) = (self.width, self.height, self.threads);
+        let (w, h, threads, region) = (self.width, self.height, self.threads, self.region);
+        if let Some(r) = region {
+            r.check(w, h).map_err(SessionError::Invalid)?;
+        }
         let out = match &mut self.interp {
             Some(ip) => {
-                let opts = FrameOptions { record, ..FrameOptions::new(w, h, threads) };
+                let opts = FrameOptions { record, region, ..FrameOptions::new(w, h, threads) };
                 let o = ip.render_with(&self.scene, accel, &opts);
                 if let Some(rec) = o.records {
                     let mut v = FixedView::new(camera, o.frame.rgb.clone(), o.classes.clone(), rec, &self.scene);
@@ -320,7 +359,7 @@ impl Session {
                 }
             }
             None => {
-                let opts = RenderOptions { width: w, height: h, threads, progress: false };
+                let opts = RenderOptions { region, ..RenderOptions::new(w, h, threads) };
                 let (frame, stats) = if record {
                     let (frame, stats, rec) = render::render_logged(&self.scene, accel, &opts, None);
                     let classes = vec![PixelClass::Never; frame.rgb.len()];
@@ -364,7 +403,7 @@ impl Session {
                     interp = Some(o.interp);
                 }
                 _ => {
-                    let opts = RenderOptions { width: w, height: h, threads, progress: false };
+                    let opts = RenderOptions { width: w, height: h, threads, progress: false, region: None };
                     let (_, s, rec) = render::render_logged(&self.scene, accel, &opts, Some(&pixels));
                     view.merge(rec, &self.scene);
                     stats.rays = s.rays;
@@ -396,7 +435,7 @@ impl Session {
 
     pub fn render_to_file(&mut self, path: &Path) -> Result<(), SessionError> {
         let r = self.render()?;
-        let opts = WriteOptions { exposure: self.scene.settings.exposure, half: false };
+        let opts = WriteOptions { exposure: self.scene.settings.exposure, half: false, window: self.window() };
         io::write_rgb(path, r.frame.width, r.frame.height, &r.frame.rgb, opts).map_err(SessionError::Io)
     }
 

@@ -124,7 +124,7 @@ pub fn run(
     }
     let start = first_rendered(&opts.frames, opts.span, interpolate);
     let bar = crate::render::progress_bar(opts.progress, (opts.frames.end - start) as u64, "frame {pos}/{len}");
-    let wopts = WriteOptions { exposure: session.scene().settings.exposure, half: false };
+    let wopts = WriteOptions { exposure: session.scene().settings.exposure, ..Default::default() };
     for f in start..opts.frames.end {
         if interpolate && opts.span > 0 && f % opts.span == 0 && f > start {
             // A new reuse span: its frames owe nothing to the last.

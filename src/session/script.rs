@@ -257,7 +257,7 @@ pub fn run(
         last_memory = m;
         // Files of the step.
         let frame_path = opts.out_dir.join(format!("step-{step:02}.{}", opts.format));
-        let wopts = WriteOptions { exposure: session.scene().settings.exposure, half: false };
+        let wopts = WriteOptions { exposure: session.scene().settings.exposure, ..Default::default() };
         io::write_rgb(&frame_path, w, h, &r.frame.rgb, wopts).map_err(|e| fail(&done, Box::new(e)))?;
         report.frame = frame_path.display().to_string();
         let errors_path = opts.out_dir.join(format!("step-{step:02}-errors.png"));

@@ -325,3 +325,84 @@ fn a_range_of_a_camera_path_equals_the_whole_path() {
     assert_eq!(spans.frames[3].reused_fraction, 0.0);
     assert!(whole.frames[3].reused_fraction > 0.0);
 }
+
+/// The rectangles of a w × h frame cut at the given x and y.
+fn grid(xs: &[u32], ys: &[u32]) -> Vec<Region> {
+    let cuts = |v: &[u32]| v.windows(2).map(|p| (p[0], p[1])).collect::<Vec<_>>();
+    let mut out = Vec::new();
+    for (y0, y1) in cuts(ys) {
+        for (x0, x1) in cuts(xs) {
+            out.push(Region { x0, y0, x1, y1 });
+        }
+    }
+    out
+}
+
+#[test]
+fn regions_put_together_are_the_whole_frame() {
+    // Uneven cuts, off the 16-pixel tiles and blocks, so that no tile
+    // boundary of the frame lines up with one of a region.
+    let mut r = Rng::new(41);
+    for (k, interpolate) in [(0, false), (1, true), (2, true)] {
+        let (w, h, xs, ys) = if k < 2 {
+            (97, 61, [0, 13, 50, 97], [0, 7, 40, 61])
+        } else {
+            (241, 181, [0, 13, 130, 241], [0, 7, 100, 181])
+        };
+        let scene = if k == 2 {
+            let museum = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/museum.toml");
+            Scene::load(&museum).unwrap()
+        } else {
+            random_scene(&mut r)
+        };
+        let mut whole = Session::new(scene.clone());
+        whole.set_resolution(w, h).unwrap();
+        let base = whole.render().unwrap().frame;
+        let mut put = vec![Vec3::splat(-1.0); (w * h) as usize];
+        let mut interpolated = 0;
+        for region in grid(&xs, &ys) {
+            let mut s = Session::new(scene.clone());
+            s.set_resolution(w, h).unwrap();
+            s.set_interpolate(interpolate);
+            s.set_region(Some(region)).unwrap();
+            let out = s.render().unwrap();
+            assert_eq!((out.frame.width, out.frame.height), (region.width(), region.height()));
+            let (eps, tau) = (s.params().epsilon, s.params().tau);
+            for (i, v) in out.frame.rgb.iter().enumerate() {
+                let (x, y) = (region.x0 + i as u32 % region.width(), region.y0 + i as u32 / region.width());
+                let px = (y * w + x) as usize;
+                let b = base.rgb[px];
+                let class = out.classes.as_ref().map_or(PixelClass::Never, |c| c[i]);
+                if class == PixelClass::Interpolated {
+                    interpolated += 1;
+                    let bound = b.max(Vec3::splat(tau)) * eps * 1.001 + Vec3::splat(1e-5);
+                    assert!((*v - b).abs().cmple(bound).all(), "pixel ({x}, {y}) of {region:?}: {v} against {b}");
+                } else {
+                    assert_eq!(*v, b, "traced pixel ({x}, {y}) of {region:?} is the whole frame's");
+                }
+                put[px] = *v;
+            }
+        }
+        assert!(put.iter().all(|v| v.x >= 0.0), "the regions cover the frame");
+        if k == 2 {
+            assert!(interpolated > 500, "the museum's regions interpolate ({interpolated} pixels)");
+        }
+    }
+}
+
+#[test]
+fn a_region_must_lie_in_the_frame_and_stays_out_of_edit_sessions() {
+    let mut s = Session::new(Scene::default_scene());
+    s.set_resolution(40, 30).unwrap();
+    for bad in [Region { x0: 0, y0: 0, x1: 41, y1: 30 }, Region { x0: 5, y0: 0, x1: 5, y1: 30 }] {
+        assert!(s.set_region(Some(bad)).is_err(), "{bad:?}");
+    }
+    s.set_region(Some(Region { x0: 0, y0: 0, x1: 40, y1: 10 })).unwrap();
+    assert!(s.set_editable(true).is_err());
+    // A smaller frame after the region was set: the render says so.
+    s.set_resolution(20, 20).unwrap();
+    assert!(s.render().is_err());
+    s.set_region(None).unwrap();
+    s.set_editable(true).unwrap();
+    assert!(s.set_region(Some(Region { x0: 0, y0: 0, x1: 10, y1: 10 })).is_err());
+}
