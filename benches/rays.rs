@@ -1,10 +1,13 @@
-//! Rays per second, Embree against the pure-Rust BVH, side by side in one
-//! run: primary rays (coherent, batched as the renderer casts them, and one
-//! at a time) and shadow rays (any-hit, incoherent), on the museum and the
-//! SPD balls. Set-up happens outside the timed loops.
+//! Embree against the pure-Rust BVH, side by side in one run: the build,
+//! and rays per second: primary rays (coherent, batched as the renderer
+//! casts them, and one at a time), shadow rays (any-hit) and mirror
+//! bounces off the primary hits (closest-hit, incoherent), on the museum
+//! and the SPD scenes (balls, gears, tetra, rings). Set-up happens outside
+//! the timed loops.
 //!
 //! `cargo bench --bench rays`; criterion prints throughput in elements/s
-//! (one element = one ray).
+//! (one element = one ray); `python3 scripts/rays_report.py` turns its
+//! estimates into README's table.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use retrace::accel::{self, Accel, Backend};
@@ -21,9 +24,11 @@ const H: u32 = 240;
 struct Workload {
     primary: Vec<Ray>,
     shadow: Vec<Ray>,
+    secondary: Vec<Ray>,
 }
 
-/// Eye rays of a W×H view, and shadow rays from their hits to every light.
+/// Eye rays of a W×H view, shadow rays from their hits to every light, and
+/// their mirror reflections.
 fn workload(scene: &Scene, accel: &dyn Accel) -> Workload {
     let mut cam = scene.camera.clone();
     cam.width = W;
@@ -32,12 +37,16 @@ fn workload(scene: &Scene, accel: &dyn Accel) -> Workload {
         .flat_map(|y| (0..W).map(move |x| (x, y)))
         .map(|(x, y)| cam.ray(x as f32 + 0.5, y as f32 + 0.5))
         .collect();
-    let mut shadow = Vec::new();
+    let (mut shadow, mut secondary) = (Vec::new(), Vec::new());
     let b = scene.bounds();
     let scale = b.min.abs().max(b.max.abs()).max_element();
     for (r, h) in primary.iter().zip(first_hits(accel, &primary)) {
         let Some(h) = h else { continue };
         let p = r.at(h.t);
+        let n = scene.object(h.object).prim.surface(r, h.t, h.part).n;
+        let n = if n.dot(r.d) < 0.0 { n } else { -n };
+        let m = (r.d - 2.0 * r.d.dot(n) * n).normalize();
+        secondary.push(Ray::new(p + m * spawn_offset(p, scale), m));
         for l in &scene.lights {
             let d = l.position - p;
             let dist = d.length();
@@ -46,7 +55,7 @@ fn workload(scene: &Scene, accel: &dyn Accel) -> Workload {
             shadow.push(Ray::segment(o, dir, dist));
         }
     }
-    Workload { primary, shadow }
+    Workload { primary, shadow, secondary }
 }
 
 fn bench_scene(c: &mut Criterion, name: &str, file: &str) {
@@ -56,6 +65,10 @@ fn bench_scene(c: &mut Criterion, name: &str, file: &str) {
     let work = workload(&scene, embree.as_ref());
     let mut g = c.benchmark_group(name);
     g.sample_size(10);
+    for backend in [Backend::Embree, Backend::Bvh] {
+        g.throughput(Throughput::Elements(scene.primitive_count() as u64));
+        g.bench_function(format!("build/{backend}"), |b| b.iter(|| black_box(accel::build(&scene, backend).unwrap())));
+    }
     for (label, a) in [("embree", &embree), ("bvh", &bvh)] {
         g.throughput(Throughput::Elements(work.primary.len() as u64));
         g.bench_function(format!("primary_batched/{label}"), |b| {
@@ -82,13 +95,23 @@ fn bench_scene(c: &mut Criterion, name: &str, file: &str) {
                 }
             })
         });
+        g.throughput(Throughput::Elements(work.secondary.len() as u64));
+        g.bench_function(format!("secondary/{label}"), |b| {
+            b.iter(|| {
+                for r in &work.secondary {
+                    black_box(a.intersect(r));
+                }
+            })
+        });
     }
     g.finish();
 }
 
 fn rays(c: &mut Criterion) {
     bench_scene(c, "museum", "museum.toml");
-    bench_scene(c, "balls", "balls.nff");
+    for spd in ["balls", "gears", "tetra", "rings"] {
+        bench_scene(c, spd, &format!("{spd}.nff"));
+    }
 }
 
 criterion_group!(benches, rays);

@@ -4,11 +4,14 @@
 # sphereflake "balls" at size factors 1 to 5: 10 to 66 430 spheres), for
 # both backends, base tracer and interpolated (ε 0.05). One process per
 # frame, so that its peak resident memory is the frame's own.
-#   bash scripts/bench.sh [OUT_DIR]     (default out/scaling; ~15 minutes)
+#   bash scripts/bench.sh [OUT_DIR]     (default out/scaling; ~25 minutes)
 # Writes OUT_DIR/scaling.csv, and from it (scripts/scaling_report.py)
 # OUT_DIR/scaling.md (the tables README shows, with each series' growth
 # rate: the slope of log time and log memory against log work between its
-# first and last row) and the log-log plots OUT_DIR/scaling-*.svg.
+# first and last row) and the log-log plots OUT_DIR/scaling-*.svg. First
+# it runs the ray benchmark (`cargo bench --bench rays`: Embree against
+# the BVH on the museum and the SPD scenes) into OUT_DIR/rays.md, and the
+# time-against-error sweep (`retrace bench`) into OUT_DIR/bench/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/scaling}
@@ -17,9 +20,15 @@ if [ ! -x /usr/bin/time ]; then
   exit 1
 fi
 cargo build --release --quiet
-cargo build --release --quiet --example balls
+cargo build --release --quiet --example spd
 mkdir -p "$out/scenes"
 bin=target/release/retrace
+echo "rays (cargo bench --bench rays):"
+cargo bench --quiet --bench rays > "$out/rays.log" 2>&1
+python3 scripts/rays_report.py target/criterion > "$out/rays.md"
+cat "$out/rays.md"
+echo "time against error (retrace bench scenes/museum.toml):"
+"$bin" bench scenes/museum.toml --out-dir "$out/bench" | tail -n 12
 csv="$out/scaling.csv"
 echo "series,scene,backend,mode,width,height,primitives,seconds,peak_mb,interpolated_fraction" > "$csv"
 
@@ -50,7 +59,7 @@ for r in 300x225 600x450 1200x900 2400x1800; do
 done
 echo "primitives (sphereflakes, 600x600):"
 for n in 1 2 3 4 5; do
-  target/release/examples/balls "$n" "$out/scenes/balls$n.nff" > /dev/null
+  target/release/examples/spd balls "$n" "$out/scenes/balls$n.nff" > /dev/null
   for b in embree bvh; do
     for m in base interpolated; do
       frame primitives "$out/scenes/balls$n.nff" "$b" "$m" 600 600

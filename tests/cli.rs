@@ -72,8 +72,9 @@ fn embree_and_bvh_render_three_spheres_alike() {
 #[test]
 fn embree_and_bvh_render_the_museum_alike() {
     let (max, over) = backends_agree("museum.toml", "120", "90");
-    // Ties between coincident faces may resolve differently: count them.
-    assert!(over <= 10.0, "{over} pixels over 1e-3 (max {max})");
+    // Coincident faces (boxes on plinths) tie: both backends take the
+    // earlier object.
+    assert_eq!(over, 0.0, "{over} pixels over 1e-3 (max {max})");
 }
 
 #[test]
@@ -123,9 +124,39 @@ fn bad_input_gives_a_located_error_and_keeps_old_output() {
 
 #[test]
 fn nff_scenes_render() {
+    // The SPD scenes (examples/spd.rs), each with the primitives its
+    // recipe makes (and a ground polygon where it has one).
     let dir = tempfile::tempdir().unwrap();
-    let o = retrace(&["render", &scene("balls.nff"), "-o", &path(&dir, "b.png"), "--width", "48", "--height", "48"]);
-    assert!(o.status.success(), "{}", text(&o));
+    for (name, prims) in [("balls.nff", 92), ("gears.nff", 4 * (2 + 96) + 1), ("tetra.nff", 1024), ("rings.nff", 289)] {
+        let stats = path(&dir, "s.json");
+        let o = retrace(&[
+            "render",
+            &scene(name),
+            "-o",
+            &path(&dir, "b.png"),
+            "--width",
+            "48",
+            "--height",
+            "48",
+            "--stats",
+            &stats,
+        ]);
+        assert!(o.status.success(), "{name}: {}", text(&o));
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        assert_eq!(json["primitives"], prims, "{name}");
+        assert!(json["rays"]["shadow"].as_u64().unwrap() > 0, "{name}: lit");
+    }
+}
+
+#[cfg(feature = "embree")]
+#[test]
+fn embree_and_bvh_render_the_spd_scenes_alike() {
+    for name in ["balls.nff", "gears.nff", "tetra.nff", "rings.nff"] {
+        // The gears' faces overlap where teeth mesh, coplanar: a tie the
+        // backends must break alike.
+        let (max, over) = backends_agree(name, "96", "96");
+        assert_eq!(over, 0.0, "{name}: {over} pixels over 1e-3 (max {max})");
+    }
 }
 
 #[test]

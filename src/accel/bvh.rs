@@ -94,26 +94,39 @@ impl BvhAccel {
 
     /// The nearest hit of a group's pieces, in BVH units, with the piece
     /// (index into `leaves`) and part; tested on the ray in scene units
-    /// (the same ray bit for bit: the scale is a power of two). With
+    /// (the same ray bit for bit: the scale is a power of two). Hits at
+    /// the ray's end are found too, for the tie rule (`first`). With
     /// `any`, the first hit found.
     #[inline]
     fn group_hit(&self, id: usize, r: &ORay, any: bool) -> Option<(f32, usize, u32)> {
         let i = self.inv;
-        let mut ray = Ray { o: Vec3::from(r.origin) * i, d: r.direction.into(), tmin: r.tmin * i, tmax: r.tmax * i };
-        let mut best = None;
+        let tmax = if any { r.tmax * i } else { (r.tmax * i).next_up() };
+        let mut ray = Ray { o: Vec3::from(r.origin) * i, d: r.direction.into(), tmin: r.tmin * i, tmax };
+        let mut best: Option<(f32, usize, u32)> = None;
         for k in self.starts[id] as usize..self.starts[id + 1] as usize {
             let leaf = &self.leaves[k];
             if let Some((t, part)) = self.geometry.prims[leaf.object as usize].intersect_leaf(&ray, leaf.leaf as usize)
                 && t < ray.tmax
             {
-                best = Some((t * self.scale, k, part));
                 if any {
-                    break;
+                    return Some((t * self.scale, k, part));
                 }
-                ray.tmax = t;
+                if best.is_none_or(|(bt, bk, _)| self.first(t * self.scale, k, bt, bk)) {
+                    best = Some((t * self.scale, k, part));
+                    ray.tmax = t.next_up();
+                }
             }
         }
         best
+    }
+
+    /// Whether a hit (t, piece k) wins over the one found (bt, bk): nearer,
+    /// or as near and of an earlier object, as the Embree backend decides
+    /// (`ffi/embree_shim.cpp`), so that both see the same one of
+    /// coincident faces whatever their traversal order.
+    #[inline]
+    fn first(&self, t: f32, k: usize, bt: f32, bk: usize) -> bool {
+        t < bt || (t == bt && self.leaves[k].object < self.leaves[bk].object)
     }
 }
 
@@ -121,10 +134,10 @@ impl Accel for BvhAccel {
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
         let mut hit = RayHit::none();
-        let (mut part, mut piece) = (0, 0);
+        let (mut part, mut piece, mut best) = (0, 0, f32::INFINITY);
         let found = bvh.ray_traverse(self.to_oray(ray), &mut hit, |r, id| match self.group_hit(id, r, false) {
-            Some((t, k, p)) if t < r.tmax => {
-                (piece, part) = (k, p);
+            Some((t, k, p)) if self.first(t, k, best, piece) => {
+                (piece, part, best) = (k, p, t);
                 t
             }
             _ => f32::INFINITY,

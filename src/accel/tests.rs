@@ -310,14 +310,24 @@ fn coincident_objects_are_indexed_and_hit_like_brute_force() {
 #[test]
 fn coincident_faces_are_hit_alike_by_single_rays_and_any_packet() {
     let mut r = Rng::new(5);
-    // Three copies of each of 60 boxes and spheres, in shuffled order.
+    // Three copies of each of 60 boxes, spheres and squares, in shuffled
+    // order; the squares also overlap coplanar neighbours of another size
+    // (as the SPD gears' faces do where teeth mesh).
     let mut shapes = Vec::new();
     for _ in 0..60 {
         let c = r.vec3(6.0);
-        let shape = if r.f32() < 0.5 {
+        let u = r.f32();
+        let shape = if u < 0.33 {
             Shape::Cuboid(Cuboid { min: c - Vec3::splat(0.4), max: c + Vec3::new(0.4, 0.7, 0.3) })
-        } else {
+        } else if u < 0.66 {
             Shape::Sphere(Sphere { center: c, radius: 0.45 })
+        } else {
+            let square = |c: Vec3, s: f32| {
+                let q = [(-s, -s), (s, -s), (s, s), (-s, s)].map(|(x, y)| c + Vec3::new(x, y, 0.0));
+                Shape::Polygon(Polygon::new(q.to_vec()).unwrap())
+            };
+            shapes.push(square(c + Vec3::new(0.3, 0.2, 0.0), 0.6));
+            square(c, 0.5)
         };
         shapes.extend([shape.clone(), shape.clone(), shape]);
     }
@@ -330,14 +340,21 @@ fn coincident_faces_are_hit_alike_by_single_rays_and_any_packet() {
         Box::new(EmbreeAccel::new(Geometry::dense(prims.clone())).unwrap()),
         Box::new(BvhAccel::new(Geometry::dense(prims))),
     ];
+    let rays: Vec<Ray> = (0..8192)
+        .map(|_| {
+            let o = r.vec3(12.0);
+            Ray::new(o, (r.vec3(4.0) - o).normalize())
+        })
+        .collect();
+    let mut first: Option<Vec<Option<Hit>>> = None;
     for accel in &backends {
-        let rays: Vec<Ray> = (0..8192)
-            .map(|_| {
-                let o = r.vec3(12.0);
-                Ray::new(o, (r.vec3(4.0) - o).normalize())
-            })
-            .collect();
         let single: Vec<Option<Hit>> = rays.iter().map(|ray| accel.intersect(ray)).collect();
+        // And the backends agree on which: the earlier object.
+        let key = |h: &[Option<Hit>]| h.iter().map(|h| h.map(|h| (h.t, h.object))).collect::<Vec<_>>();
+        match &first {
+            Some(f) => assert_eq!(key(f), key(&single), "the backends break ties alike"),
+            None => first = Some(single.clone()),
+        }
         assert!(single.iter().filter(|h| h.is_some()).count() > 1000);
         for size in [16, 9, 5] {
             let mut shuffled: Vec<usize> = (0..rays.len()).collect();
