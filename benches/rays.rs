@@ -2,7 +2,7 @@
 //! and rays per second: primary rays (coherent, batched as the renderer
 //! casts them, and one at a time), shadow rays (any-hit) and mirror
 //! bounces off the primary hits (closest-hit, incoherent), on the museum
-//! and the SPD scenes (balls, gears, tetra, rings). Set-up happens outside
+//! and the SPD scenes (balls, gears, tetra, rings, teapot). Set-up happens outside
 //! the timed loops.
 //!
 //! `cargo bench --bench rays`; criterion prints throughput in elements/s
@@ -109,7 +109,7 @@ fn bench_scene(c: &mut Criterion, name: &str, file: &str) {
 
 fn rays(c: &mut Criterion) {
     bench_scene(c, "museum", "museum.toml");
-    for spd in ["balls", "gears", "tetra", "rings"] {
+    for spd in ["balls", "gears", "tetra", "rings", "teapot"] {
         bench_scene(c, spd, &format!("{spd}.nff"));
     }
 }

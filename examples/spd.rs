@@ -11,10 +11,12 @@
 //!   its size, recursively (size n: 4^n tetrahedra of 4 triangles), matte,
 //!   in the void;
 //! - `rings`: an n × n grid of rings, each 16 spheres joined by 16
-//!   cylinders, standing and lying in turn, reflective, on a ground polygon.
-//!
-//! The SPD's teapot is Newell's Bézier data, not a recipe, and is not
-//! generated here.
+//!   cylinders, standing and lying in turn, reflective, on a ground polygon;
+//! - `teapot`: the SPD's teapot is Newell's Bézier data, which we neither
+//!   have nor copy; this one has the same parts (body and lid as surfaces
+//!   of revolution of our own profile, spout and handle as swept tubes),
+//!   tessellated as the SPD's is into patches with vertex normals (`pp`),
+//!   8n × 2n quads a part.
 //!
 //! `cargo run --example spd` writes each at its default size to
 //! `scenes/KIND.nff`; `cargo run --example spd -- KIND SIZE FILE` writes one
@@ -227,12 +229,131 @@ fn rings(size: u32) -> Nff {
     s
 }
 
-const KINDS: [(&str, u32, u32); 4] = [("balls", 2, 6), ("gears", 2, 40), ("tetra", 4, 9), ("rings", 3, 60)];
+/// A point of the Catmull–Rom spline through `pts` at parameter u in
+/// [0, pts.len() − 1], and its tangent.
+fn spline(pts: &[Vec3], u: f32) -> (Vec3, Vec3) {
+    let n = pts.len() - 1;
+    let i = (u.floor() as usize).min(n - 1);
+    let t = u - i as f32;
+    let p = |k: isize| pts[(i as isize + k).clamp(0, n as isize) as usize];
+    let (p0, p1, p2, p3) = (p(-1), p(0), p(1), p(2));
+    let (m1, m2) = ((p2 - p0) * 0.5, (p3 - p1) * 0.5);
+    let (t2, t3) = (t * t, t * t * t);
+    let pos =
+        p1 * (2.0 * t3 - 3.0 * t2 + 1.0) + m1 * (t3 - 2.0 * t2 + t) + p2 * (-2.0 * t3 + 3.0 * t2) + m2 * (t3 - t2);
+    let tan = p1 * (6.0 * t2 - 6.0 * t)
+        + m1 * (3.0 * t2 - 4.0 * t + 1.0)
+        + p2 * (-6.0 * t2 + 6.0 * t)
+        + m2 * (3.0 * t2 - 2.0 * t);
+    (pos, tan)
+}
+
+/// A grid of points and normals, `rows` × `cols`, as `pp` quads.
+fn patches(s: &mut Nff, grid: &[Vec<(Vec3, Vec3)>]) {
+    for r in 0..grid.len() - 1 {
+        for c in 0..grid[r].len() - 1 {
+            let q = [grid[r][c], grid[r][c + 1], grid[r + 1][c + 1], grid[r + 1][c]];
+            // Quads that collapse to a line at the axis are dropped.
+            if (q[1].0 - q[0].0).cross(q[3].0 - q[0].0).length() < 1e-9
+                && (q[2].0 - q[1].0).cross(q[3].0 - q[2].0).length() < 1e-9
+            {
+                continue;
+            }
+            writeln!(s.0, "pp 4").unwrap();
+            for (p, n) in q {
+                writeln!(s.0, "{:e} {:e} {:e} {:e} {:e} {:e}", p.x, p.y, p.z, n.x, n.y, n.z).unwrap();
+            }
+        }
+    }
+}
+
+/// The surface of revolution about z of a profile (x = radius, z), with
+/// `around` steps of angle and `along` steps per profile span.
+fn revolve(s: &mut Nff, profile: &[Vec3], around: u32, along: u32) {
+    let steps = along * (profile.len() as u32 - 1);
+    let grid: Vec<Vec<(Vec3, Vec3)>> = (0..=steps)
+        .map(|k| {
+            let (p, t) = spline(profile, k as f32 / along as f32);
+            // The profile's normal, outward: its tangent turned by −90°.
+            let n2 = Vec3::new(t.z, 0.0, -t.x).normalize_or_zero();
+            (0..=around)
+                .map(|j| {
+                    let a = j as f32 * TAU / around as f32;
+                    let (c, sn) = (a.cos(), a.sin());
+                    (Vec3::new(p.x * c, p.x * sn, p.z), Vec3::new(n2.x * c, n2.x * sn, n2.z))
+                })
+                .collect()
+        })
+        .collect();
+    patches(s, &grid);
+}
+
+/// A tube of radius r0 to r1 along the spline through `centre`.
+fn tube(s: &mut Nff, centre: &[Vec3], r0: f32, r1: f32, around: u32, along: u32) {
+    let steps = along * (centre.len() as u32 - 1);
+    let (_, t0) = spline(centre, 0.0);
+    let mut normal = across(t0.normalize()).0;
+    let grid: Vec<Vec<(Vec3, Vec3)>> = (0..=steps)
+        .map(|k| {
+            let u = k as f32 / along as f32;
+            let (p, t) = spline(centre, u);
+            let t = t.normalize();
+            // Parallel transport: the ring's frame turns with the tangent.
+            normal = (normal - t * normal.dot(t)).normalize();
+            let binormal = t.cross(normal);
+            let r = r0 + (r1 - r0) * u / (centre.len() - 1) as f32;
+            (0..=around)
+                .map(|j| {
+                    let a = j as f32 * TAU / around as f32;
+                    let d = normal * a.cos() + binormal * a.sin();
+                    (p + d * r, d)
+                })
+                .collect()
+        })
+        .collect();
+    patches(s, &grid);
+}
+
+/// Not Newell's Bézier data (the SPD's teapot is that data set): a teapot
+/// of our own profile with the same parts, tessellated into `pp` patches
+/// with vertex normals, finer with the size as the SPD's is.
+fn teapot(size: u32) -> Nff {
+    let mut s = Nff::new(Vec3::new(0.078, 0.361, 0.753));
+    s.view(Vec3::new(4.6, -6.2, 4.4), Vec3::new(0.0, 0.0, 1.1), Vec3::Z, 40.0, 512);
+    for l in [Vec3::new(-6.0, -6.0, 9.0), Vec3::new(6.0, -2.0, 5.0)] {
+        s.light(l);
+    }
+    s.ground(12.0, 0.0);
+    s.fill(Vec3::new(1.0, 0.9, 0.7), 0.6, 0.4, 30.0);
+    let (around, along) = (8 * size, 2 * size);
+    let v = |x: f32, z: f32| Vec3::new(x, 0.0, z);
+    let body = [v(0.0, 0.0), v(1.0, 0.02), v(1.45, 0.45), v(1.55, 1.0), v(1.35, 1.6), v(1.2, 1.9), v(1.25, 1.96)];
+    let lid = [v(1.2, 1.96), v(0.95, 2.1), v(0.45, 2.25), v(0.15, 2.35), v(0.28, 2.55), v(0.18, 2.72), v(0.0, 2.76)];
+    revolve(&mut s, &body, around, along);
+    revolve(&mut s, &lid, around, along);
+    let spout =
+        [Vec3::new(1.2, 0.0, 0.55), Vec3::new(2.05, 0.0, 0.75), Vec3::new(2.3, 0.0, 1.6), Vec3::new(2.85, 0.0, 2.05)];
+    tube(&mut s, &spout, 0.36, 0.13, around.max(8), along);
+    let handle = [
+        Vec3::new(-1.3, 0.0, 1.65),
+        Vec3::new(-2.15, 0.0, 1.7),
+        Vec3::new(-2.25, 0.0, 1.1),
+        Vec3::new(-1.9, 0.0, 0.7),
+        Vec3::new(-1.45, 0.0, 0.6),
+    ];
+    tube(&mut s, &handle, 0.12, 0.12, (around / 2).max(6), along);
+    s
+}
+
+const KINDS: [(&str, u32, u32); 5] =
+    [("balls", 2, 6), ("gears", 2, 40), ("tetra", 4, 9), ("rings", 3, 60), ("teapot", 2, 64)];
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage = || -> ! {
-        eprintln!("usage: spd [KIND SIZE FILE]   KIND: balls (size 1-6), gears (1-40), tetra (1-9), rings (1-60)");
+        eprintln!(
+            "usage: spd [KIND SIZE FILE]   KIND: balls (size 1-6), gears (1-40), tetra (1-9), rings (1-60), teapot (1-64)"
+        );
         std::process::exit(2);
     };
     let jobs: Vec<(&str, u32, PathBuf)> = match &args[..] {
@@ -254,7 +375,8 @@ fn main() {
             "balls" => balls(size),
             "gears" => gears(size),
             "tetra" => tetra(size),
-            _ => rings(size),
+            "rings" => rings(size),
+            _ => teapot(size),
         };
         if let Err(e) = std::fs::write(&path, &nff.0) {
             eprintln!("cannot write {}: {e}", path.display());

@@ -32,7 +32,7 @@ what = {
     "shadow": "shadow rays (any hit)",
     "secondary": "mirror bounces (incoherent, closest hit)",
 }
-scenes = ["museum", "balls", "gears", "tetra", "rings"]
+scenes = ["museum", "balls", "gears", "tetra", "rings", "teapot"]
 print("| scene | what | Embree | pure-Rust BVH | Embree / BVH |")
 print("|---|---|---|---|---|")
 for s in scenes:

@@ -127,7 +127,14 @@ fn nff_scenes_render() {
     // The SPD scenes (examples/spd.rs), each with the primitives its
     // recipe makes (and a ground polygon where it has one).
     let dir = tempfile::tempdir().unwrap();
-    for (name, prims) in [("balls.nff", 92), ("gears.nff", 4 * (2 + 96) + 1), ("tetra.nff", 1024), ("rings.nff", 289)] {
+    let scenes = [
+        ("balls.nff", 92),
+        ("gears.nff", 4 * (2 + 96) + 1),
+        ("tetra.nff", 1024),
+        ("rings.nff", 289),
+        ("teapot.nff", 2177),
+    ];
+    for (name, prims) in scenes {
         let stats = path(&dir, "s.json");
         let o = retrace(&[
             "render",
@@ -157,6 +164,11 @@ fn embree_and_bvh_render_the_spd_scenes_alike() {
         let (max, over) = backends_agree(name, "96", "96");
         assert_eq!(over, 0.0, "{name}: {over} pixels over 1e-3 (max {max})");
     }
+    // Meshes are Embree's own triangles in one backend and ours in the
+    // other: a ray through an edge may fall on either side (1 pixel of
+    // 160 000 at 400×400).
+    let (max, over) = backends_agree("teapot.nff", "96", "96");
+    assert!(over <= 2.0, "teapot: {over} pixels over 1e-3 (max {max})");
 }
 
 #[test]
