@@ -7,7 +7,7 @@ use retrace::accel::Backend;
 use retrace::compare::error_stats;
 use retrace::interp::Params;
 use retrace::io::{self, WriteOptions};
-use retrace::render::Region;
+use retrace::scene::Region;
 use retrace::scene::{CameraPath, EditScript, Scene};
 use retrace::session::Session;
 use retrace::session::path::{self, PathOptions};

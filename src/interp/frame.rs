@@ -18,8 +18,8 @@ use super::{InterpStats, Interpolator, PixelClass, Reason, Tree, TreeKey, predic
 use crate::accel::{Accel, Hit};
 use crate::geometry::line_space::Tiles;
 use crate::math::Ray;
-use crate::render::{Frame, FrameRecords, FrameStats, Region, pixel_runs, run_in_pool};
-use crate::scene::{Camera, EyeRays, Scene};
+use crate::render::{Frame, FrameRecords, FrameStats, pixel_runs, run_in_pool};
+use crate::scene::{Camera, EyeRays, Region, Scene};
 use crate::trace::{MAX_SPLIT_LIGHTS, RayCounts, Tracer};
 use glam::Vec3;
 use rayon::prelude::*;

@@ -367,7 +367,7 @@ pub struct Interpolator {
     frame: u64,
     /// The camera of the last frame, and a counter of views (camera and
     /// resolution) that names the one sparse marks are valid for.
-    last_camera: Option<(crate::scene::Camera, Option<crate::render::Region>)>,
+    last_camera: Option<(crate::scene::Camera, Option<crate::scene::Region>)>,
     view: u32,
     /// Counts views and changes of geometry: names the scene an
     /// interpolant's eye-clear verdict (`Interpolant::eye_clear`) holds for.

@@ -181,6 +181,64 @@ impl EyeRays {
     }
 }
 
+/// A rectangle of a frame, pixels x0..x1 by y0..y1: a tile rendered on its
+/// own (`--region`), with the eye rays the whole frame gives its pixels, so
+/// that tiles put side by side are the whole frame, bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Region {
+    pub x0: u32,
+    pub y0: u32,
+    pub x1: u32,
+    pub y1: u32,
+}
+
+impl Region {
+    /// Reads `x0,y0,x1,y1` and checks it against a width × height frame.
+    pub fn parse(text: &str, width: u32, height: u32) -> Result<Region, String> {
+        let bad = || {
+            format!(
+                "--region must be x0,y0,x1,y1 with 0 <= x0 < x1 <= {width} and 0 <= y0 < y1 <= {height} (the frame), got `{text}`"
+            )
+        };
+        let v: Vec<u32> =
+            text.split(',').map(|t| t.trim().parse::<u32>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+        let [x0, y0, x1, y1] = v[..] else { return Err(bad()) };
+        let r = Region { x0, y0, x1, y1 };
+        r.check(width, height).map_err(|_| bad())?;
+        Ok(r)
+    }
+
+    /// Whether the rectangle is non-empty and inside a width × height frame.
+    pub fn check(&self, width: u32, height: u32) -> Result<(), String> {
+        if self.x0 < self.x1 && self.y0 < self.y1 && self.x1 <= width && self.y1 <= height {
+            Ok(())
+        } else {
+            Err(format!(
+                "region {},{},{},{} is empty or outside the {width}×{height} frame",
+                self.x0, self.y0, self.x1, self.y1
+            ))
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.x1 - self.x0
+    }
+
+    pub fn height(&self) -> u32 {
+        self.y1 - self.y0
+    }
+
+    /// The image rendered for `region` of a width × height frame: its size
+    /// and eye rays.
+    pub fn frame_rays(camera: &Camera, width: u32, height: u32, region: Option<Region>) -> (u32, u32, EyeRays) {
+        let camera = Camera { width, height, ..camera.clone() };
+        match region {
+            Some(r) => (r.width(), r.height(), camera.rays().shifted(r.x0, r.y0)),
+            None => (width, height, camera.rays()),
+        }
+    }
+}
+
 /// A point light: irradiance at distance r is color · intensity /
 /// (c + l·r + q·r²) with attenuation (c, l, q). Colour and intensity are
 /// kept apart so that an edit of one keeps the other.

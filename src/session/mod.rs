@@ -14,8 +14,10 @@ use crate::interp::{
     FrameOptions, FrameOutput, InterpStats, Interpolator, Invalidation, Memory, ParamError, Params, PixelClass,
 };
 use crate::io::{self, IoError, WriteOptions};
-use crate::render::{self, Frame, FrameStats, Region, RenderOptions};
-use crate::scene::{Camera, Change, Edit, EditError, EditScript, Scene, SceneError, ViewChange, check_image_size};
+use crate::render::{self, Frame, FrameStats, RenderOptions};
+use crate::scene::{
+    Camera, Change, Edit, EditError, EditScript, Region, Scene, SceneError, ViewChange, check_image_size,
+};
 use glam::Vec3;
 use std::fmt;
 use std::path::Path;
