@@ -312,6 +312,8 @@ pub fn merge_tiles(tiles: &[PathBuf]) -> Result<(u32, u32, Vec<Vec3>), IoError> 
         let img = read_image(path)?;
         let win = img.window.unwrap_or(Window { x: 0, y: 0, full_width: img.width, full_height: img.height });
         let (fw, fh) = (win.full_width, win.full_height);
+        // The file's word on its frame is checked before it is allocated.
+        crate::scene::check_image_size(fw, fh).map_err(|e| err(path, format!("its frame: {e}")))?;
         let (w, h, rgb, owner) = frame.get_or_insert_with(|| {
             let n = fw as usize * fh as usize;
             (fw, fh, vec![Vec3::ZERO; n], vec![u16::MAX; n])

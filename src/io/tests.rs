@@ -143,6 +143,13 @@ fn tiles_keep_their_place_and_merge_into_the_frame() {
     let e = merge_tiles(&[a.clone(), other.clone()]).unwrap_err();
     assert!(e.path == other && e.message.contains("24×11"), "{e}");
     assert!(merge_tiles(&[whole, a]).is_err());
+    // A tile claiming a frame past the size limit: an error, not a 480 GB
+    // allocation.
+    let huge = dir.path().join("huge.exr");
+    let window = Some(Window { x: 0, y: 0, full_width: 200_000, full_height: 200_000 });
+    write_rgb(&huge, 2, 2, &px[..4], WriteOptions { window, ..Default::default() }).unwrap();
+    let e = merge_tiles(&[huge]).unwrap_err();
+    assert!(e.message.contains("out of range"), "{e}");
     assert!(merge_tiles(&[]).is_err());
     let png = dir.path().join("t.png");
     let window = Some(Window { x: 0, y: 0, full_width: 4, full_height: 4 });
