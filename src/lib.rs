@@ -25,7 +25,7 @@
 //! use retrace::{accel, render, scene::Scene};
 //! let scene = Scene::default_scene();
 //! let accel = accel::build(&scene, accel::Backend::Bvh).unwrap();
-//! let opts = render::RenderOptions { width: 32, height: 24, threads: 1, progress: false, region: None };
+//! let opts = render::RenderOptions::new(32, 24, 1);
 //! let (frame, stats) = render::render(&scene, accel.as_ref(), &opts);
 //! assert_eq!(frame.rgb.len(), 32 * 24);
 //! assert_eq!(stats.rays.primary, 32 * 24);

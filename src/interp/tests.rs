@@ -16,8 +16,7 @@ fn load(name: &str) -> Scene {
 /// a little slack for float rounding), and the interpolated fraction.
 fn check(scene: &Scene, eps: f32, w: u32, h: u32) -> (usize, usize, f64, Interpolator) {
     let a = accel::build(scene, Backend::default()).unwrap();
-    let (base, _) =
-        render(scene, a.as_ref(), &RenderOptions { width: w, height: h, threads: 2, progress: false, region: None });
+    let (base, _) = render(scene, a.as_ref(), &RenderOptions::new(w, h, 2));
     let mut ip = Interpolator::new(scene, Params::new(eps)).unwrap();
     let (frame, _, stats, classes) = ip.render(scene, a.as_ref(), w, h, 2);
     let mut over = 0;
@@ -454,8 +453,7 @@ fn blocks_against_pixels(name: &str, mut s: Scene, steps: usize, rng: &mut crate
             let d = Vec3::new(rng.range(-1.0, 1.0), rng.range(-0.3, 0.3), rng.range(-1.0, 1.0));
             s.camera.eye += d * 0.02 * s.bounds().extent().max_element();
         }
-        let (base, _) =
-            render(&s, a.as_ref(), &RenderOptions { width: w, height: h, threads: 2, progress: false, region: None });
+        let (base, _) = render(&s, a.as_ref(), &RenderOptions::new(w, h, 2));
         let with = ip.render_with(&s, a.as_ref(), &FrameOptions::new(w, h, 2));
         let without = ip.render_with(&s, a.as_ref(), &FrameOptions { blocks: false, ..FrameOptions::new(w, h, 2) });
         assert_eq!(without.interp.eye_rays_skipped, 0);
@@ -518,8 +516,7 @@ fn zero_sized_frames_are_empty_not_a_panic() {
         let (f, _, st, c) = ip.render(&s, a.as_ref(), w, h, 2);
         assert!(f.rgb.is_empty() && c.is_empty());
         assert_eq!(st.pixels, 0);
-        let (f, _) =
-            render(&s, a.as_ref(), &RenderOptions { width: w, height: h, threads: 2, progress: false, region: None });
+        let (f, _) = render(&s, a.as_ref(), &RenderOptions::new(w, h, 2));
         assert!(f.rgb.is_empty());
     }
 }

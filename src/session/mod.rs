@@ -405,7 +405,7 @@ impl Session {
                     interp = Some(o.interp);
                 }
                 _ => {
-                    let opts = RenderOptions { width: w, height: h, threads, progress: false, region: None };
+                    let opts = RenderOptions::new(w, h, threads);
                     let (_, s, rec) = render::render_logged(&self.scene, accel, &opts, Some(&pixels));
                     view.merge(rec, &self.scene);
                     stats.rays = s.rays;

@@ -189,7 +189,7 @@ fn moved(s: &Scene, k: f32, at: Vec3) -> Scene {
 /// The default scene's image at scale k on a backend, against scale 1.
 fn scale_holds(backend: Backend, scales: &[f32]) {
     let base = Scene::default_scene();
-    let opts = RenderOptions { width: 80, height: 60, threads: 2, progress: false, region: None };
+    let opts = RenderOptions::new(80, 60, 2);
     let a = accel::build(&base, backend).unwrap();
     let (reference, _) = render(&base, a.as_ref(), &opts);
     for &k in scales {
@@ -220,7 +220,7 @@ fn far_from_the_origin_both_backends_agree_and_interpolation_keeps_its_bound() {
     // alike on both backends, with interpolated pixels within ε of the
     // base frame of the same scene.
     let s = moved(&Scene::default_scene(), 100.0, Vec3::new(1e6, -1e6, 1e6));
-    let opts = RenderOptions { width: 240, height: 180, threads: 2, progress: false, region: None };
+    let opts = RenderOptions::new(240, 180, 2);
     let e = accel::build(&s, Backend::default()).unwrap();
     let b = accel::build(&s, Backend::Bvh).unwrap();
     let (fe, _) = render(&s, e.as_ref(), &opts);
@@ -248,8 +248,7 @@ fn no_nan_reaches_a_pixel() {
     for name in ["glass.toml", "cornell.toml", "three_spheres.toml"] {
         let s = Scene::load(&dir.join(name)).unwrap();
         let a = accel::build(&s, Backend::Bvh).unwrap();
-        let (img, _) =
-            render(&s, a.as_ref(), &RenderOptions { width: 64, height: 48, threads: 1, progress: false, region: None });
+        let (img, _) = render(&s, a.as_ref(), &RenderOptions::new(64, 48, 1));
         assert!(img.rgb.iter().all(|p| p.is_finite() && p.min_element() >= 0.0), "{name}");
     }
     // Degenerate rays: axis-aligned, grazing, from inside objects.
@@ -273,8 +272,7 @@ fn matte_surfaces_cast_no_reflection_rays() {
         "{LIGHT}[materials.matte]\ndiffuse = 0.5\n[[objects]]\ntype = \"sphere\"\nradius = 2\nmaterial = \"matte\"\n"
     ));
     let a = accel::build(&s, Backend::Bvh).unwrap();
-    let (_, st) =
-        render(&s, a.as_ref(), &RenderOptions { width: 40, height: 30, threads: 1, progress: false, region: None });
+    let (_, st) = render(&s, a.as_ref(), &RenderOptions::new(40, 30, 1));
     assert_eq!((st.rays.reflected, st.rays.refracted), (0, 0));
     assert!(st.rays.shadow > 0);
 }
@@ -283,7 +281,7 @@ fn matte_surfaces_cast_no_reflection_rays() {
 fn the_image_does_not_depend_on_the_thread_count() {
     let s = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glass.toml")).unwrap();
     let a = accel::build(&s, Backend::default()).unwrap();
-    let o = |threads| RenderOptions { width: 70, height: 50, threads, progress: false, region: None };
+    let o = |threads| RenderOptions::new(70, 50, threads);
     let (one, s1) = render(&s, a.as_ref(), &o(1));
     let (two, s2) = render(&s, a.as_ref(), &o(2));
     let (three, _) = render(&s, a.as_ref(), &o(3));
@@ -410,7 +408,7 @@ proptest::proptest! {
                 proptest::prop_assert!(line.is_some_and(|l| l >= 14), "no line in {msg:?} for\n{obj}");
             }
             Ok(s) => {
-                let opts = RenderOptions { width: 40, height: 30, threads: 1, progress: false, region: None };
+                let opts = RenderOptions::new(40, 30, 1);
                 let mut frames = Vec::new();
                 let backends = [
                     Backend::Bvh,
@@ -452,7 +450,7 @@ fn a_camera_inside_an_object_renders_alike_and_interpolates_within_the_bound() {
              [[objects]]\nname = \"ball\"\nmaterial = \"red\"\ntype = \"sphere\"\ncenter = [0, 0.5, -1]\nradius = 0.4\n"
         );
         let s = Scene::from_toml(&text, Path::new("inside.toml")).unwrap_or_else(|e| panic!("{e}"));
-        let opts = RenderOptions { width: 120, height: 90, threads: 2, progress: false, region: None };
+        let opts = RenderOptions::new(120, 90, 2);
         let b = accel::build(&s, Backend::Bvh).unwrap();
         let (fb, _) = render(&s, b.as_ref(), &opts);
         assert!(fb.rgb.iter().all(|p| p.is_finite()), "{solid}");
