@@ -18,7 +18,7 @@ use super::{InterpStats, Interpolator, PixelClass, Reason, Tree, TreeKey, predic
 use crate::accel::{Accel, Hit};
 use crate::geometry::line_space::Tiles;
 use crate::math::Ray;
-use crate::render::{Frame, FrameRecords, FrameStats, pixel_runs, run_in_pool};
+use crate::render::{Frame, FrameRecords, FrameStats, batch_runs, pixel_runs, run_in_pool};
 use crate::scene::{Camera, EyeRays, Region, Scene};
 use crate::trace::{MAX_SPLIT_LIGHTS, RayCounts, Tracer};
 use glam::Vec3;
@@ -543,20 +543,23 @@ impl Interpolator {
                 .collect();
         }
         let runs = pixel_runs(w, h, opts.pixels.as_deref());
-        runs.par_iter()
-            .map(|(y, xs)| {
-                let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
-                let mut hits: Vec<Option<Hit>> = vec![None; rays.len()];
-                for (r, h) in rays.chunks(16).zip(hits.chunks_mut(16)) {
-                    accel.intersect_many(r, h, true);
-                }
+        batch_runs(&runs)
+            .par_iter()
+            .map(|batch| {
                 let mut run = Run::new(record, lights);
                 if let Some(r) = run.records.as_mut() {
-                    r.reserve(xs.len(), 2);
+                    r.reserve(batch.iter().map(|(_, xs)| xs.len()).sum(), 2);
                 }
                 let mut step = PixelStep::new(self, scene, tracer, opts.builds);
-                for ((&x, ray), &hit) in xs.iter().zip(&rays).zip(&hits) {
-                    step.pixel(&mut run, y * w + x, ray, hit);
+                for (y, xs) in *batch {
+                    let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
+                    let mut hits: Vec<Option<Hit>> = vec![None; rays.len()];
+                    for (r, h) in rays.chunks(16).zip(hits.chunks_mut(16)) {
+                        accel.intersect_many(r, h, true);
+                    }
+                    for ((&x, ray), &hit) in xs.iter().zip(&rays).zip(&hits) {
+                        step.pixel(&mut run, y * w + x, ray, hit);
+                    }
                 }
                 run
             })

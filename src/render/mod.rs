@@ -112,22 +112,23 @@ pub fn render_logged(
     let start = Instant::now();
     let runs = pixel_runs(w, h, pixels);
     let work = || {
-        runs.par_iter()
-            .map(|(y, xs)| {
-                let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
-                let mut hits = vec![None; rays.len()];
-                for (r, hs) in rays.chunks(TILE as usize).zip(hits.chunks_mut(TILE as usize)) {
-                    accel.intersect_many(r, hs, true);
-                }
+        batch_runs(&runs)
+            .par_iter()
+            .map(|batch| {
                 let mut rec = FrameRecords::new(scene.lights.len());
-                rec.reserve(xs.len(), 2);
+                rec.reserve(batch.iter().map(|(_, xs)| xs.len()).sum(), 2);
                 let mut counts = RayCounts::default();
-                let values: Vec<Vec3> = xs
-                    .iter()
-                    .zip(&rays)
-                    .zip(&hits)
-                    .map(|((&x, r), &hit)| rec.trace(&tracer, y * w + x, PixelClass::Never, r, hit, &mut counts))
-                    .collect();
+                let mut values = Vec::with_capacity(rec.pixels.capacity());
+                for (y, xs) in *batch {
+                    let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
+                    let mut hits = vec![None; rays.len()];
+                    for (r, hs) in rays.chunks(TILE as usize).zip(hits.chunks_mut(TILE as usize)) {
+                        accel.intersect_many(r, hs, true);
+                    }
+                    for ((&x, r), &hit) in xs.iter().zip(&rays).zip(&hits) {
+                        values.push(rec.trace(&tracer, y * w + x, PixelClass::Never, r, hit, &mut counts));
+                    }
+                }
                 (values, rec, counts)
             })
             .collect::<Vec<_>>()
@@ -157,6 +158,27 @@ pub fn pixel_runs(w: u32, h: u32, pixels: Option<&[u32]>) -> Vec<(u32, Vec<u32>)
         None => (0..h).map(|y| (y, (0..w).collect())).collect(),
         Some(px) => px.chunk_by(|a, b| a / w == b / w).map(|r| (r[0] / w, r.iter().map(|p| p % w).collect())).collect(),
     }
+}
+
+/// Runs of pixels grouped into tasks of at least `BATCH` pixels each (a
+/// whole row is one): a task pays for its lists of records, and a sparse
+/// set of pixels redone after an edit, a few per row, spent more on those
+/// than on tracing.
+pub fn batch_runs(runs: &[(u32, Vec<u32>)]) -> Vec<&[(u32, Vec<u32>)]> {
+    const BATCH: usize = 512;
+    let mut out = Vec::new();
+    let (mut start, mut n) = (0, 0);
+    for (i, (_, xs)) in runs.iter().enumerate() {
+        n += xs.len();
+        if n >= BATCH {
+            out.push(&runs[start..=i]);
+            (start, n) = (i + 1, 0);
+        }
+    }
+    if start < runs.len() {
+        out.push(&runs[start..]);
+    }
+    out
 }
 
 /// Runs `f` on a pool of `threads` workers (0 = rayon's default). Pools
