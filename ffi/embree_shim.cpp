@@ -151,6 +151,32 @@ static void user_intersect(const RTCIntersectFunctionNArguments *args) {
   }
 }
 
+// Every occlusion query passes this context (Embree hands it to the
+// callbacks as the RTCIntersectContext it begins with); rt_occluder1 asks
+// for the occluder found to be written into it.
+struct OccluderContext {
+  RTCIntersectContext ctx;
+  int record;
+  uint32_t geom, prim;
+};
+
+static void note_occluder(RTCIntersectContext *ctx, uint32_t geom, uint32_t prim) {
+  OccluderContext *oc = reinterpret_cast<OccluderContext *>(ctx);
+  if (oc->record) {
+    oc->geom = geom;
+    oc->prim = prim;
+  }
+}
+
+// Triangles found by an occlusion query: accepted, and noted.
+static void triangle_occluded_filter(const RTCFilterFunctionNArguments *args) {
+  for (unsigned i = 0; i < args->N; i++) {
+    if (args->valid[i] != -1) continue;
+    note_occluder(args->context, RTCHitN_geomID(args->hit, args->N, i),
+                  RTCHitN_primID(args->hit, args->N, i));
+  }
+}
+
 static void user_occluded(const RTCOccludedFunctionNArguments *args) {
   const UserGeometry *g = static_cast<const UserGeometry *>(args->geometryUserPtr);
   RTCRayN *ray = args->ray;
@@ -162,7 +188,10 @@ static void user_occluded(const RTCOccludedFunctionNArguments *args) {
                     RTCRayN_dir_z(ray, args->N, i)};
     float tnear = RTCRayN_tnear(ray, args->N, i);
     float &tfar = RTCRayN_tfar(ray, args->N, i);
-    if (g->occluded(g->user, args->primID, org, dir, tnear, tfar)) tfar = -INFINITY;
+    if (g->occluded(g->user, args->primID, org, dir, tnear, tfar)) {
+      tfar = -INFINITY;
+      note_occluder(args->context, args->geomID, args->primID);
+    }
   }
 }
 
@@ -208,6 +237,7 @@ extern "C" uint32_t rt_scene_add_triangles(rt_scene *scene, const float *vertice
   }
   std::memcpy(v, vertices, vertex_count * 3 * sizeof(float));
   std::memcpy(ix, indices, triangle_count * 3 * sizeof(uint32_t));
+  rtcSetGeometryOccludedFilterFunction(geom, triangle_occluded_filter);
   rtcCommitGeometry(geom);
   uint32_t id = rtcAttachGeometry(scene->scene, geom);
   rtcReleaseGeometry(geom);
@@ -261,12 +291,28 @@ extern "C" void rt_intersect1(const rt_scene *scene, const rt_ray *ray, rt_hit *
   hit->part = part_of(scene, rh.hit.geomID, rh.hit.primID, rh.hit.u);
 }
 
-extern "C" int rt_occluded1(const rt_scene *scene, const rt_ray *ray) {
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
+static int occluded1(const rt_scene *scene, const rt_ray *ray, OccluderContext &oc) {
+  rtcInitIntersectContext(&oc.ctx);
   RTCRayHit rh = to_rayhit(ray);
-  rtcOccluded1(scene->scene, &ctx, &rh.ray);
+  rtcOccluded1(scene->scene, &oc.ctx, &rh.ray);
   return rh.ray.tfar == -INFINITY;
+}
+
+extern "C" int rt_occluded1(const rt_scene *scene, const rt_ray *ray) {
+  OccluderContext oc{};
+  return occluded1(scene, ray, oc);
+}
+
+extern "C" int rt_occluder1(const rt_scene *scene, const rt_ray *ray, rt_hit *hit) {
+  OccluderContext oc{};
+  oc.record = 1;
+  oc.geom = oc.prim = RT_INVALID_ID;
+  int blocked = occluded1(scene, ray, oc);
+  hit->geom = blocked ? oc.geom : RT_INVALID_ID;
+  hit->prim = blocked ? oc.prim : RT_INVALID_ID;
+  hit->t = INFINITY;
+  hit->part = 0;
+  return blocked;
 }
 
 // Fills lanes [0, n) of a 16-wide packet, marks the rest invalid.
@@ -323,14 +369,14 @@ extern "C" void rt_intersect_stream(const rt_scene *scene, const rt_ray *rays, r
 
 extern "C" void rt_occluded_stream(const rt_scene *scene, const rt_ray *rays, uint8_t *occluded,
                                    size_t n, int coherent) {
-  RTCIntersectContext ctx;
-  init_context(ctx, coherent);
+  OccluderContext oc{};
+  init_context(oc.ctx, coherent);
   for (size_t base = 0; base < n; base += 16) {
     size_t m = n - base < 16 ? n - base : 16;
     alignas(64) int valid[16];
     alignas(64) RTCRay16 r;
     load_packet(r, valid, rays + base, m);
-    rtcOccluded16(valid, scene->scene, &ctx, &r);
+    rtcOccluded16(valid, scene->scene, &oc.ctx, &r);
     for (size_t i = 0; i < m; i++) occluded[base + i] = r.tfar[i] == -INFINITY;
   }
 }

@@ -76,6 +76,9 @@ int rt_scene_commit(rt_scene *scene);
 
 void rt_intersect1(const rt_scene *scene, const rt_ray *ray, rt_hit *hit);
 int rt_occluded1(const rt_scene *scene, const rt_ray *ray);
+/* The same, and the occluder found (geom, prim; any one of them, not the
+ * nearest) in `hit` if the ray is blocked (geom RT_INVALID_ID otherwise). */
+int rt_occluder1(const rt_scene *scene, const rt_ray *ray, rt_hit *hit);
 /* n rays, traced in 16-wide packets. `coherent` hints that neighbouring rays
  * are similar (primary rays of a tile). */
 void rt_intersect_stream(const rt_scene *scene, const rt_ray *rays, rt_hit *hits, size_t n,

@@ -2,7 +2,7 @@
 //! permuted congruential generator, PCG-XSH-RR): the same seed gives the
 //! same numbers on every machine; and the random scenes tests draw.
 
-use crate::geometry::{Cuboid, Frustum, Primitive, Shape, Sphere};
+use crate::geometry::{Cuboid, Frustum, Mesh, Primitive, Shape, Sphere, Triangle};
 use crate::scene::{Object, Scene};
 use glam::Vec3;
 use std::path::Path;
@@ -65,8 +65,22 @@ const MATERIALS: &str = "\
 pub fn random_prim(r: &mut Rng) -> Primitive {
     let c = Vec3::new(r.range(-2.5, 2.5), r.range(0.3, 2.0), r.range(-2.0, 2.5));
     let s = r.range(0.3, 0.8);
-    match r.below(4) {
+    match r.below(5) {
         0 => Primitive::new(Shape::Sphere(Sphere { center: c, radius: s }), None),
+        // An octahedron: Embree's own triangles, not a user primitive.
+        4 => {
+            let v = |x: f32, y: f32, z: f32| c + Vec3::new(x, y, z) * s;
+            let (top, bottom) = (v(0.0, 1.0, 0.0), v(0.0, -1.0, 0.0));
+            let ring = [v(1.0, 0.0, 0.0), v(0.0, 0.0, 1.0), v(-1.0, 0.0, 0.0), v(0.0, 0.0, -1.0)];
+            let triangles = (0..4)
+                .flat_map(|i| {
+                    let (a, b) = (ring[i], ring[(i + 1) % 4]);
+                    [[top, b, a], [bottom, a, b]]
+                })
+                .map(|p| Triangle { p, n: None, uv: None })
+                .collect();
+            Primitive::new(Shape::Mesh(Mesh { triangles }), None)
+        }
         1 => {
             let shape = Shape::Cuboid(Cuboid { min: -Vec3::splat(s), max: Vec3::splat(s) });
             let m = crate::math::Xform::new(glam::Affine3A::from_rotation_translation(

@@ -154,6 +154,19 @@ impl Accel for BvhAccel {
         !bvh.ray_traverse_miss(self.to_oray(ray), |r, id| self.group_hit(id, r, true).map_or(f32::INFINITY, |h| h.0))
     }
 
+    fn occluder(&self, ray: &Ray) -> Option<Option<u32>> {
+        let bvh = self.bvh.as_ref()?;
+        let mut piece = None;
+        let blocked = !bvh.ray_traverse_miss(self.to_oray(ray), |r, id| match self.group_hit(id, r, true) {
+            Some((t, k, _)) => {
+                piece = Some(k);
+                t
+            }
+            None => f32::INFINITY,
+        });
+        blocked.then(|| piece.map(|k| self.geometry.slots[self.leaves[k].object as usize]))
+    }
+
     fn backend(&self) -> Backend {
         Backend::Bvh
     }

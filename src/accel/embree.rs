@@ -87,6 +87,9 @@ impl Accel for EmbreeAccel {
     fn occluded(&self, ray: &Ray) -> bool {
         self.scene.occluded(ray)
     }
+    fn occluder(&self, ray: &Ray) -> Option<Option<u32>> {
+        self.scene.occluder(ray).map(|h| h.map(|h| self.to_hit(h).object))
+    }
     fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>], coherent: bool) {
         let mut raw = vec![None; rays.len()];
         self.scene.intersect_stream(rays, &mut raw, coherent);

@@ -30,6 +30,12 @@ pub struct Hit {
 pub trait Accel: Send + Sync {
     fn intersect(&self, ray: &Ray) -> Option<Hit>;
     fn occluded(&self, ray: &Ray) -> bool;
+    /// `occluded`, and what blocks the ray: `Some(Some(object))`, any one
+    /// of them, as cheap as `occluded` (an edit that leaves it in place
+    /// leaves the ray blocked); `Some(None)` if the backend could not say.
+    fn occluder(&self, ray: &Ray) -> Option<Option<u32>> {
+        self.intersect(ray).map(|h| Some(h.object))
+    }
     /// Many rays at once; `coherent` hints that neighbours are alike.
     fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>], _coherent: bool) {
         for (r, h) in rays.iter().zip(hits) {

@@ -54,6 +54,7 @@ fn check_backend(backend: Backend, seed: u64) {
         rays.push(Ray::new(o, d));
     }
     let mut hits = 0;
+    let mut occluders = std::collections::BTreeSet::new();
     for ray in &rays {
         let want = brute_force(&geometry, ray);
         let got = accel.intersect(ray);
@@ -72,8 +73,21 @@ fn check_backend(backend: Backend, seed: u64) {
         let mut seg = *ray;
         seg.tmax = want.map_or(20.0, |h| h.t * 1.5);
         assert_eq!(accel.occluded(&seg), want.is_some(), "{backend}: occluded");
+        // The occluder named lies on the segment.
+        let by = accel.occluder(&seg);
+        assert_eq!(by.is_some(), want.is_some(), "{backend}: occluder");
+        if let Some(by) = by {
+            let o = by.unwrap_or_else(|| panic!("{backend}: an occluder not named for {seg:?}"));
+            let hit = geometry.prims[o as usize].intersect(&seg);
+            assert!(hit.is_some_and(|h| h.0 <= seg.tmax), "{backend}: occluder {o} is not on {seg:?}");
+            occluders.insert(o);
+        }
     }
     assert!(hits > 300, "the test must exercise hits ({hits})");
+    // Every kind named as an occluder (meshes are Embree's own triangles).
+    for kind in 0..6 {
+        assert!(occluders.iter().any(|o| o % 6 == kind), "{backend}: no occluder of kind {kind}");
+    }
     // Batched queries agree with single ones.
     let mut batch = vec![None; rays.len()];
     accel.intersect_many(&rays, &mut batch, false);

@@ -251,6 +251,18 @@ impl CommittedScene {
         unsafe { sys::rt_occluded1(self.handle.ptr.as_ptr(), &r) != 0 }
     }
 
+    /// Whether the ray is blocked, and by what if the shim could tell
+    /// (some occluder, not necessarily the nearest; `t` is not set).
+    pub fn occluder(&self, ray: &Ray) -> Option<Option<RawHit>> {
+        let r = to_sys(ray);
+        let mut h = sys::rt_hit::default();
+        // Safety: a committed scene; r and h are valid for the call.
+        let blocked = unsafe { sys::rt_occluder1(self.handle.ptr.as_ptr(), &r, &mut h) } != 0;
+        blocked.then(|| {
+            (h.geom != sys::RT_INVALID_ID).then_some(RawHit { t: h.t, geom: h.geom, prim: h.prim, part: h.part })
+        })
+    }
+
     /// Traces rays in 16-wide packets.
     pub fn intersect_stream(&self, rays: &[Ray], hits: &mut [Option<RawHit>], coherent: bool) {
         assert_eq!(rays.len(), hits.len(), "one hit slot per ray");

@@ -25,7 +25,9 @@
 //! An opaque object gone from a place (deleted, moved away, made
 //! transparent) can have changed a ray only by being hit, which the ray's
 //! node records, or by blocking a shadow ray: for such a place only the
-//! shadow rays logged as blocked are tested.
+//! shadow rays logged as blocked are tested, and those whose blocker the
+//! log names (`LogNode::blockers`) by that name alone: a ray stays blocked
+//! while what blocked it stays.
 //!
 //! Segments are tested against boxes padded by a relative 1e-4 (the spawn
 //! offset of the tracer is 1e-4 of the coordinates), first by 16 × 16 tile
@@ -56,6 +58,10 @@ struct TileSummary {
     lights: u32,
     /// Of those, the lights some shadow ray to was blocked.
     blocked: u32,
+    /// What blocked them (sorted, unique), and whether some blocker is
+    /// not known (those rays are then culled by the shafts).
+    blockers: Vec<u32>,
+    unknown_blockers: bool,
     /// Shafts from `points` to each light in `lights`, in light order.
     shafts: Vec<Shaft>,
     /// Some ray of the tile's trees leaves the scene.
@@ -85,6 +91,8 @@ impl TileSummary {
             points,
             lights,
             blocked: self.blocked | o.blocked,
+            blockers: merge(&self.blockers, o.blockers),
+            unknown_blockers: self.unknown_blockers || o.unknown_blockers,
             shafts,
             escapes: self.escapes || o.escapes,
             handles: merge(&self.handles, o.handles),
@@ -94,16 +102,18 @@ impl TileSummary {
 
     /// Whether a box may meet a ray of the tile's trees beyond their eye
     /// segments; for the place of an object gone (`gone`: its slot), a
-    /// node on it or a blocked shadow ray.
+    /// node on it or a shadow ray it blocked.
     fn near(&self, bounds: &Aabb, gone: Option<u32>) -> bool {
         let Some(points) = self.points else { return false };
         if let Some(slot) = gone {
             let mut shafts = self.shafts.iter();
             return self.objects.binary_search(&slot).is_ok()
-                || (0..32).filter(|&i| self.lights & (1 << i) != 0).any(|i| {
-                    let s = shafts.next();
-                    self.blocked & (1 << i) != 0 && s.is_some_and(|s| s.overlaps(bounds))
-                });
+                || self.blockers.binary_search(&slot).is_ok()
+                || self.unknown_blockers
+                    && (0..32).filter(|&i| self.lights & (1 << i) != 0).any(|i| {
+                        let s = shafts.next();
+                        self.blocked & (1 << i) != 0 && s.is_some_and(|s| s.overlaps(bounds))
+                    });
         }
         self.escapes || points.overlaps(bounds) || self.shafts.iter().any(|s| s.overlaps(bounds))
     }
@@ -361,6 +371,10 @@ impl FixedView {
                         pts = pts.grow(node.hit()).grow(node.shadow);
                         sum.lights |= node.lights;
                         sum.blocked |= node.blocked;
+                        match node.known_blockers() {
+                            Some(b) => b.iter().for_each(|&o| push(&mut sum.blockers, o)),
+                            None => sum.unknown_blockers = true,
+                        }
                     }
                     NodeKind::Background => {
                         pts = pts.grow(node.origin);
@@ -370,7 +384,7 @@ impl FixedView {
                 }
             }
         }
-        for v in [&mut sum.handles, &mut sum.objects] {
+        for v in [&mut sum.handles, &mut sum.objects, &mut sum.blockers] {
             v.sort_unstable();
             v.dedup();
         }
@@ -383,31 +397,40 @@ impl FixedView {
     }
 
     /// Whether a traced pixel's tree (beyond its eye segment) meets one of
-    /// the shapes: a node on one of the objects, or one of its rays, as the
-    /// tracer cast it, hitting one (each ray first against the shapes'
-    /// union `all`, then each shape's box, then its primitive).
-    fn tree_hits(&self, px: usize, shapes: &[&Shape], all: &Aabb, scene: &Scene) -> bool {
+    /// the shapes: a node on one of the objects (`edited`: their slots), a
+    /// shadow ray one of them blocked, or one of its rays, as the tracer
+    /// cast it, hitting one (each ray first against the shapes' union
+    /// `all`, then each shape's box, then its primitive).
+    fn tree_hits(&self, px: usize, shapes: &[&Shape], edited: &[bool], all: &Aabb, scene: &Scene) -> bool {
         // Shapes gone test blocked shadow rays alone.
         let every = shapes.iter().any(|v| !v.gone);
         // Each ray is tested as it comes: a list of them to test after the
         // cheap checks cost more to fill than it saved.
-        let meets = |r: &Ray, blocked: bool| {
+        let meets = |r: &Ray, gone_too: bool| {
             let inv = r.d.recip();
             slab(all, r, inv)
                 && shapes
                     .iter()
-                    .any(|v| (blocked || !v.gone) && slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some())
+                    .any(|v| (gone_too || !v.gone) && slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some())
         };
+        let on = |o: u32| edited.get(o as usize).copied().unwrap_or(false);
         for (i, n) in self.pixel_nodes(px).iter().enumerate() {
             match n.kind {
                 NodeKind::Hit => {
-                    if i > 0 && (shapes.iter().any(|v| v.slot == n.object) || (every && meets(&n.ray(), false))) {
+                    if i > 0 && (on(n.object) || (every && meets(&n.ray(), false))) {
                         return true;
                     }
-                    let cast = if every { n.lights } else { n.blocked };
+                    // A blocked ray whose blocker is known changes only if
+                    // that blocker was edited; the others, by geometry.
+                    let known = n.known_blockers();
+                    if known.is_some_and(|b| b.iter().any(|&o| on(o))) {
+                        return true;
+                    }
+                    let unknown = if known.is_some() { 0 } else { n.blocked };
+                    let cast = if every { n.lights } else { unknown };
                     for (l, light) in scene.lights.iter().enumerate() {
                         let bit = light_bit(l);
-                        if cast & bit != 0 && meets(&n.shadow_ray(light.position), n.blocked & bit != 0) {
+                        if cast & bit != 0 && meets(&n.shadow_ray(light.position), unknown & bit != 0) {
                             return true;
                         }
                     }
@@ -418,7 +441,7 @@ impl FixedView {
                     }
                 }
                 NodeKind::Filter => {
-                    if shapes.iter().any(|v| v.slot == n.object) {
+                    if on(n.object) {
                         return true;
                     }
                 }
@@ -568,8 +591,14 @@ impl FixedView {
         // The trees of traced pixels, tile by tile, the tiles in parallel.
         shapes.extend(cleared);
         let all = shapes.iter().fold(Aabb::EMPTY, |a, b| a.union(b.bounds));
+        // The slots of every shape: a node on one is redone whichever
+        // tile it is in (a lookup, not a scan of tens of shapes per node).
+        let mut edited = vec![false; shapes.iter().map(|v| v.slot as usize + 1).max().unwrap_or(0)];
+        for v in &shapes {
+            edited[v.slot as usize] = true;
+        }
         if !shapes.is_empty() {
-            let me: &FixedView = self;
+            let (me, edited): (&FixedView, &[bool]) = (self, &edited);
             let hit: Vec<usize> = (0..me.tiles.len())
                 .into_par_iter()
                 .flat_map_iter(|t| {
@@ -586,7 +615,9 @@ impl FixedView {
                     let every = close.iter().any(|v| !v.gone);
                     pixels.into_iter().filter(move |&px| {
                         let p = &me.px[px];
-                        !me.dirty[px] && (every || p.len > 1 || p.blocked != 0) && me.tree_hits(px, &close, &all, scene)
+                        !me.dirty[px]
+                            && (every || p.len > 1 || p.blocked != 0)
+                            && me.tree_hits(px, &close, edited, &all, scene)
                     })
                 })
                 .collect();

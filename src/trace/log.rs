@@ -40,9 +40,46 @@ pub struct LogNode {
     pub t: f32,
     /// Where the node's shadow rays left from.
     pub shadow: Vec3,
+    /// The opaque objects that blocked its blocked shadow rays, one for
+    /// each, when they are at most two (the rest `NO_BLOCKER`); else, or if
+    /// one was not known, `blockers[1]` is `MANY_BLOCKERS`. A blocked ray
+    /// stays blocked while its blocker stays, so an edit that leaves these
+    /// in place needs no geometric test of them.
+    pub blockers: [u32; 2],
 }
 
+pub const NO_BLOCKER: u32 = u32::MAX;
+pub const MANY_BLOCKERS: u32 = u32::MAX - 1;
+
 impl LogNode {
+    /// A node with no shadow ray cast yet.
+    pub fn new(kind: NodeKind, object: u32, origin: Vec3, dir: Vec3, t: f32) -> Self {
+        LogNode { kind, object, lights: 0, blocked: 0, origin, dir, t, shadow: origin, blockers: [NO_BLOCKER; 2] }
+    }
+
+    /// Notes a shadow ray to light `i` blocked by `by` (`None`: not known).
+    pub fn block(&mut self, i: usize, by: Option<u32>) {
+        self.blocked |= light_bit(i);
+        let b = &mut self.blockers;
+        match by {
+            Some(o) if b.contains(&o) => {}
+            Some(o) if b[0] == NO_BLOCKER => b[0] = o,
+            Some(o) if b[1] == NO_BLOCKER => b[1] = o,
+            _ => b[1] = MANY_BLOCKERS,
+        }
+    }
+
+    /// The objects that blocked its blocked shadow rays, if all are known.
+    pub fn known_blockers(&self) -> Option<&[u32]> {
+        let b = &self.blockers;
+        match (b[0], b[1]) {
+            (_, MANY_BLOCKERS) => None,
+            (NO_BLOCKER, _) => Some(&[]),
+            (_, NO_BLOCKER) => Some(&b[..1]),
+            _ => Some(&b[..]),
+        }
+    }
+
     /// The ray that led here, up to its hit.
     pub fn ray(&self) -> Ray {
         Ray { o: self.origin, d: self.dir, tmin: 0.0, tmax: self.t }

@@ -154,8 +154,7 @@ impl<'a> Tracer<'a> {
                 Some(h) => (NodeKind::Hit, h.t, h.object),
                 None => (NodeKind::Background, f32::INFINITY, BACKGROUND),
             };
-            let n = LogNode { kind, object, lights: 0, blocked: 0, origin: ray.o, dir: ray.d, t, shadow: ray.o };
-            lg.nodes.push(n);
+            lg.nodes.push(LogNode::new(kind, object, ray.o, ray.d, t));
         }
         let Some(hit) = hit else {
             let tree = REC.then(|| {
@@ -202,39 +201,39 @@ impl<'a> Tracer<'a> {
             counts.shadow += 1;
             let shadow = Ray::segment(above, l, dist);
             let t = match log.as_mut() {
-                // Logged: the light, and the transparent objects its shadow
-                // ray crossed.
+                // Logged: the light, the transparent objects its shadow ray
+                // crossed, and what blocked it.
                 Some(lg) => {
-                    lg.nodes[node.expect("logged")].lights |= light_bit(li);
+                    let at = node.expect("logged");
+                    lg.nodes[at].lights |= light_bit(li);
                     if self.transparent {
                         lg.crossed.clear();
                         let t = self.transmittance::<true>(&shadow, li as u32, lg.crossed);
                         for &(_, o) in lg.crossed.iter() {
                             if scene.material_of(o).is_transparent() {
-                                let n = LogNode {
-                                    kind: NodeKind::Filter,
-                                    object: o,
-                                    lights: 0,
-                                    blocked: 0,
-                                    origin: above,
-                                    dir: Vec3::ZERO,
-                                    t: 0.0,
-                                    shadow: above,
-                                };
-                                lg.nodes.push(n);
+                                lg.nodes.push(LogNode::new(NodeKind::Filter, o, above, Vec3::ZERO, 0.0));
                             }
+                        }
+                        if t.max_element() <= 0.0 {
+                            // The opaque object it ended on (none if filters
+                            // alone took all its light: their nodes name them).
+                            let by = lg.crossed.last().map(|c| c.1).filter(|&o| !scene.material_of(o).is_transparent());
+                            lg.nodes[at].block(li, by);
                         }
                         t
                     } else {
-                        self.transmittance::<false>(&shadow, li as u32, &mut occluders)
+                        match self.accel.occluder(&shadow) {
+                            Some(by) => {
+                                lg.nodes[at].block(li, by);
+                                Vec3::ZERO
+                            }
+                            None => Vec3::ONE,
+                        }
                     }
                 }
                 None => self.transmittance::<REC>(&shadow, li as u32, &mut occluders),
             };
             if t.max_element() <= 0.0 {
-                if let Some(lg) = log.as_mut() {
-                    lg.nodes[node.expect("logged")].blocked |= light_bit(li);
-                }
                 continue;
             }
             if REC {
