@@ -345,11 +345,14 @@ impl Session {
         let out = match &mut self.interp {
             Some(ip) => {
                 let opts = FrameOptions { record, region, ..FrameOptions::new(w, h, threads) };
-                let o = ip.render_with(&self.scene, accel, &opts);
+                let mut o = ip.render_with(&self.scene, accel, &opts);
                 if let Some(rec) = o.records {
+                    // The view's records are part of the frame's cost.
+                    let t = Instant::now();
                     let mut v = FixedView::new(camera, o.frame.rgb.clone(), o.classes.clone(), rec, &self.scene);
                     v.mark_served(&o.interp.evicted_handles);
                     self.view = Some(v);
+                    o.stats.seconds += t.elapsed().as_secs_f64();
                 }
                 Rendered {
                     frame: o.frame,
@@ -363,9 +366,11 @@ impl Session {
             None => {
                 let opts = RenderOptions { region, ..RenderOptions::new(w, h, threads) };
                 let (frame, stats) = if record {
-                    let (frame, stats, rec) = render::render_logged(&self.scene, accel, &opts, None);
+                    let (frame, mut stats, rec) = render::render_logged(&self.scene, accel, &opts, None);
+                    let t = Instant::now();
                     let classes = vec![PixelClass::Never; frame.rgb.len()];
                     self.view = Some(FixedView::new(camera, frame.rgb.clone(), classes, rec, &self.scene));
+                    stats.seconds += t.elapsed().as_secs_f64();
                     (frame, stats)
                 } else {
                     render::render(&self.scene, accel, &opts)
@@ -412,9 +417,10 @@ impl Session {
                 }
             }
         }
+        let frame = Frame { width: w, height: h, rgb: view.rgb.clone() };
         stats.seconds = start.elapsed().as_secs_f64();
         let out = Rendered {
-            frame: Frame { width: w, height: h, rgb: view.rgb.clone() },
+            frame,
             stats,
             classes: self.interp.is_some().then(|| view.classes.clone()),
             interp,

@@ -49,6 +49,10 @@ use rustc_hash::FxHashSet as HashSet;
 /// Side of a culling tile, in pixels.
 const TILE: u32 = 16;
 
+/// Nodes below which the view never compacts (small in tests, so that
+/// their sessions compact often).
+const COMPACT_MIN: usize = if cfg!(test) { 64 } else { 1 << 16 };
+
 /// What the segments of a tile's traced pixels can meet.
 #[derive(Clone, Debug, Default)]
 struct TileSummary {
@@ -138,7 +142,11 @@ pub struct FixedView {
     pub rgb: Vec<Vec3>,
     pub classes: Vec<PixelClass>,
     px: Vec<Pixel>,
-    nodes: Vec<LogNode>,
+    /// The logged nodes, in the lists the workers wrote them in (moved in,
+    /// not copied: copying a frame's took a tenth of a second), and how
+    /// many they hold.
+    chunks: Vec<Vec<LogNode>>,
+    stored: usize,
     /// Nodes kept at the last compaction: once as many again were
     /// appended, it is time for the next (amortised, and with no need to
     /// read a pixel's old span when it is replaced).
@@ -163,7 +171,8 @@ struct Pixel {
     t: f32,
     basis: Vec3,
     served: u32,
-    /// Its nodes: `nodes[start..start + len]`.
+    /// Its nodes: `chunks[chunk][start..start + len]`.
+    chunk: u32,
     start: u32,
     len: u32,
     /// The lights its nodes' blocked shadow rays went to.
@@ -186,6 +195,7 @@ impl Pixel {
         t: f32::INFINITY,
         basis: Vec3::ZERO,
         served: NOT_SERVED,
+        chunk: 0,
         start: 0,
         len: 0,
         blocked: 0,
@@ -263,7 +273,8 @@ impl FixedView {
             rgb,
             classes,
             px: vec![Pixel::EMPTY; n],
-            nodes: Vec::with_capacity(pieces.iter().map(|p| p.nodes.len()).sum()),
+            chunks: Vec::new(),
+            stored: 0,
             live: 0,
             lights,
             contrib: vec![Vec3::ZERO; n * lights],
@@ -273,10 +284,8 @@ impl FixedView {
             dirty_count: 0,
         };
         debug_assert_eq!(pieces.iter().map(FrameRecords::len).sum::<usize>(), n);
-        for p in pieces {
-            v.take(p, None);
-        }
-        v.live = v.nodes.len();
+        v.take(pieces, false);
+        v.live = v.stored;
         let sums: Vec<TileSummary> = (0..v.tiles.len()).into_par_iter().map(|t| v.summary(t, scene)).collect();
         v.tiles = sums;
         v
@@ -286,7 +295,7 @@ impl FixedView {
         let n = self.rgb.len();
         n * (12 + std::mem::size_of::<PixelClass>() + std::mem::size_of::<Pixel>())
             + self.contrib.len() * 12
-            + self.nodes.capacity() * std::mem::size_of::<LogNode>()
+            + self.chunks.iter().map(|c| c.capacity() * std::mem::size_of::<LogNode>()).sum::<usize>()
             + self.tiles.iter().map(|t| 64 + t.shafts.capacity() * std::mem::size_of::<Shaft>()).sum::<usize>()
     }
 
@@ -330,7 +339,10 @@ impl FixedView {
     /// The logged nodes of a pixel (debugging and tests).
     pub fn pixel_nodes(&self, px: usize) -> &[LogNode] {
         let p = &self.px[px];
-        &self.nodes[p.start as usize..(p.start + p.len) as usize]
+        if p.len == 0 {
+            return &[];
+        }
+        &self.chunks[p.chunk as usize][p.start as usize..(p.start + p.len) as usize]
     }
 
     /// A tile's summary, from its pixels' nodes.
@@ -668,7 +680,7 @@ impl FixedView {
             let scale = lights > 0 && ratio.is_finite();
             // Rows of pixels in parallel; each pixel's arrays are its own.
             const ROWS: usize = 8192;
-            let (nodes, classes, dirty) = (&self.nodes, &self.classes, &self.dirty);
+            let (chunks, classes, dirty) = (&self.chunks, &self.classes, &self.dirty);
             let contrib_rows: Vec<&mut [Vec3]> = if lights > 0 {
                 self.contrib.chunks_mut(ROWS * lights).collect()
             } else {
@@ -701,7 +713,7 @@ impl FixedView {
                         let reached = if classes[px] == PixelClass::Interpolated {
                             p.has(PATCHED)
                         } else {
-                            nodes[p.start as usize..(p.start + p.len) as usize]
+                            chunks[p.chunk as usize][p.start as usize..(p.start + p.len) as usize]
                                 .iter()
                                 .any(|nd| nd.kind == NodeKind::Hit && nd.lights & light_bit(l) != 0)
                         };
@@ -724,50 +736,116 @@ impl FixedView {
         out
     }
 
-    /// Takes in one piece of records; with `count`, counts its pixels by
-    /// tile.
-    fn take(&mut self, rec: FrameRecords, mut count: Option<&mut [u32]>) {
-        let shift = self.nodes.len() as u32;
+    /// Takes in pieces of records (with `values`, their values and
+    /// classes too), in parallel: the pixels sorted, and each worker given
+    /// a run of them with its own slices of the view. Returns the pixels,
+    /// ascending.
+    fn take(&mut self, pieces: Vec<FrameRecords>, values: bool) -> Vec<u32> {
         let l = self.lights;
-        debug_assert!(rec.lights == l || rec.is_empty());
-        for (i, &px) in rec.pixels.iter().enumerate() {
-            let p = px as usize;
-            self.rgb[p] = rec.values[i];
-            self.classes[p] = rec.classes[i];
-            if self.dirty[p] {
-                self.dirty[p] = false;
-                self.dirty_count -= 1;
+        debug_assert!(pieces.iter().all(|p| p.lights == l || p.is_empty()));
+        let total: usize = pieces.iter().map(FrameRecords::len).sum();
+        let at: Vec<(u32, u32, u32)> = if total == self.px.len() {
+            // Every pixel: placed by index.
+            let mut at = vec![(0, 0, 0); total];
+            for (k, p) in pieces.iter().enumerate() {
+                for (i, &px) in p.pixels.iter().enumerate() {
+                    at[px as usize] = (px, k as u32, i as u32);
+                }
             }
-            let (s, len) = rec.spans[i];
-            self.px[p] = Pixel {
-                first: rec.first[i],
-                t: rec.t[i],
-                basis: rec.basis[i],
-                served: rec.served[i],
-                start: s + shift,
-                len,
-                blocked: rec.blocked[i],
-                flags: BASIS_KNOWN | if rec.known[i] { KNOWN } else { 0 },
-            };
-            if l > 0 {
-                self.contrib[p * l..(p + 1) * l].copy_from_slice(&rec.contrib[i * l..(i + 1) * l]);
-            }
-            if let Some(c) = count.as_deref_mut() {
-                c[self.tile_of(p)] += 1;
-            }
+            at
+        } else {
+            let mut at: Vec<(u32, u32, u32)> = pieces
+                .iter()
+                .enumerate()
+                .flat_map(|(k, p)| p.pixels.iter().enumerate().map(move |(i, &px)| (px, k as u32, i as u32)))
+                .collect();
+            // Mostly ascending runs already: cheap to sort.
+            at.par_sort_unstable_by_key(|a| a.0);
+            at
+        };
+        let base = self.chunks.len() as u32;
+        let size = at.len().div_ceil(4 * rayon::current_num_threads()).max(1);
+        let (mut px, mut rgb, mut classes) = (&mut self.px[..], &mut self.rgb[..], &mut self.classes[..]);
+        let (mut contrib, mut dirty) = (&mut self.contrib[..], &mut self.dirty[..]);
+        let mut jobs = Vec::new();
+        let mut lo = 0;
+        for part in at.chunks(size) {
+            let hi = part[part.len() - 1].0 as usize + 1;
+            let cut = hi - lo;
+            let (a, b) = std::mem::take(&mut px).split_at_mut(cut);
+            px = b;
+            let (c, d) = std::mem::take(&mut rgb).split_at_mut(cut);
+            rgb = d;
+            let (e, f) = std::mem::take(&mut classes).split_at_mut(cut);
+            classes = f;
+            let (g, h) = std::mem::take(&mut contrib).split_at_mut(cut * l);
+            contrib = h;
+            let (i, j) = std::mem::take(&mut dirty).split_at_mut(cut);
+            dirty = j;
+            jobs.push((part, lo, a, c, e, g, i));
+            lo = hi;
         }
-        self.nodes.extend_from_slice(&rec.nodes);
+        let recs = &pieces;
+        let cleared: usize = jobs
+            .into_par_iter()
+            .map(|(part, lo, px, rgb, classes, contrib, dirty)| {
+                let mut cleared = 0;
+                for &(p, k, i) in part {
+                    let (rec, i, d) = (&recs[k as usize], i as usize, p as usize - lo);
+                    if values {
+                        rgb[d] = rec.values[i];
+                        classes[d] = rec.classes[i];
+                    }
+                    if dirty[d] {
+                        dirty[d] = false;
+                        cleared += 1;
+                    }
+                    let (start, len) = rec.spans[i];
+                    px[d] = Pixel {
+                        first: rec.first[i],
+                        t: rec.t[i],
+                        basis: rec.basis[i],
+                        served: rec.served[i],
+                        chunk: base + k,
+                        start,
+                        len,
+                        blocked: rec.blocked[i],
+                        flags: BASIS_KNOWN | if rec.known[i] { KNOWN } else { 0 },
+                    };
+                    if l > 0 {
+                        contrib[d * l..(d + 1) * l].copy_from_slice(&rec.contrib[i * l..(i + 1) * l]);
+                    }
+                }
+                cleared
+            })
+            .sum();
+        self.dirty_count -= cleared;
+        let mut rest = Vec::with_capacity(pieces.len());
+        for mut p in pieces {
+            let mut nodes = std::mem::take(&mut p.nodes);
+            // Workers reserve ahead; what they did not fill is given back.
+            if nodes.capacity() > nodes.len() + nodes.len() / 4 + 64 {
+                nodes.shrink_to_fit();
+            }
+            self.stored += nodes.len();
+            self.chunks.push(nodes);
+            rest.push(p);
+        }
+        // The rest of the records freed on a thread of their own (tens of
+        // thousands of lists: milliseconds), or here if none starts.
+        let _ = std::thread::Builder::new().name("retrace-free".into()).spawn(move || drop(rest));
+        at.into_iter().map(|a| a.0).collect()
     }
 
     /// Takes in the records of the pixels rendered again (with their
     /// values and classes), in pieces.
     pub fn merge(&mut self, pieces: Vec<FrameRecords>, scene: &Scene) {
+        let pixels = self.take(pieces, true);
         let mut count = vec![0u32; self.tiles.len()];
-        let pixels: Vec<u32> = pieces.iter().flat_map(|p| p.pixels.iter().copied()).collect();
-        for p in pieces {
-            self.take(p, Some(&mut count));
+        for &px in &pixels {
+            count[self.tile_of(px as usize)] += 1;
         }
-        if self.nodes.len() > 2 * self.live.max(1 << 16) {
+        if self.stored > 2 * self.live.max(COMPACT_MIN) {
             self.compact();
         }
         // A tile mostly redone is summarised again; one with a few pixels
@@ -811,11 +889,13 @@ impl FixedView {
     fn compact(&mut self) {
         let mut nodes = Vec::with_capacity(self.px.iter().map(|p| p.len as usize).sum());
         for p in self.px.iter_mut() {
-            let s = p.start;
-            p.start = nodes.len() as u32;
-            nodes.extend_from_slice(&self.nodes[s as usize..(s + p.len) as usize]);
+            let (s, c) = (p.start as usize, p.chunk as usize);
+            (p.start, p.chunk) = (nodes.len() as u32, 0);
+            if p.len > 0 {
+                nodes.extend_from_slice(&self.chunks[c][s..s + p.len as usize]);
+            }
         }
-        self.nodes = nodes;
-        self.live = self.nodes.len();
+        (self.stored, self.live) = (nodes.len(), nodes.len());
+        self.chunks = vec![nodes];
     }
 }
