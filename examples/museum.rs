@@ -4,6 +4,12 @@
 //! A room of 45 × 30 ft, 14 ft high, in feet: textured floor and walls, a
 //! framed mirror, framed paintings, fluted columns, benches, a stacked
 //! sculpture on a plinth, rope barriers, cornice dentils and a baseboard.
+//!
+//! `cargo run --example museum -- --lights N --out FILE` writes the same
+//! room lit by N ceiling lights of the same total power (1, 2, 4, 8, ...:
+//! the benchmark of interpolants against the number of lights) to FILE,
+//! its textures named by absolute path; with 2, the lights are
+//! `scenes/museum.toml`'s own.
 
 use std::fmt::Write;
 use std::path::Path;
@@ -86,7 +92,41 @@ fn painting(seed: u32, w: u32, h: u32) -> image::RgbImage {
     })
 }
 
+/// The ceiling lights: `n` of them, of total intensity 0.84, spread on a
+/// grid over the room (two: the gallery's own pair).
+fn lights(n: usize) -> String {
+    let at: Vec<(f32, f32)> = match n {
+        2 => vec![(14.0, 10.0), (31.0, 20.0)],
+        _ => {
+            // Columns along the room's length, rows across it.
+            let cols = (1..=n).rev().find(|c| n % c == 0 && c * c <= 2 * n).unwrap_or(1);
+            let rows = n / cols;
+            (0..n)
+                .map(|i| {
+                    let (c, r) = (i % cols, i / cols);
+                    (W * (c as f32 + 0.5) / cols as f32, D * (r as f32 + 0.5) / rows as f32)
+                })
+                .collect()
+        }
+    };
+    let names = ["north", "south"];
+    let mut out = String::new();
+    for (i, (x, z)) in at.iter().enumerate() {
+        let name = if n == 2 { names[i].to_string() } else { format!("light{i}") };
+        let intensity = 0.84 / n as f32;
+        writeln!(out, "[[lights]]\nname = \"{name}\"\nposition = [{x:.1}, 12.8, {z:.1}]\nintensity = {intensity}\n")
+            .unwrap();
+    }
+    out.pop();
+    out
+}
+
 fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let flag = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
+    let n: usize = flag("--lights").map_or(2, |v| v.parse().expect("--lights takes a count"));
+    assert!(n >= 1, "--lights takes a count of at least 1");
+    let out = flag("--out").map(std::path::PathBuf::from);
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     std::fs::create_dir_all(dir.join("textures")).unwrap();
     let mut o = Out { s: String::new(), n: 0 };
@@ -95,6 +135,14 @@ fn main() {
         painting(1000 + i, 96, 72).save(dir.join(format!("textures/painting{i}.png"))).unwrap();
     }
 
+    let what = if n == 2 { "Two ceiling lights".to_string() } else { format!("{n} ceiling lights") };
+    let lights = lights(n);
+    // The default scene names its textures beside it; another file, by
+    // absolute path.
+    let textures = match &out {
+        None => "textures".to_string(),
+        Some(_) => dir.join("textures").display().to_string(),
+    };
     o.s.push_str(&format!(
         r#"# The museum: a gallery after the paper's Plate B, written by
 # `cargo run --example museum` (do not edit by hand). Feet; the room is
@@ -113,17 +161,8 @@ ambient = 0.07
 background = 0.0
 max_depth = 5
 
-# Two ceiling lights, as a gallery is lit from above.
-[[lights]]
-name = "north"
-position = [14.0, 12.8, 10.0]
-intensity = 0.42
-
-[[lights]]
-name = "south"
-position = [31.0, 12.8, 20.0]
-intensity = 0.42
-
+# {what}, as a gallery is lit from above.
+{lights}
 [textures.parquet]
 kind = "checker"
 scale = [30.0, 20.0]
@@ -206,7 +245,7 @@ reflect = 0.25
     for i in 0..paintings {
         writeln!(
             o.s,
-            "\n[textures.painting{i}]\nkind = \"image\"\npath = \"textures/painting{i}.png\"\n\n[materials.painting{i}]\ntexture = \"painting{i}\"\ndiffuse = 0.9"
+            "\n[textures.painting{i}]\nkind = \"image\"\npath = \"{textures}/painting{i}.png\"\n\n[materials.painting{i}]\ntexture = \"painting{i}\"\ndiffuse = 0.9"
         )
         .unwrap();
     }
@@ -430,6 +469,7 @@ reflect = 0.25
     }
 
     let text = o.s;
-    std::fs::write(dir.join("museum.toml"), text).unwrap();
-    println!("wrote scenes/museum.toml: {} objects", o.n);
+    let path = out.unwrap_or_else(|| dir.join("museum.toml"));
+    std::fs::write(&path, text).unwrap();
+    println!("wrote {}: {} objects, {n} lights", path.display(), o.n);
 }
