@@ -99,7 +99,7 @@ fn lights(n: usize) -> String {
         2 => vec![(14.0, 10.0), (31.0, 20.0)],
         _ => {
             // Columns along the room's length, rows across it.
-            let cols = (1..=n).rev().find(|c| n % c == 0 && c * c <= 2 * n).unwrap_or(1);
+            let cols = (1..=n).rev().find(|&c| n.is_multiple_of(c) && c * c <= 2 * n).unwrap_or(1);
             let rows = n / cols;
             (0..n)
                 .map(|i| {

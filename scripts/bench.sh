@@ -4,14 +4,15 @@
 # sphereflake "balls" at size factors 1 to 5: 10 to 66 430 spheres), for
 # both backends, base tracer and interpolated (ε 0.05). One process per
 # frame, so that its peak resident memory is the frame's own.
-#   bash scripts/bench.sh [OUT_DIR]     (default out/scaling; ~25 minutes)
+#   bash scripts/bench.sh [OUT_DIR]     (default out/scaling; ~30 minutes)
 # Writes OUT_DIR/scaling.csv, and from it (scripts/scaling_report.py)
 # OUT_DIR/scaling.md (the tables README shows, with each series' growth
 # rate: the slope of log time and log memory against log work between its
 # first and last row) and the log-log plots OUT_DIR/scaling-*.svg. First
 # it runs the ray benchmark (`cargo bench --bench rays`: Embree against
 # the BVH on the museum and the SPD scenes) into OUT_DIR/rays.md, and the
-# time-against-error sweep (`retrace bench`) into OUT_DIR/bench/.
+# time-against-error sweep (`retrace bench`) into OUT_DIR/bench/; last,
+# the lights benchmark (scripts/lights.sh) into OUT_DIR/lights/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/scaling}
@@ -69,3 +70,6 @@ done
 
 python3 scripts/scaling_report.py "$csv" "$out" > "$out/scaling.md"
 cat "$out/scaling.md"
+
+echo "interpolants against the number of lights (scripts/lights.sh):"
+bash scripts/lights.sh "$out/lights"

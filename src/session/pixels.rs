@@ -152,7 +152,11 @@ pub struct FixedView {
     /// read a pixel's old span when it is replaced).
     live: usize,
     lights: usize,
-    contrib: Vec<Vec3>,
+    /// Each light's part of every pixel, a plane a light (a light edit
+    /// reads its own plane alone), and each pixel's `KNOWN`, `PATCHED`
+    /// and `BASIS_KNOWN` flags, apart from `px` for the same reason.
+    contrib: Vec<Vec<Vec3>>,
+    flags: Vec<u8>,
     tiles: Vec<TileSummary>,
     tiles_x: u32,
     /// Pixels to render again (dense and apart: every pass asks it of
@@ -177,10 +181,9 @@ struct Pixel {
     len: u32,
     /// The lights its nodes' blocked shadow rays went to.
     blocked: u32,
-    flags: u8,
 }
 
-/// `Pixel::flags`: each light's part is known (`contrib`);
+/// `FixedView::flags`: each light's part is known (`contrib`);
 const KNOWN: u8 = 1;
 /// updated in place since it was last rendered (equal to a fresh render up
 /// to float rounding, not bit for bit);
@@ -199,18 +202,17 @@ impl Pixel {
         start: 0,
         len: 0,
         blocked: 0,
-        flags: BASIS_KNOWN,
     };
+}
 
-    #[inline]
-    fn has(&self, f: u8) -> bool {
-        self.flags & f != 0
-    }
+#[inline]
+fn has(flags: u8, f: u8) -> bool {
+    flags & f != 0
+}
 
-    #[inline]
-    fn set(&mut self, f: u8, on: bool) {
-        self.flags = if on { self.flags | f } else { self.flags & !f };
-    }
+#[inline]
+fn set(flags: &mut u8, f: u8, on: bool) {
+    *flags = if on { *flags | f } else { *flags & !f };
 }
 
 /// What marking took and found.
@@ -277,7 +279,8 @@ impl FixedView {
             stored: 0,
             live: 0,
             lights,
-            contrib: vec![Vec3::ZERO; n * lights],
+            contrib: vec![vec![Vec3::ZERO; n]; lights],
+            flags: vec![BASIS_KNOWN; n],
             tiles: vec![TileSummary::default(); (tiles_x * tiles_y) as usize],
             tiles_x,
             dirty: vec![false; n],
@@ -294,7 +297,8 @@ impl FixedView {
     pub fn bytes(&self) -> usize {
         let n = self.rgb.len();
         n * (12 + std::mem::size_of::<PixelClass>() + std::mem::size_of::<Pixel>())
-            + self.contrib.len() * 12
+            + self.contrib.len() * n * 12
+            + n
             + self.chunks.iter().map(|c| c.capacity() * std::mem::size_of::<LogNode>()).sum::<usize>()
             + self.tiles.iter().map(|t| 64 + t.shafts.capacity() * std::mem::size_of::<Shaft>()).sum::<usize>()
     }
@@ -314,7 +318,7 @@ impl FixedView {
 
     /// Whether a pixel was updated in place since it was last rendered.
     pub fn patched(&self, px: usize) -> bool {
-        self.px[px].has(PATCHED)
+        has(self.flags[px], PATCHED)
     }
 
     fn mark(&mut self, px: usize) {
@@ -655,13 +659,13 @@ impl FixedView {
                 if deeper {
                     self.mark(px);
                 } else if self.px[px].first == s {
-                    match delta.filter(|_| self.px[px].has(BASIS_KNOWN)) {
+                    match delta.filter(|_| has(self.flags[px], BASIS_KNOWN)) {
                         Some(d) => {
                             self.rgb[px] += d * self.px[px].basis;
                             // The lights' parts held the old colour: a
                             // later light edit redoes the pixel.
-                            self.px[px].set(KNOWN, false);
-                            self.px[px].set(PATCHED, true);
+                            set(&mut self.flags[px], KNOWN, false);
+                            set(&mut self.flags[px], PATCHED, true);
                             out.updated += 1;
                         }
                         None => self.mark(px),
@@ -680,38 +684,38 @@ impl FixedView {
             let scale = lights > 0 && ratio.is_finite();
             // Rows of pixels in parallel; each pixel's arrays are its own.
             const ROWS: usize = 8192;
-            let (chunks, classes, dirty) = (&self.chunks, &self.classes, &self.dirty);
-            let contrib_rows: Vec<&mut [Vec3]> = if lights > 0 {
-                self.contrib.chunks_mut(ROWS * lights).collect()
-            } else {
-                (0..n.div_ceil(ROWS)).map(|_| &mut [][..]).collect()
+            let (chunks, classes, dirty, pxs) = (&self.chunks, &self.classes, &self.dirty, &self.px);
+            let plane_rows: Vec<&mut [Vec3]> = match self.contrib.get_mut(l) {
+                Some(plane) if scale => plane.chunks_mut(ROWS).collect(),
+                _ => (0..n.div_ceil(ROWS)).map(|_| &mut [][..]).collect(),
             };
             let found: Vec<(usize, Vec<usize>)> = self
                 .rgb
                 .par_chunks_mut(ROWS)
-                .zip(self.px.par_chunks_mut(ROWS))
-                .zip(contrib_rows)
+                .zip(self.flags.par_chunks_mut(ROWS))
+                .zip(plane_rows)
                 .enumerate()
-                .map(|(c, ((rgb, pxs), contrib))| {
+                .map(|(c, ((rgb, flags), plane))| {
                     let (mut updated, mut marks) = (0, Vec::new());
                     for i in 0..rgb.len() {
-                        let (px, p) = (c * ROWS + i, &mut pxs[i]);
+                        let (px, f) = (c * ROWS + i, &mut flags[i]);
                         if dirty[px] {
                             continue;
                         }
-                        if scale && p.has(KNOWN) {
-                            let part = contrib[i * lights + l];
+                        if scale && has(*f, KNOWN) {
+                            let part = plane[i];
                             if part != Vec3::ZERO {
                                 rgb[i] += (ratio - Vec3::ONE) * part;
-                                contrib[i * lights + l] = part * ratio;
-                                p.set(PATCHED, true);
-                                p.set(BASIS_KNOWN, false);
+                                plane[i] = part * ratio;
+                                set(f, PATCHED, true);
+                                set(f, BASIS_KNOWN, false);
                                 updated += 1;
                             }
                             continue;
                         }
+                        let p = &pxs[px];
                         let reached = if classes[px] == PixelClass::Interpolated {
-                            p.has(PATCHED)
+                            has(*f, PATCHED)
                         } else {
                             chunks[p.chunk as usize][p.start as usize..(p.start + p.len) as usize]
                                 .iter()
@@ -766,7 +770,8 @@ impl FixedView {
         let base = self.chunks.len() as u32;
         let size = at.len().div_ceil(4 * rayon::current_num_threads()).max(1);
         let (mut px, mut rgb, mut classes) = (&mut self.px[..], &mut self.rgb[..], &mut self.classes[..]);
-        let (mut contrib, mut dirty) = (&mut self.contrib[..], &mut self.dirty[..]);
+        let (mut flags, mut dirty) = (&mut self.flags[..], &mut self.dirty[..]);
+        let mut planes: Vec<&mut [Vec3]> = self.contrib.iter_mut().map(|p| &mut p[..]).collect();
         let mut jobs = Vec::new();
         let mut lo = 0;
         for part in at.chunks(size) {
@@ -778,17 +783,23 @@ impl FixedView {
             rgb = d;
             let (e, f) = std::mem::take(&mut classes).split_at_mut(cut);
             classes = f;
-            let (g, h) = std::mem::take(&mut contrib).split_at_mut(cut * l);
-            contrib = h;
+            let (g, h) = std::mem::take(&mut flags).split_at_mut(cut);
+            flags = h;
+            let mut parts = Vec::with_capacity(l);
+            for plane in planes.iter_mut() {
+                let (a, b) = std::mem::take(plane).split_at_mut(cut);
+                *plane = b;
+                parts.push(a);
+            }
             let (i, j) = std::mem::take(&mut dirty).split_at_mut(cut);
             dirty = j;
-            jobs.push((part, lo, a, c, e, g, i));
+            jobs.push((part, lo, a, c, e, g, i, parts));
             lo = hi;
         }
         let recs = &pieces;
         let cleared: usize = jobs
             .into_par_iter()
-            .map(|(part, lo, px, rgb, classes, contrib, dirty)| {
+            .map(|(part, lo, px, rgb, classes, flags, dirty, mut planes)| {
                 let mut cleared = 0;
                 for &(p, k, i) in part {
                     let (rec, i, d) = (&recs[k as usize], i as usize, p as usize - lo);
@@ -810,10 +821,10 @@ impl FixedView {
                         start,
                         len,
                         blocked: rec.blocked[i],
-                        flags: BASIS_KNOWN | if rec.known[i] { KNOWN } else { 0 },
                     };
-                    if l > 0 {
-                        contrib[d * l..(d + 1) * l].copy_from_slice(&rec.contrib[i * l..(i + 1) * l]);
+                    flags[d] = BASIS_KNOWN | if rec.known[i] { KNOWN } else { 0 };
+                    for (k, plane) in planes.iter_mut().enumerate() {
+                        plane[d] = rec.contrib[i * l + k];
                     }
                 }
                 cleared
