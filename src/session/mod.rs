@@ -19,6 +19,7 @@ use crate::scene::{
     Camera, Change, Edit, EditError, EditScript, Region, Scene, SceneError, ViewChange, check_image_size,
 };
 use glam::Vec3;
+use rayon::prelude::*;
 use std::fmt;
 use std::path::Path;
 use std::time::Instant;
@@ -417,7 +418,10 @@ impl Session {
                 }
             }
         }
-        let frame = Frame { width: w, height: h, rgb: view.rgb.clone() };
+        // Copied in parallel: most of the copy's time is the new pages'.
+        let mut rgb = Vec::with_capacity(view.rgb.len());
+        view.rgb.par_iter().copied().collect_into_vec(&mut rgb);
+        let frame = Frame { width: w, height: h, rgb };
         stats.seconds = start.elapsed().as_secs_f64();
         let out = Rendered {
             frame,

@@ -160,9 +160,12 @@ pub struct FixedView {
     tiles: Vec<TileSummary>,
     tiles_x: u32,
     /// Pixels to render again (dense and apart: every pass asks it of
-    /// every pixel it looks at), and their count.
+    /// every pixel it looks at), their count, and the order they were
+    /// marked in (a few percent of the frame, usually: not found by a scan
+    /// of every pixel).
     dirty: Vec<bool>,
     dirty_count: usize,
+    marked: Vec<u32>,
 }
 
 /// What the view keeps of a pixel beside its value, class and lights'
@@ -285,6 +288,7 @@ impl FixedView {
             tiles_x,
             dirty: vec![false; n],
             dirty_count: 0,
+            marked: Vec::new(),
         };
         debug_assert_eq!(pieces.iter().map(FrameRecords::len).sum::<usize>(), n);
         v.take(pieces, false);
@@ -299,13 +303,20 @@ impl FixedView {
         n * (12 + std::mem::size_of::<PixelClass>() + std::mem::size_of::<Pixel>())
             + self.contrib.len() * n * 12
             + n
+            + self.marked.capacity() * 4
             + self.chunks.iter().map(|c| c.capacity() * std::mem::size_of::<LogNode>()).sum::<usize>()
             + self.tiles.iter().map(|t| 64 + t.shafts.capacity() * std::mem::size_of::<Shaft>()).sum::<usize>()
     }
 
     /// Pixels waiting to be rendered again, ascending.
     pub fn dirty(&self) -> Vec<u32> {
-        self.dirty.iter().enumerate().filter(|(_, d)| **d).map(|(i, _)| i as u32).collect()
+        // Each pixel is listed once, when it is marked; taking a pixel
+        // back in clears its flag, not the list.
+        let mut v: Vec<u32> = self.marked.iter().copied().filter(|&p| self.dirty[p as usize]).collect();
+        v.par_sort_unstable();
+        // Marked, taken in and marked again before the list emptied.
+        v.dedup();
+        v
     }
 
     pub fn dirty_count(&self) -> usize {
@@ -325,6 +336,7 @@ impl FixedView {
         if !self.dirty[px] {
             self.dirty[px] = true;
             self.dirty_count += 1;
+            self.marked.push(px as u32);
         }
     }
 
@@ -831,6 +843,9 @@ impl FixedView {
             })
             .sum();
         self.dirty_count -= cleared;
+        if self.dirty_count == 0 {
+            self.marked.clear();
+        }
         let mut rest = Vec::with_capacity(pieces.len());
         for mut p in pieces {
             let mut nodes = std::mem::take(&mut p.nodes);
