@@ -5,7 +5,11 @@ number of lights (the museum rows), as SVG.
    python3 scripts/lights_report.py CSV SVG"""
 import csv
 import math
+import os
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import svgplot  # noqa: E402
 
 rows = list(csv.DictReader(open(sys.argv[1])))
 cpu = open("/proc/cpuinfo").read()
@@ -42,14 +46,8 @@ for i in range(steps + 1):
     out.append(f'<line x1="{L}" y1="{sy(y)}" x2="{W - R}" y2="{sy(y)}" stroke="{"#999" if y == 1 else "#ddd"}"/>')
     out.append(f'<text x="{L - 6}" y="{sy(y) + 4}" text-anchor="end">{y:.1f}×</text>')
 out.append(f'<text x="{(L + W - R) / 2}" y="{H - 12}" text-anchor="middle">ceiling lights (same total power)</text>')
-for i, ((label, f), colour) in enumerate(zip(kinds, ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"])):
-    ps = [(int(r["lights"]), float(r[f])) for r in museum]
-    line = " ".join(f"{sx(x):.1f},{sy(y):.1f}" for x, y in ps)
-    out.append(f'<polyline points="{line}" fill="none" stroke="{colour}" stroke-width="2"/>')
-    for x, y in ps:
-        out.append(f'<circle cx="{sx(x):.1f}" cy="{sy(y):.1f}" r="3" fill="{colour}"/>')
-    ly = T + 14 + 18 * i
-    out.append(f'<line x1="{W - R + 10}" y1="{ly - 4}" x2="{W - R + 34}" y2="{ly - 4}" stroke="{colour}" stroke-width="2"/>')
-    out.append(f'<text x="{W - R + 40}" y="{ly}">{label}</text>')
+colours = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"]
+lines = [(label, c, "", [(int(r["lights"]), float(r[f])) for r in museum]) for (label, f), c in zip(kinds, colours)]
+svgplot.series(out, lines, sx, sy, W - R, T)
 out.append("</svg>")
 open(sys.argv[2], "w").write("\n".join(out) + "\n")

@@ -5,7 +5,11 @@ plot per series, time and peak memory against work, as SVG.
    python3 scripts/scaling_report.py CSV OUT_DIR"""
 import csv
 import math
+import os
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import svgplot  # noqa: E402
 
 rows = list(csv.DictReader(open(sys.argv[1])))
 cpu = open("/proc/cpuinfo").read()
@@ -57,14 +61,7 @@ def plot(path, title, xlabel, series):
         out.append(f'<line x1="{L}" y1="{y}" x2="{W - R}" y2="{y}" stroke="#ddd"/>')
         out.append(f'<text x="{L - 6}" y="{y + 4}" text-anchor="end">1e{d}</text>')
     out.append(f'<text x="{(L + W - R) / 2}" y="{H - 12}" text-anchor="middle">{xlabel}</text>')
-    for i, (label, colour, dash, ps) in enumerate(series):
-        line = " ".join(f"{sx(x):.1f},{sy(y):.1f}" for x, y in ps)
-        out.append(f'<polyline points="{line}" fill="none" stroke="{colour}" stroke-width="2" stroke-dasharray="{dash}"/>')
-        for x, y in ps:
-            out.append(f'<circle cx="{sx(x):.1f}" cy="{sy(y):.1f}" r="3" fill="{colour}"/>')
-        ly = T + 14 + 18 * i
-        out.append(f'<line x1="{W - R + 10}" y1="{ly - 4}" x2="{W - R + 34}" y2="{ly - 4}" stroke="{colour}" stroke-width="2" stroke-dasharray="{dash}"/>')
-        out.append(f'<text x="{W - R + 40}" y="{ly}">{label}</text>')
+    svgplot.series(out, series, sx, sy, W - R, T)
     out.append("</svg>")
     open(path, "w").write("\n".join(out) + "\n")
 
