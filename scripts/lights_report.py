@@ -9,12 +9,10 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import svgplot  # noqa: E402
+import reports  # noqa: E402
 
 rows = list(csv.DictReader(open(sys.argv[1])))
-cpu = open("/proc/cpuinfo").read()
-print(f"Machine: {cpu.split('model name')[1].split(':')[1].splitlines()[0].strip()}, "
-      f"{cpu.count('processor')} threads; ε = 0.05; speed-ups against the base frame of the same view, same run.\n")
+print(f"Machine: {reports.machine()}; ε = 0.05; speed-ups against the base frame of the same view, same run.\n")
 kinds = [("first frame", "speedup_first"), ("same view again", "speedup_reuse"),
          ("step (0.2 ft in the museum)", "speedup_step"), ("2.5° pan", "speedup_pan")]
 print("| scene | lights | base frame (s) | " + " | ".join(k for k, _ in kinds)
@@ -48,6 +46,6 @@ for i in range(steps + 1):
 out.append(f'<text x="{(L + W - R) / 2}" y="{H - 12}" text-anchor="middle">ceiling lights (same total power)</text>')
 colours = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"]
 lines = [(label, c, "", [(int(r["lights"]), float(r[f])) for r in museum]) for (label, f), c in zip(kinds, colours)]
-svgplot.series(out, lines, sx, sy, W - R, T)
+reports.series(out, lines, sx, sy, W - R, T)
 out.append("</svg>")
 open(sys.argv[2], "w").write("\n".join(out) + "\n")

@@ -9,12 +9,10 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import svgplot  # noqa: E402
+import reports  # noqa: E402
 
 rows = list(csv.DictReader(open(sys.argv[1])))
-cpu = open("/proc/cpuinfo").read()
-print(f"Machine: {cpu.split('model name')[1].split(':')[1].splitlines()[0].strip()}, "
-      f"{cpu.count('processor')} threads; one process per frame.\n")
+print(f"Machine: {reports.machine()}; one process per frame.\n")
 for series, work, label in [("resolution", lambda r: int(r["width"]) * int(r["height"]), "pixels"),
                             ("primitives", lambda r: int(r["primitives"]), "primitives")]:
     rs = [r for r in rows if r["series"] == series]
@@ -61,7 +59,7 @@ def plot(path, title, xlabel, series):
         out.append(f'<line x1="{L}" y1="{y}" x2="{W - R}" y2="{y}" stroke="#ddd"/>')
         out.append(f'<text x="{L - 6}" y="{y + 4}" text-anchor="end">1e{d}</text>')
     out.append(f'<text x="{(L + W - R) / 2}" y="{H - 12}" text-anchor="middle">{xlabel}</text>')
-    svgplot.series(out, series, sx, sy, W - R, T)
+    reports.series(out, series, sx, sy, W - R, T)
     out.append("</svg>")
     open(path, "w").write("\n".join(out) + "\n")
 

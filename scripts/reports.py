@@ -1,6 +1,12 @@
-"""What the benchmark reports' SVG plots share (scripts/scaling_report.py,
-scripts/lights_report.py): series drawn as lines with dots, and their
-legend on the right."""
+"""What the benchmark reports share (scripts/scaling_report.py,
+scripts/lights_report.py): the machine line, and SVG series drawn as
+lines with dots with their legend on the right."""
+
+
+def machine():
+    """The CPU model and thread count, from /proc/cpuinfo."""
+    cpu = open("/proc/cpuinfo").read()
+    return f"{cpu.split('model name')[1].split(':')[1].splitlines()[0].strip()}, {cpu.count('processor')} threads"
 
 
 def series(out, lines, sx, sy, legend_x, top):
