@@ -598,22 +598,29 @@ impl FixedView {
         if let Some(&first) = rects.first() {
             let (x0, x1, y0, y1) =
                 rects.iter().fold(first, |a, b| (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)));
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    let px = (y * w + x) as usize;
-                    if self.dirty[px] {
-                        continue;
-                    }
-                    let p = self.px[px];
-                    // The eye ray as it was cast, up to its hit.
-                    let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
-                    let seg = Ray { tmax: p.t, ..ray };
-                    let inside = |r: &(u32, u32, u32, u32)| (r.0..r.1).contains(&x) && (r.2..r.3).contains(&y);
-                    let hit = shapes.iter().zip(&rects).any(|(v, r)| inside(r) && (p.first == v.slot || v.meets(&seg)));
-                    if hit {
-                        self.mark(px);
-                    }
-                }
+            // Rows in parallel, marked in pixel order.
+            let (me, shapes, rects, eye) = (&*self, &shapes, &rects, &eye);
+            let hit: Vec<usize> = (y0..y1)
+                .into_par_iter()
+                .flat_map_iter(|y| {
+                    (x0..x1).filter_map(move |x| {
+                        let px = (y * w + x) as usize;
+                        if me.dirty[px] {
+                            return None;
+                        }
+                        let p = &me.px[px];
+                        // The eye ray as it was cast, up to its hit.
+                        let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
+                        let seg = Ray { tmax: p.t, ..ray };
+                        let inside = |r: &(u32, u32, u32, u32)| (r.0..r.1).contains(&x) && (r.2..r.3).contains(&y);
+                        let hit =
+                            shapes.iter().zip(rects).any(|(v, r)| inside(r) && (p.first == v.slot || v.meets(&seg)));
+                        hit.then_some(px)
+                    })
+                })
+                .collect();
+            for px in hit {
+                self.mark(px);
             }
         }
         // The trees of traced pixels, tile by tile, the tiles in parallel.
