@@ -124,8 +124,16 @@ fn lights(n: usize) -> String {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let flag = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
-    let n: usize = flag("--lights").map_or(2, |v| v.parse().expect("--lights takes a count"));
-    assert!(n >= 1, "--lights takes a count of at least 1");
+    // Bounded (the benchmark goes to 8): a typo should not write a room
+    // of a million lights.
+    let n = match flag("--lights").map(|v| v.parse::<usize>()) {
+        None => 2,
+        Some(Ok(n)) if (1..=64).contains(&n) => n,
+        _ => {
+            eprintln!("museum: --lights takes a count from 1 to 64");
+            std::process::exit(2);
+        }
+    };
     let out = flag("--out").map(std::path::PathBuf::from);
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     std::fs::create_dir_all(dir.join("textures")).unwrap();
@@ -470,6 +478,9 @@ reflect = 0.25
 
     let text = o.s;
     let path = out.unwrap_or_else(|| dir.join("museum.toml"));
-    std::fs::write(&path, text).unwrap();
+    if let Err(e) = std::fs::write(&path, text) {
+        eprintln!("museum: cannot write {}: {e}", path.display());
+        std::process::exit(1);
+    }
     println!("wrote {}: {} objects, {n} lights", path.display(), o.n);
 }
