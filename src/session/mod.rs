@@ -512,7 +512,7 @@ impl Session {
             self.view = None;
         }
         if let Some(v) = &mut self.view {
-            report.marked = v.note(&change, &report.invalidation, &self.scene);
+            report.marked = v.note(&change, &report.invalidation, &self.scene, self.accel.as_deref());
         }
         report.change = change;
         Ok(report)

@@ -29,19 +29,36 @@
 //! log names (`LogNode::blockers`) by that name alone: a ray stays blocked
 //! while what blocked it stays.
 //!
+//! Not every pixel an edit reaches is rendered again (`FixedView::reach`):
+//! - after a removal alone (no transmitting material in the scene), a
+//!   pixel whose only changed rays are shadow rays of its first hit that a
+//!   removed object blocked casts those again from its hit, found again as
+//!   the tracer found it, and gains each light let through: the same sum
+//!   a re-trace would make, up to rounding (`Tracer::reshade`);
+//! - a pixel an invalidated interpolant served keeps its value if its own
+//!   rays as the tracer would cast them (its first hit, which casts no
+//!   secondary ray, and that hit's shadow rays) miss the edit, or only
+//!   meet what a removal took away (then re-shaded as above): the value
+//!   was within ε·max(L, τ) of a radiance that did not change, or that
+//!   gained exactly what was added, so it stays within the bound. It then
+//!   keeps the node the tracer would log, every shadow ray counted blocked
+//!   by an unknown blocker, so that later edits test them all.
+//!
 //! Segments are tested against boxes padded by a relative 1e-4 (the spawn
 //! offset of the tracer is 1e-4 of the coordinates), first by 16 × 16 tile
 //! (shafts from the tile's hit points to each light it sees, and its box of
 //! points), then pixel by pixel.
 
+use crate::accel::Accel;
 use crate::geometry::Primitive;
 use crate::geometry::Shaft;
 use crate::interp::{Invalidation, PixelClass};
 use crate::math::{Aabb, Ray};
 use crate::render::{FrameRecords, records::NOT_SERVED};
-use crate::scene::{Camera, Change, Scene};
-use crate::trace::log::{LogNode, NodeKind, light_bit};
+use crate::scene::{Camera, Change, EyeRays, Scene};
+use crate::trace::log::{LogNode, MANY_BLOCKERS, NO_BLOCKER, NodeKind, light_bit};
 use crate::trace::ray_tree::BACKGROUND;
+use crate::trace::{Recast, Tracer};
 use glam::Vec3;
 use rayon::prelude::*;
 use rustc_hash::FxHashSet as HashSet;
@@ -194,6 +211,10 @@ const PATCHED: u8 = 2;
 /// `basis` still holds (a light's part scaled in place changed D, so a
 /// later change of the diffuse colour redoes the pixel).
 const BASIS_KNOWN: u8 = 4;
+/// interpolated, and kept when its interpolant was invalidated (its own
+/// rays miss the edit): no interpolant answers for it, its node
+/// (`Tracer::reshade`) does.
+const ORPHAN: u8 = 8;
 
 impl Pixel {
     const EMPTY: Pixel = Pixel {
@@ -222,14 +243,27 @@ fn set(flags: &mut u8, f: u8, on: bool) {
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Marked {
     pub redo: usize,
-    /// Pixels updated in place (multiply-adds).
+    /// Pixels updated in place (multiply-adds and re-shades).
     pub updated: usize,
+    /// Pixels of invalidated interpolants kept, their own rays clear of
+    /// the edit (or re-shaded), and pixels re-shaded: shadow rays cast
+    /// again where something that blocked them went.
+    pub kept: usize,
+    pub reshaded: usize,
     pub seconds: f64,
 }
 
 fn pad(b: &Aabb) -> Aabb {
     let m = 1e-4 * crate::math::max_abs(b.min).max(crate::math::max_abs(b.max)).max(1e-3);
     Aabb::new(b.min - Vec3::splat(m), b.max + Vec3::splat(m))
+}
+
+/// What a traced pixel needs after an edit (`tree_verdict`).
+enum Verdict {
+    Keep,
+    Redo,
+    /// Its first hit's shadow rays to these lights cast again.
+    Recast(u32),
 }
 
 /// The slab test of a ray against a box, with the ray's inverse direction.
@@ -239,6 +273,145 @@ fn slab(b: &Aabb, r: &Ray, inv: Vec3) -> bool {
     let t1 = (b.max - r.o) * inv;
     let (lo, hi) = (t0.min(t1), t0.max(t1));
     lo.max_element().max(r.tmin) <= hi.min_element().min(r.tmax)
+}
+
+/// What the pass over pixels past their eye segments needs
+/// (`FixedView::reach`).
+struct Reach<'a> {
+    shapes: &'a [Shape<'a>],
+    /// The shapes' union, and their slots (a lookup, not a scan of tens of
+    /// shapes per node).
+    all: Aabb,
+    edited: Vec<bool>,
+    /// Handles of the interpolants invalidated.
+    dead: Vec<bool>,
+    /// The tracer, to keep pixels of invalidated interpolants, and to
+    /// re-shade after a removal.
+    keep: Option<&'a Tracer<'a>>,
+    reshade: Option<&'a Tracer<'a>>,
+    eye: &'a EyeRays,
+    scene: &'a Scene,
+}
+
+/// What a traced pixel's tree needs after an edit: kept, redone, or (after
+/// a removal) its first hit's shadow rays to some lights cast again.
+/// Reasons, over its nodes: a node on an edited object (`edited`: their
+/// slots), a shadow ray an edited object blocked, or one of its rays, as
+/// the tracer cast it, hitting a shape (each ray first against the shapes'
+/// union `all`, then each shape's box, then its primitive). With `recast`
+/// (every shape gone), the first node's blocked shadow rays are cast
+/// again, not the pixel redone.
+fn tree_verdict(
+    nodes: &[LogNode],
+    shapes: &[&Shape],
+    edited: &[bool],
+    all: &Aabb,
+    scene: &Scene,
+    recast: bool,
+) -> Verdict {
+    // Shapes gone test blocked shadow rays alone.
+    let every = shapes.iter().any(|v| !v.gone);
+    // Each ray is tested as it comes: a list of them to test after the
+    // cheap checks cost more to fill than it saved.
+    let meets = |r: &Ray, gone_too: bool| {
+        let inv = r.d.recip();
+        slab(all, r, inv)
+            && shapes.iter().any(|v| (gone_too || !v.gone) && slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some())
+    };
+    let on = |o: u32| edited.get(o as usize).copied().unwrap_or(false);
+    let mut again = 0;
+    for (i, n) in nodes.iter().enumerate() {
+        let first = i == 0 && recast;
+        match n.kind {
+            NodeKind::Hit => {
+                if i > 0 && (on(n.object) || (every && meets(&n.ray(), false))) {
+                    return Verdict::Redo;
+                }
+                // A blocked ray whose blocker is known changes only if that
+                // blocker was edited; the others, by geometry.
+                let known = n.known_blockers();
+                if known.is_some_and(|b| b.iter().any(|&o| on(o))) {
+                    if !first {
+                        return Verdict::Redo;
+                    }
+                    again |= n.blocked;
+                }
+                let unknown = if known.is_some() { 0 } else { n.blocked };
+                let cast = if every { n.lights } else { unknown };
+                for (l, light) in scene.lights.iter().enumerate() {
+                    let bit = light_bit(l);
+                    if cast & bit != 0 && again & bit == 0 && meets(&n.shadow_ray(light.position), unknown & bit != 0) {
+                        if !first {
+                            return Verdict::Redo;
+                        }
+                        again |= bit;
+                    }
+                }
+            }
+            NodeKind::Background => {
+                if every && meets(&n.ray(), false) {
+                    return Verdict::Redo;
+                }
+            }
+            NodeKind::Filter => {
+                if on(n.object) {
+                    return Verdict::Redo;
+                }
+            }
+        }
+    }
+    if again != 0 { Verdict::Recast(again) } else { Verdict::Keep }
+}
+
+/// The shadow rays of `mask` cast again from a traced pixel's first node,
+/// its hit found again as the tracer found it (None if it is not the same:
+/// the pixel is redone).
+fn recast_first(node: &LogNode, ray: &Ray, tracer: &Tracer, mask: u32) -> Option<Recast> {
+    if node.kind != NodeKind::Hit || ray.o != node.origin || ray.d != node.dir {
+        return None;
+    }
+    let hit = tracer.hit_again(ray, node.object, node.t)?;
+    tracer.reshade(ray, hit, |l, _| Some(mask & light_bit(l) != 0)).map(|r| r.2)
+}
+
+/// The node of an interpolated pixel whose rays, as the tracer would cast
+/// them, miss every shape: its first hit is the one it had, not on a
+/// shape, casts no secondary ray, and no shadow ray of it meets one; with
+/// `removal` (every shape gone), shadow rays that meet one are cast again
+/// (`Recast`, empty if none). None if the pixel must be redone.
+fn untouched(
+    p: &Pixel,
+    ray: &Ray,
+    tracer: &Tracer,
+    shapes: &[Shape],
+    all: &Aabb,
+    removal: bool,
+) -> Option<(LogNode, Recast)> {
+    if p.first == BACKGROUND || shapes.iter().any(|v| v.slot == p.first) {
+        return None;
+    }
+    let hit = tracer.hit_again(ray, p.first, p.t)?;
+    // Whether it was blocked is not known: every shape is tested.
+    let (node, secondary, r) = tracer.reshade(ray, hit, |_, r| {
+        let inv = r.d.recip();
+        let meets =
+            slab(all, r, inv) && shapes.iter().any(|v| slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some());
+        (removal || !meets).then_some(meets)
+    })?;
+    (!secondary).then_some((node, r))
+}
+
+/// What one band of tiles found (`FixedView::reach`).
+#[derive(Default)]
+struct BandOut {
+    marks: Vec<u32>,
+    /// Nodes of the interpolated pixels kept, and those pixels.
+    nodes: Vec<LogNode>,
+    adopted: Vec<u32>,
+    /// Traced pixels re-shaded: lights now clear, blockers found.
+    fixes: Vec<(u32, u32, [u32; 2])>,
+    kept: usize,
+    reshaded: usize,
 }
 
 /// An object's old or new place: its padded box, for culling, and its
@@ -424,60 +597,6 @@ impl FixedView {
         sum
     }
 
-    /// Whether a traced pixel's tree (beyond its eye segment) meets one of
-    /// the shapes: a node on one of the objects (`edited`: their slots), a
-    /// shadow ray one of them blocked, or one of its rays, as the tracer
-    /// cast it, hitting one (each ray first against the shapes' union
-    /// `all`, then each shape's box, then its primitive).
-    fn tree_hits(&self, px: usize, shapes: &[&Shape], edited: &[bool], all: &Aabb, scene: &Scene) -> bool {
-        // Shapes gone test blocked shadow rays alone.
-        let every = shapes.iter().any(|v| !v.gone);
-        // Each ray is tested as it comes: a list of them to test after the
-        // cheap checks cost more to fill than it saved.
-        let meets = |r: &Ray, gone_too: bool| {
-            let inv = r.d.recip();
-            slab(all, r, inv)
-                && shapes
-                    .iter()
-                    .any(|v| (gone_too || !v.gone) && slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some())
-        };
-        let on = |o: u32| edited.get(o as usize).copied().unwrap_or(false);
-        for (i, n) in self.pixel_nodes(px).iter().enumerate() {
-            match n.kind {
-                NodeKind::Hit => {
-                    if i > 0 && (on(n.object) || (every && meets(&n.ray(), false))) {
-                        return true;
-                    }
-                    // A blocked ray whose blocker is known changes only if
-                    // that blocker was edited; the others, by geometry.
-                    let known = n.known_blockers();
-                    if known.is_some_and(|b| b.iter().any(|&o| on(o))) {
-                        return true;
-                    }
-                    let unknown = if known.is_some() { 0 } else { n.blocked };
-                    let cast = if every { n.lights } else { unknown };
-                    for (l, light) in scene.lights.iter().enumerate() {
-                        let bit = light_bit(l);
-                        if cast & bit != 0 && meets(&n.shadow_ray(light.position), unknown & bit != 0) {
-                            return true;
-                        }
-                    }
-                }
-                NodeKind::Background => {
-                    if every && meets(&n.ray(), false) {
-                        return true;
-                    }
-                }
-                NodeKind::Filter => {
-                    if on(n.object) {
-                        return true;
-                    }
-                }
-            }
-        }
-        false
-    }
-
     /// The pixels whose eye segment may meet `v`: a rectangle of the image
     /// holding v's projection (all of it if v reaches behind the eye).
     fn screen_rect(&self, v: &Aabb) -> (u32, u32, u32, u32) {
@@ -505,6 +624,168 @@ impl FixedView {
         (clamp(x0 - 1.0, w), clamp(x1 + 2.0, w), clamp(y0 - 1.0, h), clamp(y1 + 2.0, h))
     }
 
+    /// The pixels past their eye segments an edit reaches, by bands of
+    /// tile rows in parallel, each band owning its pixels: traced pixels by
+    /// their trees (`tree_verdict`), pixels of invalidated interpolants by
+    /// their own rays (`untouched`). Marks what must be redone, and
+    /// updates in place what a recast or a kept value settles: a re-shaded
+    /// pixel gains what its shadow rays cast again let through, exactly
+    /// (an interpolated one stays within the bound of a radiance that
+    /// gained as much); a kept interpolated pixel takes its node. Returns
+    /// how many were kept and how many re-shaded.
+    fn reach(&mut self, r: &Reach) -> (usize, usize) {
+        let (w, h) = (self.camera.width as usize, self.camera.height as usize);
+        let band = TILE as usize * w;
+        let tiles_x = self.tiles_x as usize;
+        let base = self.chunks.len() as u32;
+        let (chunks, tiles, dirty) = (&self.chunks, &self.tiles, &self.dirty);
+        let is_dead = |hd: u32| r.dead.get(hd as usize).copied().unwrap_or(false);
+        let mut planes: Vec<_> = self.contrib.iter_mut().map(|p| p.chunks_mut(band)).collect();
+        let jobs: Vec<_> = self
+            .px
+            .chunks_mut(band)
+            .zip(self.rgb.chunks_mut(band))
+            .zip(self.flags.chunks_mut(band))
+            .map(|((px, rgb), flags)| {
+                let parts: Vec<&mut [Vec3]> = planes.iter_mut().filter_map(|p| p.next()).collect();
+                (px, rgb, flags, parts)
+            })
+            .collect();
+        let outs: Vec<BandOut> = jobs
+            .into_par_iter()
+            .enumerate()
+            .map(|(b, (pxs, rgb, flags, mut parts))| {
+                let mut out = BandOut::default();
+                let (y0, y1) = (b * TILE as usize, ((b + 1) * TILE as usize).min(h));
+                for tx in 0..tiles_x {
+                    let tile = &tiles[b * tiles_x + tx];
+                    // The union's test passes whenever one of a shape's would.
+                    let close: Vec<&Shape> = if !r.shapes.is_empty() && tile.near(&r.all, None) {
+                        r.shapes.iter().filter(|v| tile.near(&v.bounds, v.gone.then_some(v.slot))).collect()
+                    } else {
+                        Vec::new()
+                    };
+                    let dead_here = !r.dead.is_empty() && tile.handles.iter().any(|&hd| is_dead(hd));
+                    if close.is_empty() && !dead_here {
+                        continue;
+                    }
+                    // A pixel of one node with no shadow ray blocked has
+                    // nothing a place left can have changed.
+                    let every = close.iter().any(|v| !v.gone);
+                    let (x0, x1) = (tx * TILE as usize, ((tx + 1) * TILE as usize).min(w));
+                    for y in y0..y1 {
+                        for x in x0..x1 {
+                            let (px, i) = (y * w + x, (y - y0) * w + x);
+                            if dirty[px] {
+                                continue;
+                            }
+                            let p = pxs[i];
+                            let ray = || r.eye.ray(x as f32 + 0.5, y as f32 + 0.5);
+                            let shaded = if p.served != NOT_SERVED {
+                                if !dead_here || !is_dead(p.served) {
+                                    continue;
+                                }
+                                match r
+                                    .keep
+                                    .and_then(|tr| untouched(&p, &ray(), tr, r.shapes, &r.all, r.reshade.is_some()))
+                                {
+                                    None => None,
+                                    Some((node, rc)) => {
+                                        let start = out.nodes.len() as u32;
+                                        let chunk = base + b as u32;
+                                        pxs[i] = Pixel {
+                                            served: NOT_SERVED,
+                                            chunk,
+                                            start,
+                                            len: 1,
+                                            blocked: node.blocked,
+                                            ..p
+                                        };
+                                        set(&mut flags[i], ORPHAN, true);
+                                        out.nodes.push(node);
+                                        out.adopted.push(px as u32);
+                                        out.kept += 1;
+                                        Some(rc)
+                                    }
+                                }
+                            } else {
+                                if close.is_empty() || !(every || p.len > 1 || p.blocked != 0) {
+                                    continue;
+                                }
+                                let nodes = match p.len {
+                                    0 => &[][..],
+                                    n => &chunks[p.chunk as usize][p.start as usize..(p.start + n) as usize],
+                                };
+                                match tree_verdict(nodes, &close, &r.edited, &r.all, r.scene, r.reshade.is_some()) {
+                                    Verdict::Keep => continue,
+                                    Verdict::Redo => None,
+                                    Verdict::Recast(mask) => {
+                                        let rc = r.reshade.and_then(|tr| recast_first(&nodes[0], &ray(), tr, mask));
+                                        if let Some(rc) = &rc {
+                                            out.fixes.push((px as u32, rc.clear, rc.blockers));
+                                        }
+                                        rc
+                                    }
+                                }
+                            };
+                            match shaded {
+                                None => out.marks.push(px as u32),
+                                Some(rc) if rc.clear != 0 => {
+                                    rgb[i] += rc.add;
+                                    pxs[i].basis += rc.basis;
+                                    for (plane, part) in parts.iter_mut().zip(rc.parts) {
+                                        plane[i] += part;
+                                    }
+                                    set(&mut flags[i], PATCHED, true);
+                                    out.reshaded += 1;
+                                }
+                                Some(_) => {}
+                            }
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        let (mut kept, mut reshaded, mut adopted) = (0, 0, Vec::new());
+        for out in outs {
+            (kept, reshaded) = (kept + out.kept, reshaded + out.reshaded);
+            self.stored += out.nodes.len();
+            self.chunks.push(out.nodes);
+            adopted.extend(out.adopted);
+            for px in out.marks {
+                self.mark(px as usize);
+            }
+            // A re-shaded pixel's first node: the lights now clear are no
+            // longer blocked (a later recast would add them twice), and what
+            // blocks the others now is noted, in its tile's summary too (a
+            // summary only prunes: lights cleared may stay in it).
+            for (px, clear, blockers) in out.fixes {
+                let p = self.px[px as usize];
+                let first = &mut self.chunks[p.chunk as usize][p.start as usize];
+                first.blocked &= !clear;
+                if blockers != [NO_BLOCKER; 2] {
+                    first.add_blockers(blockers);
+                    let t = self.tile_of(px as usize);
+                    let sum = &mut self.tiles[t];
+                    match blockers {
+                        [_, MANY_BLOCKERS] => sum.unknown_blockers = true,
+                        _ => {
+                            for o in blockers.into_iter().filter(|&o| o != NO_BLOCKER) {
+                                if let Err(i) = sum.blockers.binary_search(&o) {
+                                    sum.blockers.insert(i, o);
+                                }
+                            }
+                        }
+                    }
+                }
+                self.px[px as usize].blocked = self.pixel_nodes(px as usize).iter().fold(0, |b, n| b | n.blocked);
+            }
+        }
+        self.summarise(&adopted, r.scene);
+        (kept, reshaded)
+    }
+
     /// Marks pixels to render again.
     pub fn mark_pixels(&mut self, pixels: &[u32]) {
         for &p in pixels {
@@ -528,7 +809,7 @@ impl FixedView {
 
     /// Marks what an edit reaches, and updates in place what a multiply-add
     /// can (`scene`: the scene after the edit).
-    pub fn note(&mut self, change: &Change, inv: &Invalidation, scene: &Scene) -> Marked {
+    pub fn note(&mut self, change: &Change, inv: &Invalidation, scene: &Scene, accel: Option<&dyn Accel>) -> Marked {
         let start = std::time::Instant::now();
         let mut out = Marked::default();
         let w = self.camera.width;
@@ -543,33 +824,6 @@ impl FixedView {
             out.redo = self.dirty_count;
             out.seconds = start.elapsed().as_secs_f64();
             return out;
-        }
-        // Pixels of invalidated interpolants (tiles that hold them first).
-        if inv.all {
-            for px in 0..n {
-                if self.px[px].served != NOT_SERVED {
-                    self.mark(px);
-                }
-            }
-        }
-        if !inv.handles.is_empty() {
-            let max = inv.handles.iter().max().copied().unwrap_or(0) as usize;
-            let mut dead = vec![false; max + 1];
-            for &hd in &inv.handles {
-                dead[hd as usize] = true;
-            }
-            let is_dead = |h: u32| dead.get(h as usize).copied().unwrap_or(false);
-            for t in 0..self.tiles.len() {
-                if !self.tiles[t].handles.iter().any(|&h| is_dead(h)) {
-                    continue;
-                }
-                for px in self.tile_pixels(t).collect::<Vec<_>>() {
-                    let s = self.px[px].served;
-                    if s != NOT_SERVED && is_dead(s) {
-                        self.mark(px);
-                    }
-                }
-            }
         }
         // Objects that left or came: their old and new places.
         let mut shapes: Vec<Shape> = Vec::new();
@@ -592,6 +846,25 @@ impl FixedView {
             }
         }
         cleared.retain(|x| !x.bounds.is_empty());
+        // Pixels of invalidated interpolants (tiles that hold them first).
+        if inv.all {
+            for px in 0..n {
+                if self.px[px].served != NOT_SERVED {
+                    self.mark(px);
+                }
+            }
+        }
+        // Re-shading instead of re-tracing (`reshade`): an edit that only
+        // took opaque objects away, from an opaque scene, changes a pixel
+        // whose first hit stays by freeing shadow rays there alone, and
+        // each cast again adds its light's part.
+        let tracer = accel.map(|a| Tracer::new(scene, a)).filter(|t| !t.transparent());
+        let removal = change.added.is_empty()
+            && change.moved.is_empty()
+            && change.restyled.is_empty()
+            && change.lights.is_empty()
+            && scene.lights.len() < 32;
+        let reshade = tracer.as_ref().filter(|_| removal);
         // Eye segments: pixels inside the screen rectangle of a shape whose
         // eye segment crosses it, or that saw it first.
         let rects: Vec<(u32, u32, u32, u32)> = shapes.iter().map(|v| self.screen_rect(&v.bounds)).collect();
@@ -623,7 +896,8 @@ impl FixedView {
                 self.mark(px);
             }
         }
-        // The trees of traced pixels, tile by tile, the tiles in parallel.
+        // The trees of traced pixels and the pixels of invalidated
+        // interpolants.
         shapes.extend(cleared);
         let all = shapes.iter().fold(Aabb::EMPTY, |a, b| a.union(b.bounds));
         // The slots of every shape: a node on one is redone whichever
@@ -632,33 +906,24 @@ impl FixedView {
         for v in &shapes {
             edited[v.slot as usize] = true;
         }
-        if !shapes.is_empty() {
-            let (me, edited): (&FixedView, &[bool]) = (self, &edited);
-            let hit: Vec<usize> = (0..me.tiles.len())
-                .into_par_iter()
-                .flat_map_iter(|t| {
-                    let tile = &me.tiles[t];
-                    // The union's test passes whenever one of a shape's would.
-                    let close: Vec<&Shape> = if tile.near(&all, None) {
-                        shapes.iter().filter(|v| tile.near(&v.bounds, v.gone.then_some(v.slot))).collect()
-                    } else {
-                        Vec::new()
-                    };
-                    let pixels: Vec<usize> = if close.is_empty() { Vec::new() } else { me.tile_pixels(t).collect() };
-                    // A pixel of one node with no shadow ray blocked has
-                    // nothing a place left can have changed.
-                    let every = close.iter().any(|v| !v.gone);
-                    pixels.into_iter().filter(move |&px| {
-                        let p = &me.px[px];
-                        !me.dirty[px]
-                            && (every || p.len > 1 || p.blocked != 0)
-                            && me.tree_hits(px, &close, edited, &all, scene)
-                    })
-                })
-                .collect();
-            for px in hit {
-                self.mark(px);
+        let dead = match inv.handles.iter().max() {
+            Some(&max) => {
+                let mut dead = vec![false; max as usize + 1];
+                inv.handles.iter().for_each(|&h| dead[h as usize] = true);
+                dead
             }
+            None => Vec::new(),
+        };
+        if !shapes.is_empty() || !dead.is_empty() {
+            // A pixel of an invalidated interpolant whose own rays miss the
+            // edit keeps its value: it was within the bound of a radiance
+            // that did not change. That takes its first hit and shadow rays
+            // being all of its tree: no secondary ray, no transmitting
+            // material (no filters), an edit of geometry alone.
+            let keep = tracer.as_ref().filter(|_| change.restyled.is_empty() && change.lights.is_empty());
+            let reach = Reach { shapes: &shapes, all, edited, dead, keep, reshade, eye: &eye, scene };
+            (out.kept, out.reshaded) = self.reach(&reach);
+            out.updated += out.reshaded;
         }
         // Materials.
         for r in &change.restyled {
@@ -733,7 +998,7 @@ impl FixedView {
                             continue;
                         }
                         let p = &pxs[px];
-                        let reached = if classes[px] == PixelClass::Interpolated {
+                        let reached = if classes[px] == PixelClass::Interpolated && !has(*f, ORPHAN) {
                             has(*f, PATCHED)
                         } else {
                             chunks[p.chunk as usize][p.start as usize..(p.start + p.len) as usize]
@@ -874,12 +1139,17 @@ impl FixedView {
     /// values and classes), in pieces.
     pub fn merge(&mut self, pieces: Vec<FrameRecords>, scene: &Scene) {
         let pixels = self.take(pieces, true);
-        let mut count = vec![0u32; self.tiles.len()];
-        for &px in &pixels {
-            count[self.tile_of(px as usize)] += 1;
-        }
         if self.stored > 2 * self.live.max(COMPACT_MIN) {
             self.compact();
+        }
+        self.summarise(&pixels, scene);
+    }
+
+    /// Summarises again the tiles of pixels whose records changed.
+    fn summarise(&mut self, pixels: &[u32], scene: &Scene) {
+        let mut count = vec![0u32; self.tiles.len()];
+        for &px in pixels {
+            count[self.tile_of(px as usize)] += 1;
         }
         // A tile mostly redone is summarised again; one with a few pixels
         // redone adds theirs to what it had: a summary only prunes (every
@@ -893,7 +1163,7 @@ impl FixedView {
         }
         let mut grouped = vec![0u32; start[count.len()] as usize];
         let mut fill = start.clone();
-        for &px in &pixels {
+        for &px in pixels {
             let t = self.tile_of(px as usize);
             if start[t + 1] > start[t] {
                 grouped[fill[t] as usize] = px;

@@ -66,6 +66,12 @@ pub struct StepReport {
     pub interpolants: usize,
     /// Pixels rendered this step (all of them unless the view stood still).
     pub pixels_redone: usize,
+    /// With the view standing still: pixels updated in place instead
+    /// (multiply-adds, and shadow rays cast again after a removal), of
+    /// those the re-shaded, and pixels of invalidated interpolants kept.
+    pub pixels_updated: usize,
+    pub pixels_reshaded: usize,
+    pub pixels_kept: usize,
     pub pixels: usize,
     pub interpolated_fraction: f64,
     /// Bytes of interpolants, linetrees, dependency records and trees after
@@ -167,14 +173,14 @@ pub fn markdown(scene: &Path, script: &Path, session: &Session, steps: &[StepRep
     let _ = writeln!(s, "## Edits (paper Table 1)\n");
     let _ = writeln!(
         s,
-        "| step | edit | base tracer (s) | identify and invalidate (ms) | accel (ms) | re-render (s) | speed-up | invalidated | rebuilt | pixels redone | interpolated | memory added (MB) | max error | pixels over the bound |"
+        "| step | edit | base tracer (s) | identify and invalidate (ms) | accel (ms) | re-render (s) | speed-up | invalidated | rebuilt | pixels redone | updated in place | interpolated | memory added (MB) | max error | pixels over the bound |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in steps {
         let opt = |x: Option<f64>, f: &dyn Fn(f64) -> String| x.map_or("—".to_string(), f);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.2} | {:.2} | {:.3} | {} | {} | {} | {} | {:.1}% | {:.2} | {} | {} |",
+            "| {} | {} | {} | {:.2} | {:.2} | {:.3} | {} | {} | {} | {} | {} | {:.1}% | {:.2} | {} | {} |",
             r.step,
             if r.step == 0 { "first frame".to_string() } else { format!("{}: {}", r.name, r.edits) },
             opt(r.base_seconds, &|b| format!("{b:.3}")),
@@ -185,6 +191,7 @@ pub fn markdown(scene: &Path, script: &Path, session: &Session, steps: &[StepRep
             r.interpolants_invalidated,
             r.interpolants_built,
             r.pixels_redone,
+            r.pixels_updated,
             100.0 * r.interpolated_fraction,
             r.memory_added as f64 / 1e6,
             r.accuracy.as_ref().map_or("—".into(), |a| format!("{:.4}", a.max)),
@@ -243,6 +250,9 @@ pub fn run(
         let (w, h) = session.resolution();
         report.pixels = (w * h) as usize;
         report.pixels_redone = r.redone.as_ref().map_or(report.pixels, Vec::len);
+        report.pixels_updated = edit.marked.updated;
+        report.pixels_reshaded = edit.marked.reshaded;
+        report.pixels_kept = edit.marked.kept;
         if let Some(st) = &r.interp {
             report.interpolants_built = st.interpolants_built;
             report.interpolants = st.interpolants;

@@ -101,6 +101,20 @@ fn check(s: &mut Session, r: &Rendered, what: &str) {
 /// every session `random_session` ran (tests run in parallel: atomic).
 static RELIT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
+/// Pixels of invalidated interpolants kept, and pixels re-shaded, over
+/// every interpolating session `random_session` ran.
+static KEPT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+static RESHADED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+fn tally(rep: &EditReport, interpolate: bool) {
+    use std::sync::atomic::Ordering::Relaxed;
+    RELIT.fetch_add(rep.invalidation.relit, Relaxed);
+    if interpolate {
+        KEPT.fetch_add(rep.marked.kept, Relaxed);
+        RESHADED.fetch_add(rep.marked.reshaded, Relaxed);
+    }
+}
+
 fn random_session(seed: u64, interpolate: bool, editable: bool, steps: usize) -> (usize, usize, usize) {
     let mut r = Rng::new(seed);
     let scene = random_scene(&mut r);
@@ -131,7 +145,7 @@ fn random_session(seed: u64, interpolate: bool, editable: bool, steps: usize) ->
             match s.apply_script(&script) {
                 Ok(rep) => {
                     applied += edits.len();
-                    RELIT.fetch_add(rep.invalidation.relit, std::sync::atomic::Ordering::Relaxed);
+                    tally(&rep, interpolate);
                 }
                 Err(_) => assert_eq!(s.scene(), &before, "seed {seed}: a failed step changed the scene"),
             }
@@ -141,7 +155,7 @@ fn random_session(seed: u64, interpolate: bool, editable: bool, steps: usize) ->
                 match s.apply(edit) {
                     Ok(rep) => {
                         applied += 1;
-                        RELIT.fetch_add(rep.invalidation.relit, std::sync::atomic::Ordering::Relaxed);
+                        tally(&rep, interpolate);
                     }
                     Err(_) => {
                         // A refused edit leaves the session as it was.
@@ -179,6 +193,152 @@ fn incremental_frames_equal_fresh_renders_after_random_edits() {
     assert!(interpolated > 10_000, "interpolants served {interpolated} pixels");
     let relit = RELIT.load(std::sync::atomic::Ordering::Relaxed);
     assert!(relit > 0, "no interpolant was carried over to a light's new emission");
+    // Both ways a pixel is updated in place instead of redone after an
+    // edit of geometry ran, and every frame above held.
+    assert!(KEPT.load(std::sync::atomic::Ordering::Relaxed) > 0, "no pixel of an invalidated interpolant kept");
+    assert!(RESHADED.load(std::sync::atomic::Ordering::Relaxed) > 0, "no pixel re-shaded");
+}
+
+/// A floor under two lights, matte, for boxes to be added to.
+const TWO_LIGHTS: &str = "[camera]
+eye = [0, 5, -7]
+look_at = [0, 0, 0]
+fov = 40
+[settings]
+ambient = 0.05
+[[lights]]
+name = \"one\"
+position = [0, 6, 0]
+[[lights]]
+name = \"two\"
+position = [3, 6, 0]
+[materials.matte]
+diffuse = 0.7
+";
+
+/// A matte box in scene text.
+fn matte_box(name: &str, lo: Vec3, hi: Vec3) -> String {
+    format!(
+        "[[objects]]\nname = \"{name}\"\ntype = \"box\"\nmin = [{}, {}, {}]\nmax = [{}, {}, {}]\nmaterial = \"matte\"\n",
+        lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+    )
+}
+
+/// `TWO_LIGHTS` with a floor and `boxes`.
+fn boxes_scene(boxes: &[(String, Vec3, Vec3)]) -> Scene {
+    let mut text = TWO_LIGHTS.to_string() + &matte_box("floor", Vec3::new(-5.0, -0.2, -5.0), Vec3::new(5.0, 0.0, 5.0));
+    for (name, lo, hi) in boxes {
+        text += &matte_box(name, *lo, *hi);
+    }
+    Scene::from_toml(&text, std::path::Path::new("boxes.toml")).unwrap()
+}
+
+#[test]
+fn shadow_rays_cast_again_note_what_blocks_them_now() {
+    // Deleting `a` frees rays `b` still blocks (their node must name `b`
+    // now) and clears others (their node must not call them blocked, or a
+    // later recast at that node adds the light twice); deleting `c`, then
+    // `b`, relies on both.
+    for interpolate in [false, true] {
+        // `a` and `b` shadow the same patch from light one (either may be
+        // the blocker its shadow rays name), `c` part of it from light two.
+        let scene = boxes_scene(&[
+            ("a".into(), Vec3::new(-0.6, 1.0, -0.6), Vec3::new(0.6, 1.2, 0.6)),
+            ("b".into(), Vec3::new(-0.5, 2.0, -0.5), Vec3::new(0.7, 2.2, 0.5)),
+            ("c".into(), Vec3::new(1.2, 2.8, -0.3), Vec3::new(1.8, 3.0, 0.3)),
+        ]);
+        let mut s = Session::new(scene);
+        s.set_resolution(120, 90).unwrap();
+        s.set_interpolate(interpolate);
+        s.set_params(Params { min_pixels: 4, ..Params::default() }).unwrap();
+        s.set_editable(true).unwrap();
+        s.render().unwrap();
+        let mut reshaded = 0;
+        for name in ["a", "c", "b"] {
+            let rep = s.apply(&Edit::Delete(vec![Selector(name.into())])).unwrap();
+            reshaded += rep.marked.reshaded;
+            let out = s.render().unwrap();
+            check(&mut s, &out, &format!("{name} deleted (interpolating: {interpolate})"));
+        }
+        assert!(reshaded > 300, "{reshaded} pixels re-shaded");
+    }
+}
+
+#[test]
+fn deleting_boxes_of_overlapping_shadows_one_by_one() {
+    // Opaque boxes crowded over a floor under two lights, deleted one by
+    // one in a random order: a shadow ray blocked by several is named by
+    // one of them, so recasts find the others, and later deletions rely on
+    // what they noted.
+    let mut r = Rng::new(77);
+    let mut reshaded = 0;
+    for seed in 0..6 {
+        let n = 6 + r.below(5);
+        let boxes: Vec<(String, Vec3, Vec3)> = (0..n)
+            .map(|i| {
+                let c = Vec3::new(r.range(-1.0, 1.5), r.range(0.8, 3.5), r.range(-1.0, 1.0));
+                let h = Vec3::new(r.range(0.2, 0.7), 0.1, r.range(0.2, 0.7));
+                (format!("box{i}"), c - h, c + h)
+            })
+            .collect();
+        let scene = boxes_scene(&boxes);
+        let interpolate = seed % 2 == 1;
+        let mut s = Session::new(scene);
+        s.set_resolution(96, 72).unwrap();
+        s.set_interpolate(interpolate);
+        s.set_params(Params { min_pixels: 2, ..Params::default() }).unwrap();
+        s.set_editable(true).unwrap();
+        s.render().unwrap();
+        let mut order: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            order.swap(i, r.below(i + 1));
+        }
+        for i in order {
+            let rep = s.apply(&Edit::Delete(vec![Selector(format!("box{i}"))])).unwrap();
+            reshaded += rep.marked.reshaded;
+            let out = s.render().unwrap();
+            check(&mut s, &out, &format!("seed {seed}: box{i} deleted"));
+        }
+    }
+    assert!(reshaded > 1000, "{reshaded} pixels re-shaded");
+}
+
+#[test]
+fn a_deletion_casts_again_the_shadow_rays_it_frees() {
+    // Deleting a ball over the floor: the floor pixels in its shadow gain
+    // the light back by their shadow rays cast again, not re-traced, and
+    // those of interpolants it invalidated keep their values; then a ball
+    // comes back where it was (the kept pixels' nodes must see it), and
+    // others go (the blockers the recast rays found must be right). With
+    // interpolants and without.
+    for interpolate in [true, false] {
+        let mut s = Session::new(Scene::default_scene());
+        s.set_resolution(160, 120).unwrap();
+        s.set_interpolate(interpolate);
+        s.set_params(Params { min_pixels: 4, ..Params::default() }).unwrap();
+        s.set_editable(true).unwrap();
+        s.render().unwrap();
+        let what = |w: &str| format!("{w} (interpolating: {interpolate})");
+        let red = s.scene().objects().find(|(_, o)| o.name == "red_ball").map(|(_, o)| o.clone()).unwrap();
+        let rep = s.apply(&Edit::Delete(vec![Selector("red_ball".into())])).unwrap();
+        assert!(rep.marked.reshaded > 100, "{}: {:?}", what("re-shaded"), rep.marked);
+        assert_eq!(rep.marked.kept > 0, interpolate, "{}: {:?}", what("kept"), rep.marked);
+        let out = s.render().unwrap();
+        check(&mut s, &out, &what("red ball deleted"));
+        let back = Object { name: "red_again".into(), ..red };
+        let rep = s.apply(&Edit::Insert(vec![back])).unwrap();
+        assert_eq!(rep.marked.reshaded, 0, "an insertion casts nothing again");
+        let out = s.render().unwrap();
+        check(&mut s, &out, &what("a ball back"));
+        for name in ["blue_ball", "red_again"] {
+            s.apply(&Edit::Delete(vec![Selector(name.into())])).unwrap();
+            let out = s.render().unwrap();
+            check(&mut s, &out, &what(&format!("{name} deleted")));
+            if let Some(ip) = s.interpolator() {
+                ip.validate().unwrap();
+            }
+        }
+    }
 }
 
 #[test]

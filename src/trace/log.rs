@@ -60,12 +60,14 @@ impl LogNode {
     /// Notes a shadow ray to light `i` blocked by `by` (`None`: not known).
     pub fn block(&mut self, i: usize, by: Option<u32>) {
         self.blocked |= light_bit(i);
-        let b = &mut self.blockers;
-        match by {
-            Some(o) if b.contains(&o) => {}
-            Some(o) if b[0] == NO_BLOCKER => b[0] = o,
-            Some(o) if b[1] == NO_BLOCKER => b[1] = o,
-            _ => b[1] = MANY_BLOCKERS,
+        note_blocker(&mut self.blockers, by);
+    }
+
+    /// Adds the blockers of another list (`LogNode::blockers`' form).
+    pub fn add_blockers(&mut self, other: [u32; 2]) {
+        match other {
+            [_, MANY_BLOCKERS] => self.blockers[1] = MANY_BLOCKERS,
+            _ => other.iter().filter(|&&o| o != NO_BLOCKER).for_each(|&o| note_blocker(&mut self.blockers, Some(o))),
         }
     }
 
@@ -94,6 +96,17 @@ impl LogNode {
         let to = position - self.shadow;
         let dist = to.length();
         Ray::segment(self.shadow, to / dist, dist)
+    }
+}
+
+/// Notes a blocker in a list of at most two (`LogNode::blockers`; `None`:
+/// not known).
+pub fn note_blocker(b: &mut [u32; 2], by: Option<u32>) {
+    match by {
+        Some(o) if b.contains(&o) => {}
+        Some(o) if b[0] == NO_BLOCKER => b[0] = o,
+        Some(o) if b[1] == NO_BLOCKER => b[1] = o,
+        _ => b[1] = MANY_BLOCKERS,
     }
 }
 

@@ -15,7 +15,7 @@ use crate::accel::{Accel, Hit};
 use crate::math::{Ray, max_abs};
 use crate::scene::{Material, Scene};
 use glam::Vec3;
-use log::{Log, LogNode, NodeKind, light_bit};
+use log::{Log, LogNode, NO_BLOCKER, NodeKind, light_bit};
 use ray_tree::{BACKGROUND, Interner, OPAQUE, PiId, PiNode, RayTree};
 use shading::{reflect, refract, ward};
 use std::f32::consts::PI;
@@ -62,6 +62,33 @@ pub struct Tracer<'a> {
     pub scale: f32,
 }
 
+/// What shadow rays cast again at a first hit found (`Tracer::recast`):
+/// fixed in size, since thousands are made at once.
+#[derive(Clone, Copy, Debug)]
+pub struct Recast {
+    /// Radiance the clear ones add, their lights, and the part of each of
+    /// the first `PARTS` lights.
+    pub add: Vec3,
+    pub clear: u32,
+    pub parts: [Vec3; Recast::PARTS],
+    /// What the diffuse basis (tex · D) gains.
+    pub basis: Vec3,
+    /// What blocked those still blocked (`LogNode::blockers`' form).
+    pub blockers: [u32; 2],
+}
+
+impl Recast {
+    /// Lights whose parts are kept: as many as frames keep per pixel.
+    pub const PARTS: usize = crate::render::records::MAX_KEPT_LIGHTS;
+    pub const NONE: Recast = Recast {
+        add: Vec3::ZERO,
+        clear: 0,
+        parts: [Vec3::ZERO; Recast::PARTS],
+        basis: Vec3::ZERO,
+        blockers: [NO_BLOCKER; 2],
+    };
+}
+
 /// Shadow-ray loop limit through transparent occluders.
 const MAX_SHADOW_CROSSINGS: usize = 32;
 
@@ -88,6 +115,83 @@ impl<'a> Tracer<'a> {
     pub fn radiance_logged(&self, ray: &Ray, hit: Option<Hit>, counts: &mut RayCounts, log: &mut Log) -> Vec3 {
         counts.primary += 1;
         self.shade::<false>(ray, hit, 0, Vec3::ONE, counts, None, Some(log), None).0
+    }
+
+    /// The hit at `t` on `object` that a primary ray had, found again: by
+    /// the object's own test, which both backends run for every shape but
+    /// a mesh (Embree intersects its triangles), else by the backend. None
+    /// unless it is the same hit.
+    pub fn hit_again(&self, ray: &Ray, object: u32, t: f32) -> Option<Hit> {
+        let prim = &self.scene.object(object).prim;
+        if !matches!(prim.shape, crate::geometry::Shape::Mesh(_))
+            && let Some((th, part)) = prim.intersect(ray)
+            && th == t
+        {
+            return Some(Hit { t, object, part });
+        }
+        self.accel.intersect(ray).filter(|h| h.object == object && h.t == t)
+    }
+
+    /// Shades the first hit of a primary ray (`hit`, as the tracer found
+    /// it) again for a pixel whose value came from elsewhere and still
+    /// holds but for shadow rays an edit freed: `choose` sees each shadow
+    /// ray the tracer would cast, as it would cast it, and says whether to
+    /// cast it again (`Some(true)`: something that blocked it is gone),
+    /// leave it (`Some(false)`) or give up (`None`: the pixel is redone).
+    /// Returns the node a logged trace would write with its shadow rays not
+    /// cast (each light it faces counted blocked, blocker unknown: the
+    /// record an edit must test), whether the hit casts a reflected or
+    /// refracted ray, and what the rays cast again let through. Opaque
+    /// scenes only (`transparent()` false): a shadow ray is any-hit.
+    pub fn reshade(
+        &self,
+        ray: &Ray,
+        hit: Hit,
+        mut choose: impl FnMut(usize, &Ray) -> Option<bool>,
+    ) -> Option<(LogNode, bool, Recast)> {
+        debug_assert!(!self.transparent, "a shadow ray cast again is any-hit");
+        let m = self.scene.material_of(hit.object);
+        let fr = self.hit_frame(ray, hit);
+        let mut node = LogNode::new(NodeKind::Hit, hit.object, ray.o, ray.d, hit.t);
+        node.shadow = fr.above;
+        let mut out = Recast::NONE;
+        let mut d_sum = Vec3::ZERO;
+        for (li, light) in self.scene.lights.iter().enumerate() {
+            let Some((l, dist)) = fr.facing(m, light.position) else { continue };
+            node.lights |= light_bit(li);
+            node.block(li, None);
+            let shadow = Ray::segment(fr.above, l, dist);
+            if !choose(li, &shadow)? {
+                continue;
+            }
+            match self.accel.occluder(&shadow) {
+                Some(by) => log::note_blocker(&mut out.blockers, by),
+                None => {
+                    let (mut c, mut dl) = (Vec3::ZERO, Vec3::ZERO);
+                    let (part, d) = fr.add_light(m, light, l, dist, Vec3::ONE, &mut c, &mut dl);
+                    out.add += part;
+                    d_sum += d;
+                    out.clear |= light_bit(li);
+                    if let Some(p) = out.parts.get_mut(li) {
+                        *p = part;
+                    }
+                }
+            }
+        }
+        if out.clear != 0 {
+            let tex = match m.texture {
+                Some(t) => self.scene.textures[t].eval(fr.s.uv),
+                None => Vec3::ONE,
+            };
+            out.basis = tex * d_sum;
+        }
+        let (refr, refl) = fr.secondary(m, 0, Vec3::ONE, &self.scene.settings);
+        Some((node, refr.is_some() || refl.is_some(), out))
+    }
+
+    /// Whether any material transmits.
+    pub fn transparent(&self) -> bool {
+        self.transparent
     }
 
     /// Radiance and ray tree of a ray.
