@@ -417,7 +417,7 @@ impl Interpolator {
         let mut fresh = Vec::new();
         // The interpolated pixels of the builds, recorded in one piece.
         let mut built = record.then(|| FrameRecords::new(scene.lights.len()));
-        for s in &done {
+        for s in done.iter().flatten() {
             let px = s.job.px as usize;
             if !compact {
                 class[px] = s.class;
@@ -579,48 +579,39 @@ impl Interpolator {
         mut groups: Vec<Group>,
         builds: bool,
         stats: &mut InterpStats,
-    ) -> (Vec<Settled>, RayCounts) {
+    ) -> (Vec<Vec<Settled>>, RayCounts) {
         let params = self.params;
         let view = self.view;
         let frame_no = self.frame;
         let record = self.edits.is_some();
-        let mut done: Vec<Settled> = Vec::new();
+        // Pieces, in order: joined, they were copied once more.
+        let mut done: Vec<Vec<Settled>> = Vec::new();
         let mut sample_counts = RayCounts::default();
-        let trace = |j: Job, class: PixelClass| Settled {
-            job: j,
-            class,
-            value: Vec3::ZERO,
-            basis: Vec3::ZERO,
-            served: NOT_SERVED,
-            parts: None,
-        };
+        if !builds {
+            // Nothing is built: these pixels are traced.
+            for g in groups {
+                let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
+                done.push(g.jobs.iter().map(|&j| to_trace(j, class)).collect());
+            }
+            return (done, sample_counts);
+        }
         while !groups.is_empty() {
+            // Each round by tree, the trees in parallel: a tree's leaves
+            // split and change under it alone, and its groups come out in
+            // the order they went in (the frame is the same on any number
+            // of threads).
             let settle_start = Instant::now();
-            let mut stack = groups;
+            let runs = by_tree(groups);
+            let settled: Vec<(Vec<Settled>, Vec<Group>)> = self
+                .trees_of(&runs)
+                .into_par_iter()
+                .zip(runs)
+                .map(|(tree, (_, gs))| settle(tree, gs, &params, view))
+                .collect();
             let mut waiting: Vec<Group> = Vec::new();
-            while let Some(g) = stack.pop() {
-                if !builds {
-                    // Nothing is built: these pixels are traced.
-                    let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
-                    done.extend(g.jobs.iter().map(|&j| trace(j, class)));
-                    continue;
-                }
-                let tree = self.trees.entry(g.key).or_default();
-                let cell = tree.lines.cell(g.leaf);
-                if cell.depth < params.min_depth {
-                    let first = tree.lines.split(g.leaf);
-                    for (c, jobs) in partition(&cell, g.jobs).into_iter().enumerate() {
-                        if !jobs.is_empty() {
-                            stack.push(Group { key: g.key, leaf: first + c as u32, jobs, failed: None });
-                        }
-                    }
-                } else if g.jobs.len() < params.min_pixels {
-                    tree.lines.mark(g.leaf, State::Sparse(view, g.failed));
-                    let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
-                    done.extend(g.jobs.iter().map(|&j| trace(j, class)));
-                } else {
-                    waiting.push(g);
-                }
+            for (d, wt) in settled {
+                done.push(d);
+                waiting.extend(wt);
             }
             stats.seconds.lookup += settle_start.elapsed().as_secs_f64();
             if waiting.is_empty() {
@@ -649,45 +640,145 @@ impl Interpolator {
                 build_cells(&mut self.trees, &self.spaces, &ctx, tracer, &builds, record, &mut stats.seconds);
             sample_counts += counts;
             stats.cells_built += builds.len();
-            // Interpolate or partition in parallel, then record sequentially.
+            // Interpolate or partition in parallel; dependencies indexed in
+            // order (the ray segment trees are one); then each tree takes
+            // its verdicts, the trees in parallel.
             let apply_start = Instant::now();
-            let verdicts = judge(&self.trees, scene, eye, w, waiting, outcomes, params.max_depth, frame_no);
-            groups = Vec::new();
-            for v in verdicts {
+            let mut verdicts = judge(&self.trees, scene, eye, w, waiting, outcomes, params.max_depth, frame_no);
+            for v in verdicts.iter_mut() {
                 match v {
-                    Verdict::Accepted { key, leaf, mut it, deps, px } => {
+                    Verdict::Accepted { key, leaf, it, deps, px } => {
                         stats.interpolated_proven += if it.proven { px.len() } else { 0 };
                         stats.cells_proven += it.proven as usize;
                         stats.interpolants_built += 1;
-                        if let (Some(e), Some(d)) = (&mut self.edits, deps) {
+                        if let (Some(e), Some(d)) = (&mut self.edits, deps.take()) {
                             let index_start = Instant::now();
-                            it.deps = Some(e.add(Owner { key, node: leaf }, *d));
+                            it.deps = Some(e.add(Owner { key: *key, node: *leaf }, *d));
                             stats.seconds.index += index_start.elapsed().as_secs_f64();
                         }
-                        let h = it.deps.unwrap_or(NOT_SERVED);
-                        self.trees.get_mut(&key).expect("tree").lines.set_leaf(leaf, *it);
-                        done.extend(px.into_iter().map(|s| Settled { served: h, ..s }));
                     }
-                    Verdict::Split { key, leaf, reason, parts } => {
+                    Verdict::Split { reason, .. } | Verdict::Failed { reason, .. } => {
                         *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
-                        let first = self.trees.get_mut(&key).expect("tree").lines.split(leaf);
-                        for (c, jobs) in parts.into_iter().enumerate() {
-                            if !jobs.is_empty() {
-                                groups.push(Group { key, leaf: first + c as u32, jobs, failed: Some(reason) });
-                            }
-                        }
-                    }
-                    Verdict::Failed { key, leaf, reason, jobs } => {
-                        *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
-                        self.trees.get_mut(&key).expect("tree").lines.mark(leaf, State::Failed(reason));
-                        done.extend(jobs.into_iter().map(|j| trace(j, PixelClass::Failed(reason))));
                     }
                 }
+            }
+            let runs = by_tree(verdicts);
+            let applied: Vec<(Vec<Settled>, Vec<Group>)> =
+                self.trees_of(&runs).into_par_iter().zip(runs).map(|(tree, (_, vs))| apply(tree, vs)).collect();
+            groups = Vec::new();
+            for (d, g) in applied {
+                done.push(d);
+                groups.extend(g);
             }
             stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
         }
         (done, sample_counts)
     }
+}
+
+/// A pixel settled to be traced.
+fn to_trace(job: Job, class: PixelClass) -> Settled {
+    Settled { job, class, value: Vec3::ZERO, basis: Vec3::ZERO, served: NOT_SERVED, parts: None }
+}
+
+/// What belongs to one linetree.
+trait OfTree {
+    fn key(&self) -> TreeKey;
+}
+
+impl OfTree for Group {
+    fn key(&self) -> TreeKey {
+        self.key
+    }
+}
+
+impl OfTree for Verdict {
+    fn key(&self) -> TreeKey {
+        match self {
+            Verdict::Accepted { key, .. } | Verdict::Split { key, .. } | Verdict::Failed { key, .. } => *key,
+        }
+    }
+}
+
+/// Items by tree, the trees in key order, each tree's items in the order
+/// they came.
+fn by_tree<T: OfTree>(mut items: Vec<T>) -> Vec<(TreeKey, Vec<T>)> {
+    items.sort_by_key(|x| x.key());
+    let mut runs: Vec<(TreeKey, Vec<T>)> = Vec::new();
+    for x in items {
+        match runs.last_mut() {
+            Some((k, v)) if *k == x.key() => v.push(x),
+            _ => runs.push((x.key(), vec![x])),
+        }
+    }
+    runs
+}
+
+impl Interpolator {
+    /// The trees of `runs`, in their order (created if new).
+    fn trees_of<T>(&mut self, runs: &[(TreeKey, Vec<T>)]) -> Vec<&mut Tree> {
+        for (k, _) in runs {
+            self.trees.entry(*k).or_default();
+        }
+        let mut refs: Vec<(&TreeKey, &mut Tree)> =
+            self.trees.iter_mut().filter(|(k, _)| runs.binary_search_by_key(*k, |r| r.0).is_ok()).collect();
+        refs.sort_unstable_by_key(|(k, _)| **k);
+        refs.into_iter().map(|(_, t)| t).collect()
+    }
+}
+
+/// A tree's groups before a round of builds: cells above the minimum depth
+/// split, leaves with too few pixels to build marked sparse and their
+/// pixels left to tracing; the rest wait for a build.
+fn settle(tree: &mut Tree, groups: Vec<Group>, params: &super::Params, view: u32) -> (Vec<Settled>, Vec<Group>) {
+    let (mut done, mut waiting) = (Vec::new(), Vec::new());
+    let mut stack = groups;
+    while let Some(g) = stack.pop() {
+        let cell = tree.lines.cell(g.leaf);
+        if cell.depth < params.min_depth {
+            let first = tree.lines.split(g.leaf);
+            for (c, jobs) in partition(&cell, g.jobs).into_iter().enumerate() {
+                if !jobs.is_empty() {
+                    stack.push(Group { key: g.key, leaf: first + c as u32, jobs, failed: None });
+                }
+            }
+        } else if g.jobs.len() < params.min_pixels {
+            tree.lines.mark(g.leaf, State::Sparse(view, g.failed));
+            let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
+            done.extend(g.jobs.iter().map(|&j| to_trace(j, class)));
+        } else {
+            waiting.push(g);
+        }
+    }
+    (done, waiting)
+}
+
+/// A tree's verdicts of a round: interpolants set in their leaves, cells
+/// split (their pixels grouped for the next round), failures marked.
+fn apply(tree: &mut Tree, verdicts: Vec<Verdict>) -> (Vec<Settled>, Vec<Group>) {
+    let (mut done, mut groups) = (Vec::new(), Vec::new());
+    for v in verdicts {
+        match v {
+            Verdict::Accepted { leaf, it, px, .. } => {
+                let h = it.deps.unwrap_or(NOT_SERVED);
+                tree.lines.set_leaf(leaf, *it);
+                done.extend(px.into_iter().map(|s| Settled { served: h, ..s }));
+            }
+            Verdict::Split { key, leaf, reason, parts } => {
+                let first = tree.lines.split(leaf);
+                for (c, jobs) in parts.into_iter().enumerate() {
+                    if !jobs.is_empty() {
+                        groups.push(Group { key, leaf: first + c as u32, jobs, failed: Some(reason) });
+                    }
+                }
+            }
+            Verdict::Failed { leaf, reason, jobs, .. } => {
+                tree.lines.mark(leaf, State::Failed(reason));
+                done.extend(jobs.into_iter().map(|j| to_trace(j, PixelClass::Failed(reason))));
+            }
+        }
+    }
+    (done, groups)
 }
 
 /// The verdicts of a round of builds, their pixels interpolated or
