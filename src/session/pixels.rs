@@ -121,6 +121,20 @@ impl TileSummary {
         }
     }
 
+    /// Notes blockers a node now names (`LogNode::blockers`' form).
+    fn add_blockers(&mut self, b: [u32; 2]) {
+        match b {
+            [_, MANY_BLOCKERS] => self.unknown_blockers = true,
+            _ => {
+                for o in b.into_iter().filter(|&o| o != NO_BLOCKER) {
+                    if let Err(i) = self.blockers.binary_search(&o) {
+                        self.blockers.insert(i, o);
+                    }
+                }
+            }
+        }
+    }
+
     /// Whether a box may meet a ray of the tile's trees beyond their eye
     /// segments; for the place of an object gone (`gone`: its slot), a
     /// node on it or a shadow ray it blocked.
@@ -767,17 +781,7 @@ impl FixedView {
                 if blockers != [NO_BLOCKER; 2] {
                     first.add_blockers(blockers);
                     let t = self.tile_of(px as usize);
-                    let sum = &mut self.tiles[t];
-                    match blockers {
-                        [_, MANY_BLOCKERS] => sum.unknown_blockers = true,
-                        _ => {
-                            for o in blockers.into_iter().filter(|&o| o != NO_BLOCKER) {
-                                if let Err(i) = sum.blockers.binary_search(&o) {
-                                    sum.blockers.insert(i, o);
-                                }
-                            }
-                        }
-                    }
+                    self.tiles[t].add_blockers(blockers);
                 }
                 self.px[px as usize].blocked = self.pixel_nodes(px as usize).iter().fold(0, |b, n| b | n.blocked);
             }

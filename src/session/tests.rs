@@ -97,6 +97,17 @@ fn check(s: &mut Session, r: &Rendered, what: &str) {
     }
 }
 
+/// An editable session of a scene at a size, interpolating or not, its
+/// cells built from `min_pixels` eye rays.
+fn editable(scene: Scene, (w, h): (u32, u32), interpolate: bool, min_pixels: usize) -> Session {
+    let mut s = Session::new(scene);
+    s.set_resolution(w, h).unwrap();
+    s.set_interpolate(interpolate);
+    s.set_params(Params { min_pixels, ..Params::default() }).unwrap();
+    s.set_editable(true).unwrap();
+    s
+}
+
 /// Interpolants relighting carried over to a light's new emission, over
 /// every session `random_session` ran (tests run in parallel: atomic).
 static RELIT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
@@ -247,11 +258,7 @@ fn shadow_rays_cast_again_note_what_blocks_them_now() {
             ("b".into(), Vec3::new(-0.5, 2.0, -0.5), Vec3::new(0.7, 2.2, 0.5)),
             ("c".into(), Vec3::new(1.2, 2.8, -0.3), Vec3::new(1.8, 3.0, 0.3)),
         ]);
-        let mut s = Session::new(scene);
-        s.set_resolution(120, 90).unwrap();
-        s.set_interpolate(interpolate);
-        s.set_params(Params { min_pixels: 4, ..Params::default() }).unwrap();
-        s.set_editable(true).unwrap();
+        let mut s = editable(scene, (120, 90), interpolate, 4);
         s.render().unwrap();
         let mut reshaded = 0;
         for name in ["a", "c", "b"] {
@@ -283,11 +290,7 @@ fn deleting_boxes_of_overlapping_shadows_one_by_one() {
             .collect();
         let scene = boxes_scene(&boxes);
         let interpolate = seed % 2 == 1;
-        let mut s = Session::new(scene);
-        s.set_resolution(96, 72).unwrap();
-        s.set_interpolate(interpolate);
-        s.set_params(Params { min_pixels: 2, ..Params::default() }).unwrap();
-        s.set_editable(true).unwrap();
+        let mut s = editable(scene, (96, 72), interpolate, 2);
         s.render().unwrap();
         let mut order: Vec<usize> = (0..n).collect();
         for i in (1..n).rev() {
@@ -312,11 +315,7 @@ fn a_deletion_casts_again_the_shadow_rays_it_frees() {
     // others go (the blockers the recast rays found must be right). With
     // interpolants and without.
     for interpolate in [true, false] {
-        let mut s = Session::new(Scene::default_scene());
-        s.set_resolution(160, 120).unwrap();
-        s.set_interpolate(interpolate);
-        s.set_params(Params { min_pixels: 4, ..Params::default() }).unwrap();
-        s.set_editable(true).unwrap();
+        let mut s = editable(Scene::default_scene(), (160, 120), interpolate, 4);
         s.render().unwrap();
         let what = |w: &str| format!("{w} (interpolating: {interpolate})");
         let red = s.scene().objects().find(|(_, o)| o.name == "red_ball").map(|(_, o)| o.clone()).unwrap();
@@ -347,11 +346,7 @@ fn a_brighter_light_keeps_interpolants_and_patches_their_pixels() {
     // interpolants whose check holds at the new emission stay, the pixels
     // they served are patched in place (not redone), and the frame equals
     // a fresh render within ε.
-    let mut s = Session::new(Scene::default_scene());
-    s.set_resolution(160, 120).unwrap();
-    s.set_interpolate(true);
-    s.set_params(Params { min_pixels: 4, ..Params::default() }).unwrap();
-    s.set_editable(true).unwrap();
+    let mut s = editable(Scene::default_scene(), (160, 120), true, 4);
     let first = s.render().unwrap();
     let served = first.classes.as_ref().unwrap().iter().filter(|c| **c == PixelClass::Interpolated).count();
     assert!(served > 2000, "{served} pixels interpolated");
