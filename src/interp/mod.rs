@@ -457,6 +457,11 @@ impl Interpolator {
             .collect()
     }
 
+    /// The boxes of the scene's objects, as of the last edit.
+    pub fn boxes(&self) -> &BoxIndex {
+        &self.index
+    }
+
     pub fn interpolant_count(&self) -> usize {
         self.trees.values().map(|t| t.lines.interpolants()).sum()
     }

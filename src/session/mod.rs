@@ -512,7 +512,8 @@ impl Session {
             self.view = None;
         }
         if let Some(v) = &mut self.view {
-            report.marked = v.note(&change, &report.invalidation, &self.scene, self.accel.as_deref());
+            let index = self.interp.as_ref().map(|ip| ip.boxes());
+            report.marked = v.note(&change, &report.invalidation, &self.scene, self.accel.as_deref(), index);
         }
         report.change = change;
         Ok(report)

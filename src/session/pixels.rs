@@ -49,7 +49,7 @@
 //! (shafts from the tile's hit points to each light it sees, and its box of
 //! points), then pixel by pixel.
 
-use crate::accel::Accel;
+use crate::accel::{Accel, BoxIndex};
 use crate::geometry::Primitive;
 use crate::geometry::Shaft;
 use crate::interp::{Invalidation, PixelClass};
@@ -303,6 +303,8 @@ struct Reach<'a> {
     /// re-shade after a removal.
     keep: Option<&'a Tracer<'a>>,
     reshade: Option<&'a Tracer<'a>>,
+    /// What can block a shadow ray cast again.
+    occluders: Occluders,
     eye: &'a EyeRays,
     scene: &'a Scene,
 }
@@ -380,12 +382,12 @@ fn tree_verdict(
 /// The shadow rays of `mask` cast again from a traced pixel's first node,
 /// its hit found again as the tracer found it (None if it is not the same:
 /// the pixel is redone).
-fn recast_first(node: &LogNode, ray: &Ray, tracer: &Tracer, mask: u32) -> Option<Recast> {
+fn recast_first(node: &LogNode, ray: &Ray, tracer: &Tracer, mask: u32, near: &Near) -> Option<Recast> {
     if node.kind != NodeKind::Hit || ray.o != node.origin || ray.d != node.dir {
         return None;
     }
     let hit = tracer.hit_again(ray, node.object, node.t)?;
-    tracer.reshade(ray, hit, |l, _| Some(mask & light_bit(l) != 0)).map(|r| r.2)
+    tracer.reshade(ray, hit, |l, _| Some(mask & light_bit(l) != 0), |l, r| near.occluder(l, r, tracer)).map(|r| r.2)
 }
 
 /// The node of an interpolated pixel whose rays, as the tracer would cast
@@ -399,6 +401,7 @@ fn untouched(
     tracer: &Tracer,
     shapes: &[Shape],
     all: &Aabb,
+    near: &Near,
     removal: bool,
 ) -> Option<(LogNode, Recast)> {
     if p.first == BACKGROUND || shapes.iter().any(|v| v.slot == p.first) {
@@ -406,13 +409,134 @@ fn untouched(
     }
     let hit = tracer.hit_again(ray, p.first, p.t)?;
     // Whether it was blocked is not known: every shape is tested.
-    let (node, secondary, r) = tracer.reshade(ray, hit, |_, r| {
-        let inv = r.d.recip();
-        let meets =
-            slab(all, r, inv) && shapes.iter().any(|v| slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some());
-        (removal || !meets).then_some(meets)
-    })?;
+    let (node, secondary, r) = tracer.reshade(
+        ray,
+        hit,
+        |_, r| {
+            let inv = r.d.recip();
+            let meets =
+                slab(all, r, inv) && shapes.iter().any(|v| slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some());
+            (removal || !meets).then_some(meets)
+        },
+        |l, r| near.occluder(l, r, tracer),
+    )?;
     (!secondary).then_some((node, r))
+}
+
+/// Objects a light's pool may hold (`Occluders`), and a tile's list
+/// (`Near`), before the backend casts the rays instead: a box test each
+/// costs about a fortieth of a traversal.
+const POOL_OCCLUDERS: usize = 1024;
+const FEW_OCCLUDERS: usize = 16;
+
+/// What can block a shadow ray cast again after a removal, by light. Such
+/// a ray meets the place of something removed (the box `all`), so it lies
+/// in the cone from its light through that box, up to the far side of the
+/// scene: the pool is the objects whose boxes meet that cone, each tile
+/// takes from it those in its own shaft (`Near`). A ray is tested against
+/// those with their own intersectors, the test both backends run on every
+/// object a traversal reaches, so it is blocked exactly when the backend
+/// would say so. `None` for a light (the backend casts): no box index, the
+/// light inside `all`, a mesh in the pool, or more than `POOL_OCCLUDERS`.
+struct Occluders {
+    all: Aabb,
+    pools: Vec<Option<Vec<(u32, Aabb)>>>,
+}
+
+impl Occluders {
+    fn new(all: Aabb, scene: &Scene, index: Option<&BoxIndex>) -> Self {
+        let world = scene.bounds();
+        let pools = scene
+            .lights
+            .iter()
+            .map(|light| {
+                let (index, l) = (index?, light.position);
+                let gap = (all.min - l).max(l - all.max).max(Vec3::ZERO).length();
+                let reach = world.union(Aabb::new(l, l));
+                let far = (reach.min - l).abs().max((reach.max - l).abs()).length();
+                // A point of the cone within the scene lies at most
+                // far / gap times as far from the light as the box.
+                let stretch = far / gap * 1.001;
+                if all.is_empty() || !(gap > 0.0 && stretch.is_finite()) {
+                    return None;
+                }
+                let end = Aabb::new(l + (all.min - l) * stretch, l + (all.max - l) * stretch);
+                let cone = Shaft::new(pad(&Aabb::new(l, l)), end);
+                let mut found = Vec::new();
+                let mut few = true;
+                index.query(&pad(&cone.bounds), |o| {
+                    let b = pad(&index.bounds(o));
+                    if cone.overlaps(&b) {
+                        few = found.len() < POOL_OCCLUDERS
+                            && !matches!(scene.object(o).prim.shape, crate::geometry::Shape::Mesh(_));
+                        found.push((o, b));
+                    }
+                    few
+                });
+                few.then_some(found)
+            })
+            .collect();
+        Occluders { all, pools }
+    }
+}
+
+/// A tile's part of the pools (`Occluders`): for each light, those in the
+/// shaft from the box of the tile's first hits to the light (`None`: the
+/// backend casts). Its lists are refilled tile after tile.
+struct Near {
+    all: Aabb,
+    objects: Vec<(u32, Aabb)>,
+    ranges: Vec<Option<(u32, u32)>>,
+}
+
+impl Default for Near {
+    fn default() -> Self {
+        Near { all: Aabb::EMPTY, objects: Vec::new(), ranges: Vec::new() }
+    }
+}
+
+impl Near {
+    fn fill(&mut self, pools: &Occluders, points: Aabb, scene: &Scene, scale: f32) {
+        self.objects.clear();
+        self.ranges.clear();
+        self.all = pools.all;
+        let bounded = !points.is_empty() && points.min.is_finite() && points.max.is_finite();
+        let m = crate::math::max_abs(points.min).max(crate::math::max_abs(points.max));
+        // Rays leave from just above the hits.
+        let off = Vec3::splat(4.0 * crate::trace::spawn_offset(Vec3::splat(m), scale));
+        let points = Aabb::new(points.min - off, points.max + off);
+        for (pool, light) in pools.pools.iter().zip(&scene.lights) {
+            let range = pool.as_ref().filter(|_| bounded).and_then(|pool| {
+                let shaft = Shaft::new(points, pad(&Aabb::new(light.position, light.position)));
+                let start = self.objects.len();
+                self.objects.extend(pool.iter().filter(|(_, b)| shaft.overlaps(b)));
+                let n = self.objects.len() - start;
+                if n > FEW_OCCLUDERS {
+                    self.objects.truncate(start);
+                    return None;
+                }
+                Some((start as u32, self.objects.len() as u32))
+            });
+            self.ranges.push(range);
+        }
+    }
+
+    /// What blocks a shadow ray to `light` now (`Accel::occluder`'s
+    /// answer). The pools hold a ray's occluders only if it meets the
+    /// place of something removed: a ray cast again for a blocker gone may
+    /// be another light's of the same node, which need not.
+    fn occluder(&self, light: usize, r: &Ray, tracer: &Tracer) -> Option<Option<u32>> {
+        let inv = r.d.recip();
+        let Some(Some((a, b))) = self.ranges.get(light).filter(|_| slab(&self.all, r, inv)) else {
+            return tracer.accel.occluder(r);
+        };
+        let by = self.objects[*a as usize..*b as usize]
+            .iter()
+            .find(|(o, b)| slab(b, r, inv) && tracer.scene.object(*o).prim.intersect(r).is_some())
+            .map(|&(o, _)| Some(o));
+        debug_assert_eq!(by.is_some(), tracer.accel.occluded(r), "the candidates hold every occluder");
+        by
+    }
 }
 
 /// What one band of tiles found (`FixedView::reach`).
@@ -670,6 +794,7 @@ impl FixedView {
             .enumerate()
             .map(|(b, (pxs, rgb, flags, mut parts))| {
                 let mut out = BandOut::default();
+                let mut near = Near::default();
                 let (y0, y1) = (b * TILE as usize, ((b + 1) * TILE as usize).min(h));
                 for tx in 0..tiles_x {
                     let tile = &tiles[b * tiles_x + tx];
@@ -687,6 +812,48 @@ impl FixedView {
                     // nothing a place left can have changed.
                     let every = close.iter().any(|v| !v.gone);
                     let (x0, x1) = (tx * TILE as usize, ((tx + 1) * TILE as usize).min(w));
+                    // Room for what the tile may add (regrowing the lists
+                    // was a twentieth of the pass).
+                    let room = (x1 - x0) * (y1 - y0);
+                    out.marks.reserve(room);
+                    if dead_here {
+                        out.nodes.reserve(room);
+                        out.adopted.reserve(room);
+                    }
+                    // A box of the tile's first hits: its corner rays
+                    // from the nearest hit to past the farthest. An eye
+                    // ray's direction D is affine in the pixel, so the
+                    // hit at t is o + (t |D'| / |D|) D' for D' a blend of
+                    // the corners' unit directions; that factor is at most
+                    // the longest corner D over the distance of their
+                    // plane from the eye.
+                    let points = |pxs: &[Pixel]| {
+                        let (mut t0, mut t1) = (f32::INFINITY, 0.0f32);
+                        for y in y0..y1 {
+                            for p in &pxs[(y - y0) * w + x0..(y - y0) * w + x1] {
+                                if p.first != BACKGROUND {
+                                    (t0, t1) = (t0.min(p.t), t1.max(p.t));
+                                }
+                            }
+                        }
+                        let mut b = Aabb::EMPTY;
+                        if t0 <= t1 {
+                            let corners = [(x0, y0), (x1 - 1, y0), (x0, y1 - 1), (x1 - 1, y1 - 1)]
+                                .map(|(x, y)| r.eye.direction(x as f32 + 0.5, y as f32 + 0.5));
+                            let n = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
+                            let near = if n.length() > 0.0 { n.normalize().dot(corners[0]).abs() } else { 0.0 };
+                            let longest = corners.iter().fold(0.0f32, |m, d| m.max(d.length()));
+                            let stretch = if near > 0.0 { longest / near * 1.0001 } else { f32::INFINITY };
+                            for d in corners {
+                                for t in [t0, t1 * stretch] {
+                                    let q = r.eye.eye() + d.normalize() * t;
+                                    b = b.union(Aabb::new(q, q));
+                                }
+                            }
+                        }
+                        b
+                    };
+                    let mut filled = false;
                     for y in y0..y1 {
                         for x in x0..x1 {
                             let (px, i) = (y * w + x, (y - y0) * w + x);
@@ -699,10 +866,14 @@ impl FixedView {
                                 if !dead_here || !is_dead(p.served) {
                                     continue;
                                 }
-                                match r
-                                    .keep
-                                    .and_then(|tr| untouched(&p, &ray(), tr, r.shapes, &r.all, r.reshade.is_some()))
-                                {
+                                let found = r.keep.and_then(|tr| {
+                                    if !filled {
+                                        near.fill(&r.occluders, points(pxs), r.scene, tr.scale);
+                                        filled = true;
+                                    }
+                                    untouched(&p, &ray(), tr, r.shapes, &r.all, &near, r.reshade.is_some())
+                                });
+                                match found {
                                     None => None,
                                     Some((node, rc)) => {
                                         let start = out.nodes.len() as u32;
@@ -734,7 +905,13 @@ impl FixedView {
                                     Verdict::Keep => continue,
                                     Verdict::Redo => None,
                                     Verdict::Recast(mask) => {
-                                        let rc = r.reshade.and_then(|tr| recast_first(&nodes[0], &ray(), tr, mask));
+                                        let rc = r.reshade.and_then(|tr| {
+                                            if !filled {
+                                                near.fill(&r.occluders, points(pxs), r.scene, tr.scale);
+                                                filled = true;
+                                            }
+                                            recast_first(&nodes[0], &ray(), tr, mask, &near)
+                                        });
                                         if let Some(rc) = &rc {
                                             out.fixes.push((px as u32, rc.clear, rc.blockers));
                                         }
@@ -813,7 +990,14 @@ impl FixedView {
 
     /// Marks what an edit reaches, and updates in place what a multiply-add
     /// can (`scene`: the scene after the edit).
-    pub fn note(&mut self, change: &Change, inv: &Invalidation, scene: &Scene, accel: Option<&dyn Accel>) -> Marked {
+    pub fn note(
+        &mut self,
+        change: &Change,
+        inv: &Invalidation,
+        scene: &Scene,
+        accel: Option<&dyn Accel>,
+        index: Option<&BoxIndex>,
+    ) -> Marked {
         let start = std::time::Instant::now();
         let mut out = Marked::default();
         let w = self.camera.width;
@@ -925,7 +1109,8 @@ impl FixedView {
             // being all of its tree: no secondary ray, no transmitting
             // material (no filters), an edit of geometry alone.
             let keep = tracer.as_ref().filter(|_| change.restyled.is_empty() && change.lights.is_empty());
-            let reach = Reach { shapes: &shapes, all, edited, dead, keep, reshade, eye: &eye, scene };
+            let occluders = Occluders::new(all, scene, index.filter(|_| reshade.is_some() || keep.is_some()));
+            let reach = Reach { shapes: &shapes, all, edited, dead, keep, reshade, occluders, eye: &eye, scene };
             (out.kept, out.reshaded) = self.reach(&reach);
             out.updated += out.reshaded;
         }

@@ -137,7 +137,8 @@ impl<'a> Tracer<'a> {
     /// holds but for shadow rays an edit freed: `choose` sees each shadow
     /// ray the tracer would cast, as it would cast it, and says whether to
     /// cast it again (`Some(true)`: something that blocked it is gone),
-    /// leave it (`Some(false)`) or give up (`None`: the pixel is redone).
+    /// leave it (`Some(false)`) or give up (`None`: the pixel is redone);
+    /// `cast` casts one (`Accel::occluder`'s answer: what blocks it now).
     /// Returns the node a logged trace would write with its shadow rays not
     /// cast (each light it faces counted blocked, blocker unknown: the
     /// record an edit must test), whether the hit casts a reflected or
@@ -148,6 +149,7 @@ impl<'a> Tracer<'a> {
         ray: &Ray,
         hit: Hit,
         mut choose: impl FnMut(usize, &Ray) -> Option<bool>,
+        mut cast: impl FnMut(usize, &Ray) -> Option<Option<u32>>,
     ) -> Option<(LogNode, bool, Recast)> {
         debug_assert!(!self.transparent, "a shadow ray cast again is any-hit");
         let m = self.scene.material_of(hit.object);
@@ -164,7 +166,7 @@ impl<'a> Tracer<'a> {
             if !choose(li, &shadow)? {
                 continue;
             }
-            match self.accel.occluder(&shadow) {
+            match cast(li, &shadow) {
                 Some(by) => log::note_blocker(&mut out.blockers, by),
                 None => {
                     let (mut c, mut dl) = (Vec3::ZERO, Vec3::ZERO);
