@@ -1064,18 +1064,27 @@ impl FixedView {
             let hit: Vec<usize> = (y0..y1)
                 .into_par_iter()
                 .flat_map_iter(|y| {
+                    // The shapes whose rectangles span the row.
+                    let row: Vec<usize> =
+                        (0..shapes.len()).filter(|&i| (rects[i].2..rects[i].3).contains(&y)).collect();
                     (x0..x1).filter_map(move |x| {
                         let px = (y * w + x) as usize;
                         if me.dirty[px] {
                             return None;
                         }
                         let p = &me.px[px];
-                        // The eye ray as it was cast, up to its hit.
-                        let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
-                        let seg = Ray { tmax: p.t, ..ray };
-                        let inside = |r: &(u32, u32, u32, u32)| (r.0..r.1).contains(&x) && (r.2..r.3).contains(&y);
-                        let hit =
-                            shapes.iter().zip(rects).any(|(v, r)| inside(r) && (p.first == v.slot || v.meets(&seg)));
+                        // The eye ray as it was cast, up to its hit, made
+                        // when a shape's rectangle holds the pixel.
+                        let mut seg = None;
+                        let hit = row.iter().any(|&i| {
+                            let (v, r) = (&shapes[i], &rects[i]);
+                            (r.0..r.1).contains(&x)
+                                && (p.first == v.slot
+                                    || v.meets(seg.get_or_insert_with(|| Ray {
+                                        tmax: p.t,
+                                        ..eye.ray(x as f32 + 0.5, y as f32 + 0.5)
+                                    })))
+                        });
                         hit.then_some(px)
                     })
                 })

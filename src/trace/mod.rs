@@ -181,11 +181,7 @@ impl<'a> Tracer<'a> {
             }
         }
         if out.clear != 0 {
-            let tex = match m.texture {
-                Some(t) => self.scene.textures[t].eval(fr.s.uv),
-                None => Vec3::ONE,
-            };
-            out.basis = tex * d_sum;
+            out.basis = fr.tex * d_sum;
         }
         let (refr, refl) = fr.secondary(m, 0, Vec3::ONE, &self.scene.settings);
         Some((node, refr.is_some() || refl.is_some(), out))
@@ -358,11 +354,7 @@ impl<'a> Tracer<'a> {
         if let Some(lg) = log.as_mut()
             && depth == 0
         {
-            let tex = match m.texture {
-                Some(t) => scene.textures[t].eval(s.uv),
-                None => Vec3::ONE,
-            };
-            lg.basis = tex * diffuse_light;
+            lg.basis = fr.tex * diffuse_light;
         }
 
         let (refr, refl) = fr.secondary(m, depth, weight, &scene.settings);
@@ -435,7 +427,13 @@ impl<'a> Tracer<'a> {
             n = ng;
         }
         let off = spawn_offset(s.p, self.scale);
-        HitFrame { d, n, ng, off, entering, above: s.p + ng * off, rho_d: scene.diffuse(m, s.uv), s }
+        let tex = match m.texture {
+            Some(t) => scene.textures[t].eval(s.uv),
+            None => Vec3::ONE,
+        };
+        // As `Scene::diffuse` has it.
+        let rho_d = if m.texture.is_some() { m.diffuse * tex } else { m.diffuse };
+        HitFrame { d, n, ng, off, entering, above: s.p + ng * off, tex, rho_d, s }
     }
 
     /// Radiance of a ray whose position-independent ray tree is known to be
@@ -603,6 +601,8 @@ struct HitFrame {
     off: f32,
     above: Vec3,
     entering: bool,
+    /// The texture's value at the hit (1 without one), and ρd.
+    tex: Vec3,
     rho_d: Vec3,
 }
 
