@@ -44,6 +44,12 @@
 //!   keeps the node the tracer would log, every shadow ray counted blocked
 //!   by an unknown blocker, so that later edits test them all.
 //!
+//! A shadow ray cast again is tested against the few objects that can
+//! block it (`Occluders`, `Near`: the cone from its light through the
+//! removed objects' box, then the tile's shaft), with the intersectors the
+//! backends themselves call, so it gets the backend's answer without a
+//! traversal.
+//!
 //! Segments are tested against boxes padded by a relative 1e-4 (the spawn
 //! offset of the tracer is 1e-4 of the coordinates), first by 16 × 16 tile
 //! (shafts from the tile's hit points to each light it sees, and its box of
