@@ -68,6 +68,7 @@ use crate::trace::{Recast, Tracer};
 use glam::Vec3;
 use rayon::prelude::*;
 use rustc_hash::FxHashSet as HashSet;
+use std::ops::Range;
 
 /// Side of a culling tile, in pixels.
 const TILE: u32 = 16;
@@ -490,6 +491,8 @@ impl Occluders {
 /// shaft from the box of the tile's first hits to the light (`None`: the
 /// backend casts). Its lists are refilled tile after tile.
 struct Near {
+    /// Filled for the tile at hand.
+    filled: bool,
     all: Aabb,
     objects: Vec<(u32, Aabb)>,
     ranges: Vec<Option<(u32, u32)>>,
@@ -497,11 +500,26 @@ struct Near {
 
 impl Default for Near {
     fn default() -> Self {
-        Near { all: Aabb::EMPTY, objects: Vec::new(), ranges: Vec::new() }
+        Near { filled: false, all: Aabb::EMPTY, objects: Vec::new(), ranges: Vec::new() }
     }
 }
 
 impl Near {
+    /// For the next tile.
+    fn clear(&mut self) {
+        self.filled = false;
+    }
+
+    /// The lists of the tile at hand, filled on first use (`points`: its
+    /// first hits' box).
+    fn of_tile(&mut self, r: &Reach, tracer: &Tracer, points: impl FnOnce() -> Aabb) -> &Near {
+        if !self.filled {
+            self.fill(&r.occluders, points(), r.scene, tracer.scale);
+            self.filled = true;
+        }
+        self
+    }
+
     fn fill(&mut self, pools: &Occluders, points: Aabb, scene: &Scene, scale: f32) {
         self.objects.clear();
         self.ranges.clear();
@@ -543,6 +561,41 @@ impl Near {
         debug_assert_eq!(by.is_some(), tracer.accel.occluded(r), "the candidates hold every occluder");
         by
     }
+}
+
+/// A box of the first hits of a tile's pixels (`pxs`: its band's, `w`
+/// wide; columns `xs`, rows `ys` of the image, the band's first row
+/// `ys.start`): its corner rays from the nearest hit to past the farthest.
+/// An eye ray's direction D is affine in the pixel, so the hit at t is
+/// o + (t |D'| / |D|) D' for D' a blend of the corners' unit directions;
+/// that factor is at most the longest corner D over the distance of their
+/// plane from the eye.
+fn first_hits_box(pxs: &[Pixel], w: usize, xs: Range<usize>, ys: Range<usize>, eye: &EyeRays) -> Aabb {
+    let (mut t0, mut t1) = (f32::INFINITY, 0.0f32);
+    for y in 0..ys.len() {
+        for p in &pxs[y * w + xs.start..y * w + xs.end] {
+            if p.first != BACKGROUND {
+                (t0, t1) = (t0.min(p.t), t1.max(p.t));
+            }
+        }
+    }
+    let mut b = Aabb::EMPTY;
+    if t0 <= t1 {
+        let (x0, x1, y0, y1) = (xs.start, xs.end - 1, ys.start, ys.end - 1);
+        let corners =
+            [(x0, y0), (x1, y0), (x0, y1), (x1, y1)].map(|(x, y)| eye.direction(x as f32 + 0.5, y as f32 + 0.5));
+        let n = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
+        let near = if n.length() > 0.0 { n.normalize().dot(corners[0]).abs() } else { 0.0 };
+        let longest = corners.iter().fold(0.0f32, |m, d| m.max(d.length()));
+        let stretch = if near > 0.0 { longest / near * 1.0001 } else { f32::INFINITY };
+        for d in corners {
+            for t in [t0, t1 * stretch] {
+                let q = eye.eye() + d.normalize() * t;
+                b = b.union(Aabb::new(q, q));
+            }
+        }
+    }
+    b
 }
 
 /// What one band of tiles found (`FixedView::reach`).
@@ -826,40 +879,7 @@ impl FixedView {
                         out.nodes.reserve(room);
                         out.adopted.reserve(room);
                     }
-                    // A box of the tile's first hits: its corner rays
-                    // from the nearest hit to past the farthest. An eye
-                    // ray's direction D is affine in the pixel, so the
-                    // hit at t is o + (t |D'| / |D|) D' for D' a blend of
-                    // the corners' unit directions; that factor is at most
-                    // the longest corner D over the distance of their
-                    // plane from the eye.
-                    let points = |pxs: &[Pixel]| {
-                        let (mut t0, mut t1) = (f32::INFINITY, 0.0f32);
-                        for y in y0..y1 {
-                            for p in &pxs[(y - y0) * w + x0..(y - y0) * w + x1] {
-                                if p.first != BACKGROUND {
-                                    (t0, t1) = (t0.min(p.t), t1.max(p.t));
-                                }
-                            }
-                        }
-                        let mut b = Aabb::EMPTY;
-                        if t0 <= t1 {
-                            let corners = [(x0, y0), (x1 - 1, y0), (x0, y1 - 1), (x1 - 1, y1 - 1)]
-                                .map(|(x, y)| r.eye.direction(x as f32 + 0.5, y as f32 + 0.5));
-                            let n = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
-                            let near = if n.length() > 0.0 { n.normalize().dot(corners[0]).abs() } else { 0.0 };
-                            let longest = corners.iter().fold(0.0f32, |m, d| m.max(d.length()));
-                            let stretch = if near > 0.0 { longest / near * 1.0001 } else { f32::INFINITY };
-                            for d in corners {
-                                for t in [t0, t1 * stretch] {
-                                    let q = r.eye.eye() + d.normalize() * t;
-                                    b = b.union(Aabb::new(q, q));
-                                }
-                            }
-                        }
-                        b
-                    };
-                    let mut filled = false;
+                    near.clear();
                     for y in y0..y1 {
                         for x in x0..x1 {
                             let (px, i) = (y * w + x, (y - y0) * w + x);
@@ -873,11 +893,8 @@ impl FixedView {
                                     continue;
                                 }
                                 let found = r.keep.and_then(|tr| {
-                                    if !filled {
-                                        near.fill(&r.occluders, points(pxs), r.scene, tr.scale);
-                                        filled = true;
-                                    }
-                                    untouched(&p, &ray(), tr, r.shapes, &r.all, &near, r.reshade.is_some())
+                                    let near = near.of_tile(r, tr, || first_hits_box(pxs, w, x0..x1, y0..y1, r.eye));
+                                    untouched(&p, &ray(), tr, r.shapes, &r.all, near, r.reshade.is_some())
                                 });
                                 match found {
                                     None => None,
@@ -912,11 +929,9 @@ impl FixedView {
                                     Verdict::Redo => None,
                                     Verdict::Recast(mask) => {
                                         let rc = r.reshade.and_then(|tr| {
-                                            if !filled {
-                                                near.fill(&r.occluders, points(pxs), r.scene, tr.scale);
-                                                filled = true;
-                                            }
-                                            recast_first(&nodes[0], &ray(), tr, mask, &near)
+                                            let near =
+                                                near.of_tile(r, tr, || first_hits_box(pxs, w, x0..x1, y0..y1, r.eye));
+                                            recast_first(&nodes[0], &ray(), tr, mask, near)
                                         });
                                         if let Some(rc) = &rc {
                                             out.fixes.push((px as u32, rc.clear, rc.blockers));
@@ -1124,7 +1139,8 @@ impl FixedView {
             // being all of its tree: no secondary ray, no transmitting
             // material (no filters), an edit of geometry alone.
             let keep = tracer.as_ref().filter(|_| change.restyled.is_empty() && change.lights.is_empty());
-            let occluders = Occluders::new(all, scene, index.filter(|_| reshade.is_some() || keep.is_some()));
+            // Rays are cast again after a removal alone.
+            let occluders = Occluders::new(all, scene, index.filter(|_| reshade.is_some()));
             let reach = Reach { shapes: &shapes, all, edited, dead, keep, reshade, occluders, eye: &eye, scene };
             (out.kept, out.reshaded) = self.reach(&reach);
             out.updated += out.reshaded;

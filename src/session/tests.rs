@@ -99,6 +99,15 @@ fn check(s: &mut Session, r: &Rendered, what: &str) {
 
 /// An editable session of a scene at a size, interpolating or not, its
 /// cells built from `min_pixels` eye rays.
+/// Deletes an object, renders, checks the frame against a fresh render;
+/// returns how many pixels the deletion re-shaded.
+fn delete_checked(s: &mut Session, name: &str, what: &str) -> usize {
+    let rep = s.apply(&Edit::Delete(vec![Selector(name.into())])).unwrap();
+    let out = s.render().unwrap();
+    check(s, &out, what);
+    rep.marked.reshaded
+}
+
 fn editable(scene: Scene, (w, h): (u32, u32), interpolate: bool, min_pixels: usize) -> Session {
     let mut s = Session::new(scene);
     s.set_resolution(w, h).unwrap();
@@ -262,10 +271,7 @@ fn shadow_rays_cast_again_note_what_blocks_them_now() {
         s.render().unwrap();
         let mut reshaded = 0;
         for name in ["a", "c", "b"] {
-            let rep = s.apply(&Edit::Delete(vec![Selector(name.into())])).unwrap();
-            reshaded += rep.marked.reshaded;
-            let out = s.render().unwrap();
-            check(&mut s, &out, &format!("{name} deleted (interpolating: {interpolate})"));
+            reshaded += delete_checked(&mut s, name, &format!("{name} deleted (interpolating: {interpolate})"));
         }
         assert!(reshaded > 300, "{reshaded} pixels re-shaded");
     }
@@ -297,10 +303,7 @@ fn deleting_boxes_of_overlapping_shadows_one_by_one() {
             order.swap(i, r.below(i + 1));
         }
         for i in order {
-            let rep = s.apply(&Edit::Delete(vec![Selector(format!("box{i}"))])).unwrap();
-            reshaded += rep.marked.reshaded;
-            let out = s.render().unwrap();
-            check(&mut s, &out, &format!("seed {seed}: box{i} deleted"));
+            reshaded += delete_checked(&mut s, &format!("box{i}"), &format!("seed {seed}: box{i} deleted"));
         }
     }
     assert!(reshaded > 1000, "{reshaded} pixels re-shaded");
@@ -330,9 +333,7 @@ fn a_deletion_casts_again_the_shadow_rays_it_frees() {
         let out = s.render().unwrap();
         check(&mut s, &out, &what("a ball back"));
         for name in ["blue_ball", "red_again"] {
-            s.apply(&Edit::Delete(vec![Selector(name.into())])).unwrap();
-            let out = s.render().unwrap();
-            check(&mut s, &out, &what(&format!("{name} deleted")));
+            delete_checked(&mut s, name, &what(&format!("{name} deleted")));
             if let Some(ip) = s.interpolator() {
                 ip.validate().unwrap();
             }
