@@ -50,6 +50,98 @@ pub struct Row {
     pub interpolated_fraction: f64,
     pub interpolants: usize,
     pub memory_bytes: usize,
+    /// What the second frame's interpolated pixels cost.
+    pub reuse_costs: PixelCosts,
+}
+
+/// The cost of interpolated pixels, by phase, in the second frame of a
+/// view (every interpolant there already): its time less what the base
+/// tracer takes for the pixels it traced, less the eye rays it cast for
+/// interpolated pixels, per interpolated pixel. CPU time is wall time times
+/// the cores, as both frames keep every core busy; the traced pixels' share
+/// is the base frame's time scaled by how long the base tracer takes for
+/// those pixels alone against all of them (both logged, in one run).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PixelCosts {
+    pub cores: usize,
+    /// Base-tracer seconds of the pixels the frame traced.
+    pub traced_share_seconds: f64,
+    /// CPU nanoseconds of one eye ray (packets of 16, as the frame casts).
+    pub eye_ray_ns: f64,
+    /// Eye rays cast for interpolated pixels (those not in proven blocks).
+    pub eye_rays_cast: usize,
+    /// CPU nanoseconds per interpolated pixel beyond its eye ray.
+    pub interpolated_ns: f64,
+}
+
+/// What `PixelCosts` needs of the base tracer, found once a run.
+struct BaseCosts {
+    logged_seconds: f64,
+    eye_ray_ns: f64,
+    cores: usize,
+}
+
+impl BaseCosts {
+    fn measure(setup: &Setup) -> Result<BaseCosts, SessionError> {
+        use rayon::prelude::*;
+        let mut s = setup.session(&setup.scene, None)?;
+        let accel = s.accel()?;
+        let opts = crate::render::RenderOptions::new(setup.width, setup.height, setup.threads);
+        let cores = crate::render::run_in_pool(setup.threads, rayon::current_num_threads);
+        let (w, h, eye) = crate::scene::Region::frame_rays(&setup.scene.camera, setup.width, setup.height, None);
+        let (mut logged, mut cast) = (f64::MAX, f64::MAX);
+        for _ in 0..RUNS {
+            let t = std::time::Instant::now();
+            crate::render::render_logged(&setup.scene, accel, &opts, None);
+            logged = logged.min(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            crate::render::run_in_pool(setup.threads, || {
+                (0..h).into_par_iter().for_each(|y| {
+                    let rays: Vec<crate::math::Ray> = (0..w).map(|x| eye.ray(x as f32 + 0.5, y as f32 + 0.5)).collect();
+                    let mut hits = vec![None; rays.len()];
+                    for (r, hh) in rays.chunks(16).zip(hits.chunks_mut(16)) {
+                        accel.intersect_many(r, hh, true);
+                    }
+                })
+            });
+            cast = cast.min(t.elapsed().as_secs_f64());
+        }
+        let n = (w as f64 * h as f64).max(1.0);
+        Ok(BaseCosts { logged_seconds: logged, eye_ray_ns: cast * cores as f64 * 1e9 / n, cores })
+    }
+
+    /// The costs of a frame of `seconds` with these classes and stats.
+    fn of(
+        &self,
+        setup: &Setup,
+        base_seconds: f64,
+        seconds: f64,
+        classes: &[crate::interp::PixelClass],
+        st: &crate::interp::InterpStats,
+    ) -> Result<PixelCosts, SessionError> {
+        let traced: Vec<u32> = (0..classes.len() as u32)
+            .filter(|&i| classes[i as usize] != crate::interp::PixelClass::Interpolated)
+            .collect();
+        let mut s = setup.session(&setup.scene, None)?;
+        let accel = s.accel()?;
+        let opts = crate::render::RenderOptions::new(setup.width, setup.height, setup.threads);
+        let mut part = f64::MAX;
+        for _ in 0..RUNS {
+            let t = std::time::Instant::now();
+            crate::render::render_logged(&setup.scene, accel, &opts, Some(&traced));
+            part = part.min(t.elapsed().as_secs_f64());
+        }
+        let share = base_seconds * part / self.logged_seconds;
+        let cast = st.interpolated.saturating_sub(st.eye_rays_skipped);
+        let cpu_ns = (seconds - share) * self.cores as f64 * 1e9 - self.eye_ray_ns * cast as f64;
+        Ok(PixelCosts {
+            cores: self.cores,
+            traced_share_seconds: share,
+            eye_ray_ns: self.eye_ray_ns,
+            eye_rays_cast: cast,
+            interpolated_ns: cpu_ns / st.interpolated.max(1) as f64,
+        })
+    }
 }
 
 /// The camera step: eye and target move forward by this fraction of the
@@ -137,6 +229,7 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
     let (base, bs) = base_frame(setup, scene)?;
     let moves = [stepped(scene), panned(scene)];
     let bases = moves.iter().map(|m| base_frame(setup, m)).collect::<Result<Vec<_>, _>>()?;
+    let base_costs = BaseCosts::measure(setup)?;
     epsilons
         .iter()
         .map(|&eps| {
@@ -170,7 +263,9 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
             }
             let (first, again, memory, moved) = last.expect("RUNS > 0");
             let (frame, st) = (first.frame, first.interp.expect("interpolated"));
+            let again_classes = again.classes.expect("interpolated");
             let again = again.interp.expect("interpolated");
+            let reuse_costs = base_costs.of(setup, bs, rs, &again_classes, &again)?;
             let e = error_stats(&base.rgb, &frame.rgb, eps);
             let mut m = moved.into_iter().zip(&bases).zip(ms).map(|((f, (b, bs)), t)| Moved {
                 seconds: t,
@@ -198,6 +293,7 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
                 interpolated_fraction: st.interpolated_fraction,
                 interpolants: st.interpolants,
                 memory_bytes: memory.total(),
+                reuse_costs,
             })
         })
         .collect()
@@ -205,7 +301,7 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
 
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "epsilon,base_s,first_s,reuse_s,speedup_first,speedup_reuse,reuse_eye_rays_skipped,max_error,mean_error,p999_error,fraction_over_bound,interpolated_fraction,interpolants,memory_bytes",
+        "epsilon,base_s,first_s,reuse_s,speedup_first,speedup_reuse,reuse_eye_rays_skipped,max_error,mean_error,p999_error,fraction_over_bound,interpolated_fraction,interpolants,memory_bytes,reuse_traced_share_s,eye_ray_ns,reuse_eye_rays_cast,interpolated_ns",
     );
     for m in ["step", "pan"] {
         write!(s, ",{m}_base_s,{m}_s,speedup_{m},{m}_fraction_over_bound,{m}_interpolated_fraction,{m}_p999_error")
@@ -215,7 +311,7 @@ pub fn csv(rows: &[Row]) -> String {
     for r in rows {
         write!(
             s,
-            "{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.5},{:.6},{:.5},{:.6},{:.4},{},{}",
+            "{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.5},{:.6},{:.5},{:.6},{:.4},{},{},{:.4},{:.1},{},{:.1}",
             r.epsilon,
             r.base_seconds,
             r.first_seconds,
@@ -230,6 +326,10 @@ pub fn csv(rows: &[Row]) -> String {
             r.interpolated_fraction,
             r.interpolants,
             r.memory_bytes,
+            r.reuse_costs.traced_share_seconds,
+            r.reuse_costs.eye_ray_ns,
+            r.reuse_costs.eye_rays_cast,
+            r.reuse_costs.interpolated_ns,
         )
         .expect("writing to a String");
         for m in [&r.step, &r.pan] {

@@ -324,6 +324,12 @@ fn bench_writes_csv_and_plot() {
             let i = head.iter().position(|h| *h == col).unwrap_or_else(|| panic!("no {col} in {csv}"));
             assert_eq!(cells[i].parse::<f64>().unwrap(), 0.0, "{col} in {row}");
         }
+        // The cost by phase counts eye rays of interpolated pixels only.
+        let col = |c: &str| cells[head.iter().position(|h| *h == c).unwrap_or_else(|| panic!("no {c}"))];
+        let cast: f64 = col("reuse_eye_rays_cast").parse().unwrap();
+        let interpolated = col("interpolated_fraction").parse::<f64>().unwrap() * 64.0 * 64.0;
+        assert!(cast <= interpolated + 0.5, "{cast} eye rays cast for {interpolated} interpolated pixels");
+        assert!(col("interpolated_ns").parse::<f64>().unwrap().is_finite(), "{row}");
     }
     let svg = std::fs::read_to_string(out.join("bench.svg")).unwrap();
     assert!(svg.contains("<svg"));
