@@ -76,7 +76,6 @@ pub struct PixelCosts {
 
 /// What `PixelCosts` needs of the base tracer, found once a run.
 struct BaseCosts {
-    logged_seconds: f64,
     eye_ray_ns: f64,
     cores: usize,
 }
@@ -86,14 +85,10 @@ impl BaseCosts {
         use rayon::prelude::*;
         let mut s = setup.session(&setup.scene, None)?;
         let accel = s.accel()?;
-        let opts = crate::render::RenderOptions::new(setup.width, setup.height, setup.threads);
         let cores = crate::render::run_in_pool(setup.threads, rayon::current_num_threads);
         let (w, h, eye) = crate::scene::Region::frame_rays(&setup.scene.camera, setup.width, setup.height, None);
-        let (mut logged, mut cast) = (f64::MAX, f64::MAX);
+        let mut cast = f64::MAX;
         for _ in 0..RUNS {
-            let t = std::time::Instant::now();
-            crate::render::render_logged(&setup.scene, accel, &opts, None);
-            logged = logged.min(t.elapsed().as_secs_f64());
             let t = std::time::Instant::now();
             crate::render::run_in_pool(setup.threads, || {
                 (0..h).into_par_iter().for_each(|y| {
@@ -107,7 +102,7 @@ impl BaseCosts {
             cast = cast.min(t.elapsed().as_secs_f64());
         }
         let n = (w as f64 * h as f64).max(1.0);
-        Ok(BaseCosts { logged_seconds: logged, eye_ray_ns: cast * cores as f64 * 1e9 / n, cores })
+        Ok(BaseCosts { eye_ray_ns: cast * cores as f64 * 1e9 / n, cores })
     }
 
     /// The costs of a frame of `seconds` with these classes and stats.
@@ -125,13 +120,17 @@ impl BaseCosts {
         let mut s = setup.session(&setup.scene, None)?;
         let accel = s.accel()?;
         let opts = crate::render::RenderOptions::new(setup.width, setup.height, setup.threads);
-        let mut part = f64::MAX;
+        // Whole and part in turn: the machine's mood moves both alike.
+        let (mut whole, mut part) = (f64::MAX, f64::MAX);
         for _ in 0..RUNS {
+            let t = std::time::Instant::now();
+            crate::render::render_logged(&setup.scene, accel, &opts, None);
+            whole = whole.min(t.elapsed().as_secs_f64());
             let t = std::time::Instant::now();
             crate::render::render_logged(&setup.scene, accel, &opts, Some(&traced));
             part = part.min(t.elapsed().as_secs_f64());
         }
-        let share = base_seconds * part / self.logged_seconds;
+        let share = base_seconds * part / whole;
         let cast = st.interpolated.saturating_sub(st.eye_rays_skipped);
         let cpu_ns = (seconds - share) * self.cores as f64 * 1e9 - self.eye_ray_ns * cast as f64;
         Ok(PixelCosts {

@@ -129,6 +129,8 @@ pub(super) struct Run {
     pub records: Option<FrameRecords>,
     /// Eye rays the blocks did not cast.
     pub skipped: usize,
+    /// Pixels that wait on a cell marked sparse in an earlier view.
+    pub sparse_asked: usize,
 }
 
 impl Run {
@@ -140,6 +142,7 @@ impl Run {
             proven: 0,
             records: record.then(|| FrameRecords::new(lights)),
             skipped: 0,
+            sparse_asked: 0,
         }
     }
 
@@ -207,9 +210,12 @@ impl<'a> PixelStep<'a> {
         };
         let leaf = t.lines.find_from(&mut self.path, q);
         let state = t.lines.state(leaf);
-        if waits(&state, ip.view) {
+        if waits(&state, ip.view, ip.scale_since) {
             let failed = match state {
-                State::Sparse(_, r) => r,
+                State::Sparse(_, r) => {
+                    run.sparse_asked += 1;
+                    r
+                }
                 _ => None,
             };
             self.unbuilt(run, key, leaf, Job { px, q, hit }, failed, ray);
@@ -263,11 +269,26 @@ fn partition(cell: &Cell, jobs: Vec<Job>) -> [Vec<Job>; 16] {
     out
 }
 
+/// Views a sparse mark holds for at one scale.
+pub const SPARSE_VIEWS: u32 = 8;
+
 /// Whether a pixel reaching a leaf in this state waits for a build.
-fn waits(state: &State, view: u32) -> bool {
+///
+/// A sparse cell got fewer than `min_pixels` eye rays in the view that
+/// marked it. A view of the same scale (resolution, field of view, region)
+/// from a camera moved a little puts about as many there, and asking again
+/// cost more than all it gained: after the museum's 0.2 ft step, 0.5 M
+/// pixels waited on such cells, were grouped and counted again, and 6.5%
+/// of them got an interpolant. So a mark holds at one scale for
+/// `SPARSE_VIEWS` views (a camera walking closer brings cells their pixels
+/// within that many frames), and a new scale asks again at once.
+fn waits(state: &State, view: u32, scale_since: u32) -> bool {
     match state {
         State::Empty => true,
-        State::Sparse(v, _) => *v != view,
+        State::Sparse(v, _) => {
+            let age = view.wrapping_sub(*v);
+            age > view.wrapping_sub(scale_since) || age >= SPARSE_VIEWS
+        }
         _ => false,
     }
 }
@@ -356,13 +377,17 @@ impl Interpolator {
         let record = opts.record || compact;
         let full = if compact { 0 } else { n };
         let tracer = Tracer::new(scene, accel);
-        // Cells too sparse to build are marked for one view: a new camera
-        // (or resolution, or region) clears the marks.
+        // Cells too sparse to build are marked with their view; the marks
+        // hold while the scale does (`waits`).
         let view = (camera, opts.region);
         if self.last_camera.as_ref() != Some(&view) {
             // Wraps after 2^32 views; a mark that old is long overwritten.
             self.view = self.view.wrapping_add(1);
             self.sight = self.sight.wrapping_add(1);
+            let scale = |(c, r): &(Camera, Option<Region>)| (c.width, c.height, c.fov.to_bits(), *r);
+            if self.last_camera.as_ref().map(scale) != Some(scale(&view)) {
+                self.scale_since = self.view;
+            }
             self.last_camera = Some(view);
         }
         let mut stats = InterpStats { epsilon: self.params.epsilon, ..Default::default() };
@@ -379,6 +404,7 @@ impl Interpolator {
             fs.rays += run.counts;
             stats.interpolated_proven += run.proven;
             stats.eye_rays_skipped += run.skipped;
+            stats.sparse_asked += run.sparse_asked;
             pieces.extend(run.records);
             for (px, v, c, s) in run.settled.into_iter().filter(|_| !compact) {
                 rgb[px as usize] = v;

@@ -194,6 +194,9 @@ pub struct InterpStats {
     /// Eye rays not cast: pixels of blocks interpolated from their
     /// corners' rays alone (`Interpolants::try_block`).
     pub eye_rays_skipped: usize,
+    /// Pixels that waited on a cell marked too sparse in an earlier view
+    /// (asked again: a new scale, or the mark's views ran out).
+    pub sparse_asked: usize,
     /// Pixels by class.
     pub classes: BTreeMap<String, usize>,
     /// Cells that failed the predicate this frame, by reason (split or
@@ -366,9 +369,12 @@ pub struct Interpolator {
     index: BoxIndex,
     frame: u64,
     /// The camera of the last frame, and a counter of views (camera and
-    /// resolution) that names the one sparse marks are valid for.
+    /// resolution) that names the one a sparse mark was made in.
     last_camera: Option<(crate::scene::Camera, Option<crate::scene::Region>)>,
     view: u32,
+    /// The first view of the present scale (resolution, field of view and
+    /// region): sparse marks made since hold for `SPARSE_VIEWS` views.
+    scale_since: u32,
     /// Counts views and changes of geometry: names the scene an
     /// interpolant's eye-clear verdict (`Interpolant::eye_clear`) holds for.
     sight: u32,
@@ -405,6 +411,7 @@ impl Interpolator {
             frame: 0,
             last_camera: None,
             view: 0,
+            scale_since: 0,
             sight: 0,
             edits: None,
         })

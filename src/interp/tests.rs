@@ -170,15 +170,31 @@ fn cells_across_shadow_edges_and_silhouettes_are_rejected() {
 }
 
 #[test]
-fn sparse_marks_last_one_view() {
-    // At 40×30 most cells get too few eye rays and are marked sparse; at
-    // 160×120 (a new view) they must be built as a fresh interpolator would.
+fn sparse_marks_hold_at_one_scale_and_are_asked_again_at_a_new_one() {
+    // At 40×30 most cells get too few eye rays and are marked sparse.
     let s = load("cornell.toml");
     let a = accel::build(&s, Backend::default()).unwrap();
     let mut warm = Interpolator::new(&s, Params::default()).unwrap();
     let (_, _, small, _) = warm.render(&s, a.as_ref(), 40, 30, 2);
     assert!(small.classes.get("cheaper").copied().unwrap_or(0) > 0, "{:?}", small.classes);
+    // Small turns at the same scale: the marks hold (their pixels are
+    // traced at once) for SPARSE_VIEWS views, then are asked again.
+    let mut turned = s.clone();
+    for i in 1..=super::frame::SPARSE_VIEWS {
+        let c = &mut turned.camera;
+        let turn = glam::Quat::from_axis_angle(c.up.normalize(), if i % 2 == 1 { 0.2f32 } else { -0.2 }.to_radians());
+        c.look_at = c.eye + turn * (c.look_at - c.eye);
+        let (_, _, st, _) = warm.render(&turned, a.as_ref(), 40, 30, 2);
+        if i < super::frame::SPARSE_VIEWS {
+            assert_eq!(st.sparse_asked, 0, "view {i}: {st:?}");
+        } else {
+            assert!(st.sparse_asked > 0, "view {i}: the first view's marks are old: {st:?}");
+        }
+    }
+    // At 160×120 (a new scale) they are asked again at once, and built as
+    // a fresh interpolator would.
     let (_, _, big, _) = warm.render(&s, a.as_ref(), 160, 120, 2);
+    assert!(big.sparse_asked > 0, "{big:?}");
     let mut fresh = Interpolator::new(&s, Params::default()).unwrap();
     let (_, _, alone, _) = fresh.render(&s, a.as_ref(), 160, 120, 2);
     assert!(
@@ -190,6 +206,7 @@ fn sparse_marks_last_one_view() {
     // The same view again traces its sparse cells without looking again.
     let (_, _, again, _) = warm.render(&s, a.as_ref(), 160, 120, 2);
     assert_eq!(again.cells_built, 0);
+    assert_eq!(again.sparse_asked, 0);
     assert_eq!(again.interpolated, big.interpolated);
 }
 
