@@ -91,10 +91,12 @@ impl Accel for EmbreeAccel {
         self.scene.occluder(ray).map(|h| h.map(|h| self.to_hit(h).object))
     }
     fn intersect_many(&self, rays: &[Ray], hits: &mut [Option<Hit>], coherent: bool) {
-        let mut raw = vec![None; rays.len()];
-        self.scene.intersect_stream(rays, &mut raw, coherent);
-        for (h, r) in hits.iter_mut().zip(raw) {
-            *h = r.map(|r| self.to_hit(r));
+        for (rays, hits) in rays.chunks(16).zip(hits.chunks_mut(16)) {
+            let mut raw = [None; 16];
+            self.scene.intersect_stream(rays, &mut raw[..rays.len()], coherent);
+            for (h, r) in hits.iter_mut().zip(raw) {
+                *h = r.map(|r| self.to_hit(r));
+            }
         }
     }
     fn occluded_many(&self, rays: &[Ray], out: &mut [bool], coherent: bool) {

@@ -222,6 +222,9 @@ impl SceneBuilder {
     }
 }
 
+/// Rays per call of the stream functions.
+const PACKET: usize = 16;
+
 /// A hit as Embree reports it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RawHit {
@@ -266,28 +269,56 @@ impl CommittedScene {
     /// Traces rays in 16-wide packets.
     pub fn intersect_stream(&self, rays: &[Ray], hits: &mut [Option<RawHit>], coherent: bool) {
         assert_eq!(rays.len(), hits.len(), "one hit slot per ray");
-        let rs: Vec<sys::rt_ray> = rays.iter().map(to_sys).collect();
-        let mut hs = vec![sys::rt_hit::default(); rays.len()];
-        // Safety: both buffers hold rays.len() elements.
-        unsafe {
-            sys::rt_intersect_stream(self.handle.ptr.as_ptr(), rs.as_ptr(), hs.as_mut_ptr(), rs.len(), coherent as i32)
-        };
-        for (out, h) in hits.iter_mut().zip(&hs) {
-            *out =
-                (h.geom != sys::RT_INVALID_ID).then_some(RawHit { t: h.t, geom: h.geom, prim: h.prim, part: h.part });
+        // Packets of at most PACKET on the stack: callers cast 16 at a
+        // time, and a heap buffer per packet was 1% of a frame.
+        for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
+            let mut rs = [sys::rt_ray::default(); PACKET];
+            let mut hs = [sys::rt_hit::default(); PACKET];
+            for (d, r) in rs.iter_mut().zip(rays) {
+                *d = to_sys(r);
+            }
+            // Safety: both buffers hold at least rays.len() elements.
+            unsafe {
+                sys::rt_intersect_stream(
+                    self.handle.ptr.as_ptr(),
+                    rs.as_ptr(),
+                    hs.as_mut_ptr(),
+                    rays.len(),
+                    coherent as i32,
+                )
+            };
+            for (out, h) in hits.iter_mut().zip(&hs) {
+                *out = (h.geom != sys::RT_INVALID_ID).then_some(RawHit {
+                    t: h.t,
+                    geom: h.geom,
+                    prim: h.prim,
+                    part: h.part,
+                });
+            }
         }
     }
 
     pub fn occluded_stream(&self, rays: &[Ray], out: &mut [bool], coherent: bool) {
         assert_eq!(rays.len(), out.len(), "one result slot per ray");
-        let rs: Vec<sys::rt_ray> = rays.iter().map(to_sys).collect();
-        let mut o = vec![0u8; rays.len()];
-        // Safety: both buffers hold rays.len() elements.
-        unsafe {
-            sys::rt_occluded_stream(self.handle.ptr.as_ptr(), rs.as_ptr(), o.as_mut_ptr(), rs.len(), coherent as i32)
-        };
-        for (d, s) in out.iter_mut().zip(o) {
-            *d = s != 0;
+        for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+            let mut rs = [sys::rt_ray::default(); PACKET];
+            let mut o = [0u8; PACKET];
+            for (d, r) in rs.iter_mut().zip(rays) {
+                *d = to_sys(r);
+            }
+            // Safety: both buffers hold at least rays.len() elements.
+            unsafe {
+                sys::rt_occluded_stream(
+                    self.handle.ptr.as_ptr(),
+                    rs.as_ptr(),
+                    o.as_mut_ptr(),
+                    rays.len(),
+                    coherent as i32,
+                )
+            };
+            for (d, s) in out.iter_mut().zip(o) {
+                *d = s != 0;
+            }
         }
     }
 }

@@ -86,15 +86,37 @@ impl Lattice<'_> {
         self.hits[self.index(x, y)]
     }
 
-    /// Casts the points not cast yet, in packets.
+    /// Casts the points not cast yet, in packets of 16 built on the stack
+    /// (a band's buffers of rays were large enough for the allocator to map
+    /// and unmap pages for each).
     fn cast(&mut self, points: &[(u32, u32)]) {
-        let todo: Vec<(u32, u32)> = points.iter().copied().filter(|&(x, y)| self.at(x, y).is_none()).collect();
-        let rays: Vec<Ray> = todo.iter().map(|&(x, y)| self.eye.ray(x as f32 + 0.5, y as f32 + 0.5)).collect();
-        let mut hits = vec![None; rays.len()];
-        for (r, h) in rays.chunks(16).zip(hits.chunks_mut(16)) {
-            self.accel.intersect_many(r, h, true);
+        let mut batch = [(0u32, 0u32); 16];
+        let mut n = 0;
+        for &(x, y) in points {
+            if self.at(x, y).is_some() {
+                continue;
+            }
+            batch[n] = (x, y);
+            n += 1;
+            if n == batch.len() {
+                self.cast_packet(&batch);
+                n = 0;
+            }
         }
-        for ((x, y), h) in todo.into_iter().zip(hits) {
+        self.cast_packet(&batch[..n]);
+    }
+
+    fn cast_packet(&mut self, points: &[(u32, u32)]) {
+        let mut rays = [Ray::new(Vec3::ZERO, Vec3::X); 16];
+        for (r, &(x, y)) in rays.iter_mut().zip(points) {
+            *r = self.eye.ray(x as f32 + 0.5, y as f32 + 0.5);
+        }
+        let mut hits = [None; 16];
+        let k = points.len();
+        if k > 0 {
+            self.accel.intersect_many(&rays[..k], &mut hits[..k], true);
+        }
+        for (&(x, y), h) in points.iter().zip(hits) {
             let i = self.index(x, y);
             self.hits[i] = Some(h);
         }
@@ -163,6 +185,8 @@ impl Interpolator {
         let n = cols * (BLOCK as usize + 1);
         let mut lattice = Lattice { eye, accel, y0, cols, hits: vec![None; n], keys: vec![None; n] };
         let mut run = Run::new(record, scene.lights.len());
+        // Every pixel of the band settles here or waits: grown once.
+        run.settled.reserve((BLOCK.min(h - y0) * w) as usize);
         let top: Vec<(u32, u32)> =
             [y0, y0 + BLOCK].into_iter().flat_map(|y| (0..=bx).map(move |i| (i * BLOCK, y))).collect();
         lattice.cast(&top);
@@ -243,7 +267,8 @@ impl Interpolator {
         };
         let Some(tree) = self.trees.get(&key) else { return Outcome::Stop };
         if path.0 != Some(key) {
-            *path = (Some(key), linetree::Path::new());
+            path.0 = Some(key);
+            path.1.clear();
         }
         let o = key.0;
         let e = eye.eye();

@@ -66,6 +66,21 @@ impl Cell {
         })
     }
 
+    /// `holds` for the grid cell g of a point (`grid_cell`): the same
+    /// answer in integers (q ≥ m and q < m hold as floor(q) does, m whole).
+    #[inline]
+    fn holds_grid(&self, g: [u32; 4]) -> bool {
+        let s = self.size();
+        (0..4).all(|i| g[i].wrapping_sub(self.lo[i] as u32) < s)
+    }
+
+    /// `child_of` for the grid cell of a point inside the cell.
+    #[inline]
+    fn child_of_grid(&self, g: [u32; 4]) -> usize {
+        let h = self.size() / 2;
+        (0..4).map(|i| ((g[i] - self.lo[i] as u32 >= h) as usize) << i).sum()
+    }
+
     /// Local coordinates of q in the cell, each in [0, 1].
     pub fn local(&self, q: [f32; 4]) -> [f32; 4] {
         let s = self.size() as f32;
@@ -343,8 +358,10 @@ impl Linetree {
     /// instead of a cache miss per level; the path carries the cells, so
     /// the descent reads node states alone.
     pub fn find_from(&self, path: &mut Path, q: [f32; 4]) -> u32 {
-        // The root holds every point `find` takes, its top faces included.
-        while path.len() > 1 && !path.last().expect("non-empty").1.holds(q) {
+        // In integers: the grid cell of q, a point on the top faces in the
+        // top cells (the root holds every point `find` takes).
+        let g = q.map(|x| (x as u32).min(GRID - 1));
+        while path.len() > 1 && !path.last().expect("non-empty").1.holds_grid(g) {
             path.pop();
         }
         if path.is_empty() {
@@ -352,7 +369,7 @@ impl Linetree {
         }
         let (mut i, mut cell) = *path.last().expect("non-empty");
         while let State::Split(first) = self.states[i as usize] {
-            let c = cell.child_of(q);
+            let c = cell.child_of_grid(g);
             (i, cell) = (first + c as u32, cell.child(c));
             path.push((i, cell));
         }
@@ -575,7 +592,12 @@ mod tests {
         for i in 0..4000u32 {
             let q: [f32; 4] =
                 std::array::from_fn(|a| ((i as u64 * (7 + 2 * a as u64) * 2654435761) % (GRID as u64 + 1)) as f32);
-            let q = if i % 3 == 0 { q.map(|x| (x / 256.0).round() * 256.0) } else { q };
+            let q = match i % 3 {
+                0 => q.map(|x| (x / 256.0).round() * 256.0),
+                // Between grid points (find_from floors them).
+                1 => q.map(|x| (x + 0.37 * (i % 7) as f32 / 7.0 - 0.13).clamp(0.0, GRID as f32)),
+                _ => q,
+            };
             let leaf = t.find(q);
             assert_eq!(t.find_from(&mut path, q), leaf, "{q:?}");
             for j in 0..t.states.len() as u32 {
