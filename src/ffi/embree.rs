@@ -235,6 +235,15 @@ pub struct RawHit {
 }
 
 #[inline]
+/// Up to PACKET rays in the shim's layout, on the stack.
+fn packet(rays: &[Ray]) -> [sys::rt_ray; PACKET] {
+    let mut rs = [sys::rt_ray::default(); PACKET];
+    for (d, r) in rs.iter_mut().zip(rays) {
+        *d = to_sys(r);
+    }
+    rs
+}
+
 fn to_sys(r: &Ray) -> sys::rt_ray {
     sys::rt_ray { org: r.o.to_array(), tnear: r.tmin, dir: r.d.to_array(), tfar: r.tmax }
 }
@@ -272,11 +281,8 @@ impl CommittedScene {
         // Packets of at most PACKET on the stack: callers cast 16 at a
         // time, and a heap buffer per packet was 1% of a frame.
         for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
-            let mut rs = [sys::rt_ray::default(); PACKET];
+            let rs = packet(rays);
             let mut hs = [sys::rt_hit::default(); PACKET];
-            for (d, r) in rs.iter_mut().zip(rays) {
-                *d = to_sys(r);
-            }
             // Safety: both buffers hold at least rays.len() elements.
             unsafe {
                 sys::rt_intersect_stream(
@@ -301,11 +307,8 @@ impl CommittedScene {
     pub fn occluded_stream(&self, rays: &[Ray], out: &mut [bool], coherent: bool) {
         assert_eq!(rays.len(), out.len(), "one result slot per ray");
         for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
-            let mut rs = [sys::rt_ray::default(); PACKET];
+            let rs = packet(rays);
             let mut o = [0u8; PACKET];
-            for (d, r) in rs.iter_mut().zip(rays) {
-                *d = to_sys(r);
-            }
             // Safety: both buffers hold at least rays.len() elements.
             unsafe {
                 sys::rt_occluded_stream(
