@@ -234,7 +234,6 @@ pub struct RawHit {
     pub part: u32,
 }
 
-#[inline]
 /// Up to PACKET rays in the shim's layout, on the stack.
 fn packet(rays: &[Ray]) -> [sys::rt_ray; PACKET] {
     let mut rs = [sys::rt_ray::default(); PACKET];
@@ -244,6 +243,7 @@ fn packet(rays: &[Ray]) -> [sys::rt_ray; PACKET] {
     rs
 }
 
+#[inline]
 fn to_sys(r: &Ray) -> sys::rt_ray {
     sys::rt_ray { org: r.o.to_array(), tnear: r.tmin, dir: r.d.to_array(), tfar: r.tmax }
 }

@@ -249,8 +249,9 @@ pub enum State {
     /// The predicate failed at the depth limit: rays here are traced.
     Failed(Reason),
     /// Too few eye rays of the view named land here to pay for a build:
-    /// they are traced while that view lasts. The reason is the parent's
-    /// failure, if the cell came from one.
+    /// they are traced while the mark holds (`frame::waits`: some views of
+    /// the same scale). The reason is the parent's failure, if the cell
+    /// came from one.
     Sparse(u32, Option<Reason>),
     /// Index of the first of 16 consecutive children.
     Split(u32),
