@@ -112,6 +112,10 @@ typedef struct retrace_edit_stats {
   // in an editable session), and pixels updated in place.
   uint64_t pixels_to_redo;
   uint64_t pixels_updated;
+  // Marking those pixels and updating in place what a multiply-add can
+  // (pixels, interpolants carried over to a light's new emission): part
+  // of the next frame's cost.
+  double update_seconds;
 } retrace_edit_stats;
 
 // Attributes for `retrace_session_set_material`: `set` says which fields

@@ -546,6 +546,10 @@ pub struct retrace_edit_stats {
     /// in an editable session), and pixels updated in place.
     pub pixels_to_redo: u64,
     pub pixels_updated: u64,
+    /// Marking those pixels and updating in place what a multiply-add can
+    /// (pixels, interpolants carried over to a light's new emission): part
+    /// of the next frame's cost.
+    pub update_seconds: f64,
 }
 
 /// Runs an edit on a session and fills `stats` (if not NULL). A failed
@@ -563,6 +567,7 @@ fn edit_call(
             interpolants_invalidated: r.invalidation.interpolants as u64,
             pixels_to_redo: r.marked.redo as u64,
             pixels_updated: r.marked.updated as u64,
+            update_seconds: r.update_seconds(),
         };
         // Safety: stats is non-null and writable per the callers' contract.
         unsafe { *stats = st };

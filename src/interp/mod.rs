@@ -264,7 +264,11 @@ pub struct Invalidation {
     /// Interpolants that saw a light whose colour or intensity changed and
     /// were carried over to its new emission (`relight`).
     pub relit: usize,
+    /// Finding and removing, less `carry_seconds`.
     pub seconds: f64,
+    /// Carrying the survivors' corners over to new emissions: an update of
+    /// what holds, counted with the next frame's work, not with finding.
+    pub carry_seconds: f64,
 }
 
 /// What edits need: the dependency record of every interpolant, the ray
@@ -669,21 +673,18 @@ impl Interpolator {
             // The handles that see the light, and their linetrees; each
             // linetree's interpolants then in memory order (the work is
             // bound by memory latency).
-            let mut sees: Vec<bool> = Vec::new();
+            let seen: Vec<(u32, TreeKey)> =
+                e.deps.seeing(l).filter(|(h, _)| !dead.contains(h)).map(|(h, o)| (h, o.key)).collect();
+            let mut sees = vec![false; seen.iter().map(|&(h, _)| h as usize + 1).max().unwrap_or(0)];
             let mut keys: HashSet<TreeKey> = HashSet::default();
-            for (h, o) in e.deps.seeing(l) {
-                if !dead.contains(&h) {
-                    if sees.len() <= h as usize {
-                        sees.resize(h as usize + 1, false);
-                    }
-                    sees[h as usize] = true;
-                    keys.insert(o.key);
-                }
+            for &(h, key) in &seen {
+                sees[h as usize] = true;
+                keys.insert(key);
             }
             // The interpolants to visit, gathered across trees first: one
             // tree can hold most of them, and threads split them evenly.
             let mut judges = Vec::new();
-            let mut its: Vec<(u32, usize, &mut Interpolant)> = Vec::new();
+            let mut its: Vec<(u32, usize, &mut Interpolant)> = Vec::with_capacity(seen.len());
             for (key, t) in self.trees.iter_mut().filter(|(key, _)| keys.contains(*key)) {
                 judges.push(relight::Judge {
                     ambient: scene.settings.ambient,
@@ -697,20 +698,26 @@ impl Interpolator {
                     Some((h, j, it))
                 }));
             }
-            let verdicts: Vec<(u32, relight::Rescaled)> = its
-                .par_chunks_mut(256)
-                .flat_map_iter(|chunk| {
-                    chunk.iter_mut().map(|(h, j, it)| (*h, relight::rescale(it, l, k, &judges[*j]))).collect::<Vec<_>>()
-                })
-                .collect();
-            for (h, v) in verdicts {
+            let verdicts: Vec<relight::Rescaled> =
+                its.par_iter_mut().with_min_len(64).map(|(_, j, it)| relight::rescale(it, l, k, &judges[*j])).collect();
+            // What survives follows the light: an update, not a finding.
+            let carry = Instant::now();
+            its.par_chunks_mut(256).zip(verdicts.par_chunks(256)).for_each(|(chunk, vs)| {
+                for ((_, _, it), v) in chunk.iter_mut().zip(vs) {
+                    if matches!(v, relight::Rescaled::Kept { .. }) {
+                        relight::carry(it, l, k);
+                    }
+                }
+            });
+            out.carry_seconds += carry.elapsed().as_secs_f64();
+            for ((h, _, _), v) in its.iter().zip(verdicts) {
                 match v {
                     relight::Rescaled::Kept { rho } => {
-                        rho_ranges.push((h, rho));
+                        rho_ranges.push((*h, rho));
                         out.relit += 1;
                     }
                     relight::Rescaled::Dead => {
-                        dead.insert(h);
+                        dead.insert(*h);
                     }
                 }
             }
@@ -745,7 +752,7 @@ impl Interpolator {
         if let Some(e) = &mut self.edits {
             e.tidy();
         }
-        out.seconds = start.elapsed().as_secs_f64();
+        out.seconds = start.elapsed().as_secs_f64() - out.carry_seconds;
         out
     }
 

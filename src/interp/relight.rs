@@ -193,23 +193,29 @@ pub fn test_range(
 }
 
 /// Asks an interpolant's check again with light `l`'s emission times k (per
-/// channel) and, if it holds, carries its corners over.
+/// channel); `Kept` updates the check to the new emission, and the corners
+/// are then carried over by `carry`. Split in two so that finding what a
+/// light's change invalidates (reads of the checks) is timed apart from
+/// updating what survives (the corners: most of the memory touched).
 pub fn rescale(it: &mut Interpolant, l: u32, k: Vec3, judge: &Judge) -> Rescaled {
-    let Some(mut rl) = it.relight.take() else { return Rescaled::Dead };
-    let out = rescale_record(&mut rl, l, k, judge);
-    let j = rl.lights().position(|x| x == l);
-    if let (Rescaled::Kept { .. }, Some(j)) = (out, j) {
-        let [d, r] = &mut rl.parts[2 * j..2 * j + 2] else { unreachable!("two arrays a light") };
-        for c in 0..16 {
-            it.diffuse[c] += (k - Vec3::ONE) * d[c];
-            it.rest[c] += (k - Vec3::ONE) * r[c];
-            d[c] *= k;
-            r[c] *= k;
-        }
+    match it.relight.as_deref_mut() {
+        Some(rl) => rescale_record(rl, l, k, judge),
+        None => Rescaled::Dead,
     }
-    // Put back whatever the outcome: the linetree counts its bytes.
-    it.relight = Some(rl);
-    out
+}
+
+/// Carries a kept interpolant's corners over to light `l`'s emission times
+/// k (after `rescale` said `Kept`).
+pub fn carry(it: &mut Interpolant, l: u32, k: Vec3) {
+    let Some(rl) = it.relight.as_deref_mut() else { return };
+    let Some(j) = rl.lights().position(|x| x == l) else { return };
+    let [d, r] = &mut rl.parts[2 * j..2 * j + 2] else { unreachable!("two arrays a light") };
+    for c in 0..16 {
+        it.diffuse[c] += (k - Vec3::ONE) * d[c];
+        it.rest[c] += (k - Vec3::ONE) * r[c];
+        d[c] *= k;
+        r[c] *= k;
+    }
 }
 
 /// The check of `rescale`, updating the record's check on success.

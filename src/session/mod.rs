@@ -94,6 +94,15 @@ pub struct EditReport {
     pub change: Change,
 }
 
+impl EditReport {
+    /// Marking the pixels to redo and updating in place what follows the
+    /// edit without redoing it (pixels by a multiply-add, interpolants
+    /// carried over to a light's new emission): the next frame's work.
+    pub fn update_seconds(&self) -> f64 {
+        self.marked.seconds + self.invalidation.carry_seconds
+    }
+}
+
 pub struct Session {
     scene: Scene,
     backend: Backend,
@@ -507,7 +516,9 @@ impl Session {
         if let Some(ip) = &mut self.interp {
             report.invalidation = ip.invalidate(&change, &self.scene);
         }
-        report.identify_seconds = t.elapsed().as_secs_f64();
+        // Carrying interpolants over to a light's new emission is an update
+        // of what survives: the next frame's work (`update_seconds`).
+        report.identify_seconds = t.elapsed().as_secs_f64() - report.invalidation.carry_seconds;
         if change.camera {
             self.view = None;
         }

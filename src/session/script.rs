@@ -50,9 +50,10 @@ pub struct StepReport {
     /// Updating the acceleration structure.
     pub accel_seconds: f64,
     /// Rendering the step's frame (with the view standing still: marking
-    /// the pixels the edit reaches, then rendering those).
+    /// the pixels the edit reaches and updating in place what a
+    /// multiply-add can, then rendering the rest).
     pub render_seconds: f64,
-    /// Of which marking.
+    /// Of which marking and updating in place (`EditReport::update_seconds`).
     pub mark_seconds: f64,
     /// The base tracer's frame of the same scene (None: --no-baseline).
     pub base_seconds: Option<f64>,
@@ -240,8 +241,8 @@ pub fn run(
             edit = session.apply_step(script, step - 1).map_err(|e| fail(&done, Box::new(e)))?;
         }
         let r: Rendered = session.render().map_err(|e| fail(&done, Box::new(e)))?;
-        report.mark_seconds = edit.marked.seconds;
-        report.render_seconds = r.stats.seconds + edit.marked.seconds;
+        report.mark_seconds = edit.update_seconds();
+        report.render_seconds = r.stats.seconds + edit.update_seconds();
         report.identify_seconds = edit.identify_seconds;
         report.accel_seconds = edit.accel_seconds;
         report.interpolants_invalidated = edit.invalidation.interpolants;
