@@ -95,6 +95,8 @@ static void edits(const char *scene) {
   EXPECT(retrace_session_delete(s, "ball", &es), RETRACE_OK);
   CHECK(es.pixels_to_redo > 0 && es.pixels_to_redo < 64 * 48, "a deletion redoes part of the frame (%llu)",
         (unsigned long long)es.pixels_to_redo);
+  /* Marking took time; a deletion carries no interpolant over to a light. */
+  CHECK(es.update_seconds > 0.0 && es.update_seconds < 60.0, "the marking is timed (%g s)", es.update_seconds);
   EXPECT(retrace_session_render(s, b, N, 3), RETRACE_OK);
   EXPECT(retrace_session_new_from_toml(without_ball, ".", &fresh), RETRACE_OK);
   EXPECT(retrace_session_render(fresh, want, N, 3), RETRACE_OK);
