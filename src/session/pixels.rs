@@ -101,31 +101,34 @@ struct TileSummary {
 }
 
 impl TileSummary {
-    /// What either summary holds (shafts from the union of their points).
-    fn union(&self, o: TileSummary, scene: &Scene) -> TileSummary {
-        let merge = |a: &[u32], b: Vec<u32>| {
-            let mut v: Vec<u32> = a.iter().copied().chain(b).collect();
-            v.sort_unstable();
-            v.dedup();
-            v
+    /// Takes in what another summary holds (shafts from the union of
+    /// their points), in place: most tiles summarised again gain a few
+    /// pixels, and fresh lists for each cost more than the merge.
+    fn absorb(&mut self, o: TileSummary, scene: &Scene) {
+        let merge = |a: &mut Vec<u32>, b: Vec<u32>| {
+            let n = a.len();
+            a.extend(b);
+            if a.len() > n {
+                a.sort_unstable();
+                a.dedup();
+            }
         };
         let points = match (self.points, o.points) {
             (Some(a), Some(b)) => Some(a.union(b)),
             (a, b) => a.or(b),
         };
         let lights = self.lights | o.lights;
-        let shafts = points.map_or_else(Vec::new, |pts| light_shafts(pts, lights, scene));
-        TileSummary {
-            points,
-            lights,
-            blocked: self.blocked | o.blocked,
-            blockers: merge(&self.blockers, o.blockers),
-            unknown_blockers: self.unknown_blockers || o.unknown_blockers,
-            shafts,
-            escapes: self.escapes || o.escapes,
-            handles: merge(&self.handles, o.handles),
-            objects: merge(&self.objects, o.objects),
+        // Pixels redone inside the box and lights it had: the same shafts.
+        if points != self.points || lights != self.lights {
+            self.shafts = points.map_or_else(Vec::new, |pts| light_shafts(pts, lights, scene));
         }
+        (self.points, self.lights) = (points, lights);
+        self.blocked |= o.blocked;
+        merge(&mut self.blockers, o.blockers);
+        self.unknown_blockers |= o.unknown_blockers;
+        self.escapes |= o.escapes;
+        merge(&mut self.handles, o.handles);
+        merge(&mut self.objects, o.objects);
     }
 
     /// Notes blockers a node now names (`LogNode::blockers`' form).
@@ -733,17 +736,25 @@ impl FixedView {
 
     /// A tile's summary, from its pixels' nodes.
     fn summary(&self, t: usize, scene: &Scene) -> TileSummary {
-        self.summary_of(self.tile_pixels(t), scene)
+        self.summary_of(self.tile_pixels(t), Some(scene))
     }
 
-    /// The summary of some pixels' nodes.
-    fn summary_of(&self, pixels: impl Iterator<Item = usize>, scene: &Scene) -> TileSummary {
-        let mut sum = TileSummary::default();
+    /// The summary of some pixels' nodes; its shafts only with `scene`
+    /// (a summary to be merged gets them from the union).
+    fn summary_of(&self, pixels: impl Iterator<Item = usize>, scene: Option<&Scene>) -> TileSummary {
+        // Room for the few each list ends with: growing them from nothing
+        // was most of the time of summarising again after an edit.
+        let mut sum = TileSummary {
+            handles: Vec::with_capacity(8),
+            objects: Vec::with_capacity(16),
+            blockers: Vec::with_capacity(8),
+            ..TileSummary::default()
+        };
         let mut pts = Aabb::EMPTY;
-        // Neighbours mostly name the same few: a repeat of the last one is
-        // not pushed, and the sort below sees tens of entries, not hundreds.
+        // Neighbours mostly name the same few: one of the last four is not
+        // pushed again, and the sort below sees tens of entries, not hundreds.
         let push = |v: &mut Vec<u32>, x: u32| {
-            if v.last() != Some(&x) {
+            if !v.iter().rev().take(4).any(|&y| y == x) {
                 v.push(x);
             }
         };
@@ -789,7 +800,9 @@ impl FixedView {
         if !pts.is_empty() {
             let pts = pad(&pts);
             sum.points = Some(pts);
-            sum.shafts = light_shafts(pts, sum.lights, scene);
+            if let Some(scene) = scene {
+                sum.shafts = light_shafts(pts, sum.lights, scene);
+            }
         }
         sum
     }
@@ -871,11 +884,14 @@ impl FixedView {
                     // nothing a place left can have changed.
                     let every = close.iter().any(|v| !v.gone);
                     let (x0, x1) = (tx * TILE as usize, ((tx + 1) * TILE as usize).min(w));
-                    // Room for what the tile may add (regrowing the lists
-                    // was a twentieth of the pass).
-                    let room = (x1 - x0) * (y1 - y0);
-                    out.marks.reserve(room);
-                    if dead_here {
+                    // Room for the whole band at its first tile: growing
+                    // the lists (copies, by tile or by push) was a
+                    // twentieth of the pass; untouched room costs no page.
+                    let room = (y1 - y0) * w;
+                    if out.marks.capacity() == 0 {
+                        out.marks.reserve(room);
+                    }
+                    if dead_here && out.nodes.capacity() == 0 {
                         out.nodes.reserve(room);
                         out.adopted.reserve(room);
                     }
@@ -956,6 +972,8 @@ impl FixedView {
                         }
                     }
                 }
+                // The nodes stay with the view.
+                out.nodes.shrink_to_fit();
                 out
             })
             .collect();
@@ -1095,16 +1113,19 @@ impl FixedView {
                         }
                         let p = &me.px[px];
                         // The eye ray as it was cast, up to its hit, made
-                        // when a shape's rectangle holds the pixel.
+                        // when a shape's rectangle holds the pixel. A place
+                        // left was there when the ray was cast: the ray met
+                        // it only by hitting it first.
                         let mut seg = None;
                         let hit = row.iter().any(|&i| {
                             let (v, r) = (&shapes[i], &rects[i]);
                             (r.0..r.1).contains(&x)
                                 && (p.first == v.slot
-                                    || v.meets(seg.get_or_insert_with(|| Ray {
-                                        tmax: p.t,
-                                        ..eye.ray(x as f32 + 0.5, y as f32 + 0.5)
-                                    })))
+                                    || !v.gone
+                                        && v.meets(seg.get_or_insert_with(|| Ray {
+                                            tmax: p.t,
+                                            ..eye.ray(x as f32 + 0.5, y as f32 + 0.5)
+                                        })))
                         });
                         hit.then_some(px)
                     })
@@ -1390,19 +1411,19 @@ impl FixedView {
                 fill[t] += 1;
             }
         }
+        // The summaries to update are taken out, updated in parallel (a
+        // tile's pixels are read, not its summary), and put back.
+        let mut sums: Vec<(usize, TileSummary)> =
+            (0..count.len()).filter(|&t| count[t] > 0).map(|t| (t, std::mem::take(&mut self.tiles[t]))).collect();
         let me: &FixedView = self;
-        let sums: Vec<(usize, TileSummary)> = (0..count.len())
-            .into_par_iter()
-            .filter(|&t| count[t] > 0)
-            .map(|t| {
-                let own = &grouped[start[t] as usize..start[t + 1] as usize];
-                if own.is_empty() {
-                    (t, me.summary(t, scene))
-                } else {
-                    (t, me.tiles[t].union(me.summary_of(own.iter().map(|&p| p as usize), scene), scene))
-                }
-            })
-            .collect();
+        sums.par_iter_mut().for_each(|(t, sum)| {
+            let own = &grouped[start[*t] as usize..start[*t + 1] as usize];
+            if own.is_empty() {
+                *sum = me.summary(*t, scene);
+            } else {
+                sum.absorb(me.summary_of(own.iter().map(|&p| p as usize), None), scene);
+            }
+        });
         for (t, s) in sums {
             self.tiles[t] = s;
         }
