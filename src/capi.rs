@@ -378,7 +378,7 @@ pub unsafe extern "C" fn retrace_session_render(
             let frame = s.render().map_err(session_failure)?;
             // Safety: pixels is writable for len ≥ need floats.
             let out = unsafe { std::slice::from_raw_parts_mut(pixels, need) };
-            for (px, c) in out.chunks_exact_mut(channels as usize).zip(&frame.frame.rgb) {
+            for (px, c) in out.chunks_exact_mut(channels as usize).zip(frame.frame.rgb.iter()) {
                 px[..3].copy_from_slice(&c.to_array());
                 if channels == 4 {
                     px[3] = 1.0;

@@ -536,7 +536,7 @@ impl Interpolator {
         fs.seconds = start.elapsed().as_secs_f64();
         fresh.sort_unstable();
         FrameOutput {
-            frame: Frame { width: w, height: h, rgb },
+            frame: Frame { width: w, height: h, rgb: rgb.into() },
             stats: fs,
             interp: stats,
             classes: class,

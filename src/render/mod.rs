@@ -24,7 +24,43 @@ pub const TILE: u32 = 16;
 pub struct Frame {
     pub width: u32,
     pub height: u32,
-    pub rgb: Vec<Vec3>,
+    pub rgb: Pixels,
+}
+
+/// A frame's pixels, one buffer for every clone until one is written
+/// (then that one copies): a session's standing view and each frame it
+/// hands out share it, so a step no longer copies 13 MB out (1–3 ms of a
+/// step of a few tens). Reads go through `Deref`; a write through
+/// `DerefMut` copies first if the buffer is shared, so write through one
+/// `&mut` taken once, not element by element.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Pixels(std::sync::Arc<Vec<Vec3>>);
+
+impl std::ops::Deref for Pixels {
+    type Target = Vec<Vec3>;
+    fn deref(&self) -> &Vec<Vec3> {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Pixels {
+    fn deref_mut(&mut self) -> &mut Vec<Vec3> {
+        std::sync::Arc::make_mut(&mut self.0)
+    }
+}
+
+impl<'a> IntoIterator for &'a Pixels {
+    type Item = &'a Vec3;
+    type IntoIter = std::slice::Iter<'a, Vec3>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.iter()
+    }
+}
+
+impl From<Vec<Vec3>> for Pixels {
+    fn from(v: Vec<Vec3>) -> Self {
+        Pixels(std::sync::Arc::new(v))
+    }
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -85,15 +121,16 @@ pub fn render(scene: &Scene, accel: &dyn Accel, opts: &RenderOptions) -> (Frame,
     };
     let results = run_in_pool(opts.threads, work);
     bar.finish_and_clear();
-    let mut frame = Frame { width: w, height: h, rgb: vec![Vec3::ZERO; (w * h) as usize] };
+    let mut rgb = vec![Vec3::ZERO; (w * h) as usize];
     let mut stats = FrameStats::default();
     for ((x0, y0, x1, _), px, counts) in results {
         stats.rays += counts;
         for (i, c) in px.into_iter().enumerate() {
             let (dx, dy) = (i as u32 % (x1 - x0), i as u32 / (x1 - x0));
-            frame.rgb[((y0 + dy) * w + x0 + dx) as usize] = c;
+            rgb[((y0 + dy) * w + x0 + dx) as usize] = c;
         }
     }
+    let frame = Frame { width: w, height: h, rgb: rgb.into() };
     stats.seconds = start.elapsed().as_secs_f64();
     (frame, stats)
 }
@@ -135,18 +172,19 @@ pub fn render_logged(
     };
     let results = run_in_pool(opts.threads, work);
     let n = if pixels.is_some() { 0 } else { (w as usize) * (h as usize) };
-    let mut frame = Frame { width: w, height: h, rgb: vec![Vec3::ZERO; n] };
+    let mut rgb = vec![Vec3::ZERO; n];
     let mut stats = FrameStats::default();
     let mut pieces = Vec::with_capacity(results.len());
     for (values, rec, counts) in results {
         stats.rays += counts;
         if n > 0 {
             for (&px, v) in rec.pixels.iter().zip(values) {
-                frame.rgb[px as usize] = v;
+                rgb[px as usize] = v;
             }
         }
         pieces.push(rec);
     }
+    let frame = Frame { width: w, height: h, rgb: rgb.into() };
     stats.seconds = start.elapsed().as_secs_f64();
     (frame, stats, pieces)
 }

@@ -19,7 +19,6 @@ use crate::scene::{
     Camera, Change, Edit, EditError, EditScript, Region, Scene, SceneError, ViewChange, check_image_size,
 };
 use glam::Vec3;
-use rayon::prelude::*;
 use std::fmt;
 use std::path::Path;
 use std::time::Instant;
@@ -427,10 +426,9 @@ impl Session {
                 }
             }
         }
-        // Copied in parallel: most of the copy's time is the new pages'.
-        let mut rgb = Vec::with_capacity(view.rgb.len());
-        view.rgb.par_iter().copied().collect_into_vec(&mut rgb);
-        let frame = Frame { width: w, height: h, rgb };
+        // The view's buffer, shared: the next edit writes its own copy
+        // only if this frame is still held.
+        let frame = Frame { width: w, height: h, rgb: view.rgb.clone() };
         stats.seconds = start.elapsed().as_secs_f64();
         let out = Rendered {
             frame,

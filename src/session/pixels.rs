@@ -60,7 +60,7 @@ use crate::geometry::Primitive;
 use crate::geometry::Shaft;
 use crate::interp::{Invalidation, PixelClass};
 use crate::math::{Aabb, Ray};
-use crate::render::{FrameRecords, records::NOT_SERVED};
+use crate::render::{FrameRecords, Pixels, records::NOT_SERVED};
 use crate::scene::{Camera, Change, EyeRays, Scene};
 use crate::trace::log::{LogNode, MANY_BLOCKERS, NO_BLOCKER, NodeKind, light_bit};
 use crate::trace::ray_tree::BACKGROUND;
@@ -180,7 +180,8 @@ fn light_shafts(pts: Aabb, lights: u32, scene: &Scene) -> Vec<Shaft> {
 pub struct FixedView {
     /// The camera (with the frame's size) the records are for.
     pub camera: Camera,
-    pub rgb: Vec<Vec3>,
+    /// Shared with the frames handed out until an edit writes it.
+    pub rgb: Pixels,
     pub classes: Vec<PixelClass>,
     px: Vec<Pixel>,
     /// The logged nodes, in the lists the workers wrote them in (moved in,
@@ -637,7 +638,7 @@ impl FixedView {
     /// The records of a whole frame (`pieces` cover every pixel).
     pub fn new(
         camera: Camera,
-        rgb: Vec<Vec3>,
+        rgb: Pixels,
         classes: Vec<PixelClass>,
         pieces: Vec<FrameRecords>,
         scene: &Scene,
@@ -1176,6 +1177,8 @@ impl FixedView {
             let tiles: Vec<usize> =
                 (0..self.tiles.len()).filter(|&t| self.tiles[t].objects.binary_search(&s).is_ok()).collect();
             let pxs: Vec<usize> = tiles.into_iter().flat_map(|t| self.tile_pixels(t)).collect();
+            // Written after the pass, through one borrow (`Pixels`).
+            let mut adds = Vec::new();
             for px in pxs {
                 if self.dirty[px] {
                     continue;
@@ -1186,7 +1189,7 @@ impl FixedView {
                 } else if self.px[px].first == s {
                     match delta.filter(|_| has(self.flags[px], BASIS_KNOWN)) {
                         Some(d) => {
-                            self.rgb[px] += d * self.px[px].basis;
+                            adds.push((px, d * self.px[px].basis));
                             // The lights' parts held the old colour: a
                             // later light edit redoes the pixel.
                             set(&mut self.flags[px], KNOWN, false);
@@ -1196,6 +1199,10 @@ impl FixedView {
                         None => self.mark(px),
                     }
                 }
+            }
+            let rgb = &mut *self.rgb;
+            for (px, add) in adds {
+                rgb[px] += add;
             }
         }
         // Lights: a pixel whose parts are known (traced, or served by an
