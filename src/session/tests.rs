@@ -342,6 +342,28 @@ fn a_deletion_casts_again_the_shadow_rays_it_frees() {
 }
 
 #[test]
+fn a_frame_handed_out_stays_as_it_was_through_later_edits() {
+    // A standing view hands out its own buffer (`render::Pixels`): a frame
+    // still held when an edit comes keeps its pixels, and the next frame
+    // has the edit's. A frame released first lets the view write in place.
+    let mut s = editable(Scene::default_scene(), (80, 60), false, 4);
+    let first = s.render().unwrap().frame;
+    let kept = first.rgb.to_vec();
+    s.apply(&Edit::Delete(vec![Selector("red_ball".into())])).unwrap();
+    let second = s.render().unwrap();
+    assert_eq!(first.rgb.as_slice(), kept.as_slice(), "the held frame changed");
+    assert_ne!(second.frame.rgb.as_slice(), kept.as_slice(), "the deletion changed nothing");
+    check(&mut s, &second, "red ball deleted");
+    let before = second.frame.rgb.to_vec();
+    drop(second);
+    let light = s.scene().lights[0].name.clone();
+    s.apply(&Edit::Light { name: light, change: LightChange { intensity: Some(0.4), ..Default::default() } }).unwrap();
+    let third = s.render().unwrap();
+    assert_ne!(third.frame.rgb.as_slice(), before.as_slice(), "the light changed nothing");
+    check(&mut s, &third, "a light dimmed");
+}
+
+#[test]
 fn a_brighter_light_keeps_interpolants_and_patches_their_pixels() {
     // The fixed view after a light's intensity (and then colour) changes:
     // interpolants whose check holds at the new emission stay, the pixels
