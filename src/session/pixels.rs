@@ -423,10 +423,18 @@ fn untouched(
     let (node, secondary, r) = tracer.reshade(
         ray,
         hit,
-        |_, r| {
+        |l, r| {
             let inv = r.d.recip();
-            let meets =
-                slab(all, r, inv) && shapes.iter().any(|v| slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some());
+            let meets = slab(all, r, inv)
+                && near.shapes_to(l).iter().any(|&i| {
+                    let v = &shapes[i as usize];
+                    slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some()
+                });
+            debug_assert_eq!(
+                meets,
+                slab(all, r, inv) && shapes.iter().any(|v| slab(&v.bounds, r, inv) && v.prim.intersect(r).is_some()),
+                "the tile's shaft holds every shape a shadow ray meets"
+            );
             (removal || !meets).then_some(meets)
         },
         |l, r| near.occluder(l, r, tracer),
@@ -493,18 +501,30 @@ impl Occluders {
 
 /// A tile's part of the pools (`Occluders`): for each light, those in the
 /// shaft from the box of the tile's first hits to the light (`None`: the
-/// backend casts). Its lists are refilled tile after tile.
+/// backend casts); and the edit's shapes in that shaft, the only ones a
+/// shadow ray from one of those hits can meet. Its lists are refilled tile
+/// after tile.
 struct Near {
     /// Filled for the tile at hand.
     filled: bool,
     all: Aabb,
     objects: Vec<(u32, Aabb)>,
     ranges: Vec<Option<(u32, u32)>>,
+    /// Indices into `Reach::shapes`, by light (`shape_ranges`).
+    shapes: Vec<u32>,
+    shape_ranges: Vec<(u32, u32)>,
 }
 
 impl Default for Near {
     fn default() -> Self {
-        Near { filled: false, all: Aabb::EMPTY, objects: Vec::new(), ranges: Vec::new() }
+        Near {
+            filled: false,
+            all: Aabb::EMPTY,
+            objects: Vec::new(),
+            ranges: Vec::new(),
+            shapes: Vec::new(),
+            shape_ranges: Vec::new(),
+        }
     }
 }
 
@@ -518,24 +538,31 @@ impl Near {
     /// first hits' box).
     fn of_tile(&mut self, r: &Reach, tracer: &Tracer, points: impl FnOnce() -> Aabb) -> &Near {
         if !self.filled {
-            self.fill(&r.occluders, points(), r.scene, tracer.scale);
+            self.fill(&r.occluders, r.shapes, points(), r.scene, tracer.scale);
             self.filled = true;
         }
         self
     }
 
-    fn fill(&mut self, pools: &Occluders, points: Aabb, scene: &Scene, scale: f32) {
+    fn fill(&mut self, pools: &Occluders, shapes: &[Shape], points: Aabb, scene: &Scene, scale: f32) {
         self.objects.clear();
         self.ranges.clear();
+        self.shapes.clear();
+        self.shape_ranges.clear();
         self.all = pools.all;
         let bounded = !points.is_empty() && points.min.is_finite() && points.max.is_finite();
         let m = crate::math::max_abs(points.min).max(crate::math::max_abs(points.max));
         // Rays leave from just above the hits.
         let off = Vec3::splat(4.0 * crate::trace::spawn_offset(Vec3::splat(m), scale));
         let points = Aabb::new(points.min - off, points.max + off);
-        for (pool, light) in pools.pools.iter().zip(&scene.lights) {
-            let range = pool.as_ref().filter(|_| bounded).and_then(|pool| {
-                let shaft = Shaft::new(points, pad(&Aabb::new(light.position, light.position)));
+        for (li, light) in scene.lights.iter().enumerate() {
+            let shaft = bounded.then(|| Shaft::new(points, pad(&Aabb::new(light.position, light.position))));
+            let start = self.shapes.len() as u32;
+            let within = |v: &Shape| shaft.as_ref().is_none_or(|s| s.overlaps(&v.bounds));
+            self.shapes.extend((0..shapes.len() as u32).filter(|&i| within(&shapes[i as usize])));
+            self.shape_ranges.push((start, self.shapes.len() as u32));
+            let pool = pools.pools.get(li).and_then(Option::as_ref);
+            let range = pool.zip(shaft.as_ref()).and_then(|(pool, shaft)| {
                 let start = self.objects.len();
                 self.objects.extend(pool.iter().filter(|(_, b)| shaft.overlaps(b)));
                 let n = self.objects.len() - start;
@@ -547,6 +574,13 @@ impl Near {
             });
             self.ranges.push(range);
         }
+    }
+
+    /// The edit's shapes (indices into `Reach::shapes`) a shadow ray to
+    /// `light` from one of the tile's first hits can meet.
+    fn shapes_to(&self, light: usize) -> &[u32] {
+        let (a, b) = self.shape_ranges[light];
+        &self.shapes[a as usize..b as usize]
     }
 
     /// What blocks a shadow ray to `light` now (`Accel::occluder`'s
