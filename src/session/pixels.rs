@@ -1133,34 +1133,40 @@ impl FixedView {
         if let Some(&first) = rects.first() {
             let (x0, x1, y0, y1) =
                 rects.iter().fold(first, |a, b| (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)));
+            // A pixel that saw a shape's object first (a lookup by slot),
+            // or whose eye segment meets a place an object came to.
+            let mut seen = vec![false; shapes.iter().map(|v| v.slot as usize + 1).max().unwrap_or(0)];
+            shapes.iter().for_each(|v| seen[v.slot as usize] = true);
             // Rows in parallel, marked in pixel order.
-            let (me, shapes, rects, eye) = (&*self, &shapes, &rects, &eye);
+            let (me, shapes, rects, eye, seen) = (&*self, &shapes, &rects, &eye, &seen);
             let hit: Vec<usize> = (y0..y1)
                 .into_par_iter()
                 .flat_map_iter(|y| {
-                    // The shapes whose rectangles span the row.
-                    let row: Vec<usize> =
-                        (0..shapes.len()).filter(|&i| (rects[i].2..rects[i].3).contains(&y)).collect();
+                    // The places come to whose rectangles span the row. A
+                    // place left was there when the ray was cast: the ray
+                    // met it only by hitting it first.
+                    let row: Vec<usize> = (0..shapes.len())
+                        .filter(|&i| !shapes[i].gone && (rects[i].2..rects[i].3).contains(&y))
+                        .collect();
                     (x0..x1).filter_map(move |x| {
                         let px = (y * w + x) as usize;
                         if me.dirty[px] {
                             return None;
                         }
                         let p = &me.px[px];
+                        if seen.get(p.first as usize).copied().unwrap_or(false) {
+                            return Some(px);
+                        }
                         // The eye ray as it was cast, up to its hit, made
-                        // when a shape's rectangle holds the pixel. A place
-                        // left was there when the ray was cast: the ray met
-                        // it only by hitting it first.
+                        // when a rectangle holds the pixel.
                         let mut seg = None;
                         let hit = row.iter().any(|&i| {
                             let (v, r) = (&shapes[i], &rects[i]);
                             (r.0..r.1).contains(&x)
-                                && (p.first == v.slot
-                                    || !v.gone
-                                        && v.meets(seg.get_or_insert_with(|| Ray {
-                                            tmax: p.t,
-                                            ..eye.ray(x as f32 + 0.5, y as f32 + 0.5)
-                                        })))
+                                && v.meets(seg.get_or_insert_with(|| Ray {
+                                    tmax: p.t,
+                                    ..eye.ray(x as f32 + 0.5, y as f32 + 0.5)
+                                }))
                         });
                         hit.then_some(px)
                     })
