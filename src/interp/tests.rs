@@ -607,13 +607,23 @@ fn relit_corners_equal_samples_traced_at_the_new_emission() {
     let a = accel::build(&s, Backend::default()).unwrap();
     let mut ip = Interpolator::new(&s, Params::exhaustive(0.05)).unwrap().editable(&s);
     ip.render(&s, a.as_ref(), 160, 120, 2);
+    // Twice: the second carry starts from the factor the first left.
     let mut bright = s.clone();
-    bright.lights[0].intensity *= 1.1;
-    let change = crate::scene::Change { lights: vec![(0, s.lights[0].emission(), false)], ..Default::default() };
-    let inv = ip.invalidate(&change, &bright);
-    assert!(inv.relit > 50, "{} carried over", inv.relit);
-    ip.validate().unwrap();
-    let tracer = Tracer::new(&bright, a.as_ref());
+    for factor in [1.1, 0.85] {
+        let old = bright.lights[0].emission();
+        bright.lights[0].intensity *= factor;
+        let change = crate::scene::Change { lights: vec![(0, old, false)], ..Default::default() };
+        let inv = ip.invalidate(&change, &bright);
+        assert!(inv.relit > 50, "{} carried over", inv.relit);
+        ip.validate().unwrap();
+        corners_hold(&ip, &bright, a.as_ref());
+    }
+}
+
+/// Every interpolant relighting carried over holds the corner values a
+/// fresh trace of its corners in `scene` gives.
+fn corners_hold(ip: &Interpolator, scene: &Scene, a: &dyn crate::accel::Accel) {
+    let tracer = Tracer::new(scene, a);
     let (mut checked, mut worst) = (0, 0.0f32);
     for (key, t) in &ip.trees {
         let (space, fp) = build::tile_space(&ip.spaces, *key);
