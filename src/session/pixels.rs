@@ -661,6 +661,13 @@ struct Shape<'a> {
     gone: bool,
 }
 
+/// The shapes' slots, as a lookup by slot.
+fn slots_of(shapes: &[Shape]) -> Vec<bool> {
+    let mut on = vec![false; shapes.iter().map(|v| v.slot as usize + 1).max().unwrap_or(0)];
+    shapes.iter().for_each(|v| on[v.slot as usize] = true);
+    on
+}
+
 impl Shape<'_> {
     /// Whether a ray, as the tracer cast it, hits the object.
     fn meets(&self, r: &Ray) -> bool {
@@ -1135,8 +1142,7 @@ impl FixedView {
                 rects.iter().fold(first, |a, b| (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)));
             // A pixel that saw a shape's object first (a lookup by slot),
             // or whose eye segment meets a place an object came to.
-            let mut seen = vec![false; shapes.iter().map(|v| v.slot as usize + 1).max().unwrap_or(0)];
-            shapes.iter().for_each(|v| seen[v.slot as usize] = true);
+            let seen = slots_of(&shapes);
             // Rows in parallel, marked in pixel order.
             let (me, shapes, rects, eye, seen) = (&*self, &shapes, &rects, &eye, &seen);
             let hit: Vec<usize> = (y0..y1)
@@ -1182,10 +1188,7 @@ impl FixedView {
         let all = shapes.iter().fold(Aabb::EMPTY, |a, b| a.union(b.bounds));
         // The slots of every shape: a node on one is redone whichever
         // tile it is in (a lookup, not a scan of tens of shapes per node).
-        let mut edited = vec![false; shapes.iter().map(|v| v.slot as usize + 1).max().unwrap_or(0)];
-        for v in &shapes {
-            edited[v.slot as usize] = true;
-        }
+        let edited = slots_of(&shapes);
         let dead = match inv.handles.iter().max() {
             Some(&max) => {
                 let mut dead = vec![false; max as usize + 1];
