@@ -1,8 +1,9 @@
 //! The `retrace` command line: render scenes, run edit sessions, compare
 //! images, benchmark. Everything renders through `retrace::session::Session`.
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 
 use clap::{Parser, Subcommand};
+
 use retrace::accel::Backend;
 use retrace::compare::error_stats;
 use retrace::interp::Params;
@@ -15,6 +16,29 @@ use retrace::session::script::{self, ScriptOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+// mimalloc, not glibc's malloc: an edit step frees and allocates many
+// small lists (records, tile lists, interpolants) in a heap the first frame
+// left large and fragmented, where glibc's free lists were a tenth of a
+// step's samples. Museum steps 1-5, medians of interleaved runs: README.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+/// mimalloc's options (indices of `mi_option_e`, the same in its v2 and v3
+/// headers): arenas committed on demand, freed memory handed back after
+/// 100 ms, not 10 (steps reuse what the last one freed). Its defaults held
+/// 40 MB more at the peak of the museum's first interpolated frame; glibc
+/// held 160 MB less (README, "Memory").
+#[allow(unsafe_code)]
+fn tune_allocator() {
+    const ARENA_EAGER_COMMIT: libmimalloc_sys::mi_option_t = 4;
+    const PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+    // SAFETY: plain setters of the allocator's global options.
+    unsafe {
+        libmimalloc_sys::mi_option_set(ARENA_EAGER_COMMIT, 0);
+        libmimalloc_sys::mi_option_set(PURGE_DELAY, 100);
+    }
+}
 
 /// println! that ends the process quietly when stdout is gone (a closed
 /// pipe, as in `retrace compare a b | head -1`) instead of panicking.
@@ -277,6 +301,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    tune_allocator();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render { view, still, interpolate, cells, path } => match path.camera_path.clone() {
