@@ -42,7 +42,7 @@ pub struct EmbreeAccel {
 
 impl EmbreeAccel {
     pub fn new(geometry: Arc<Geometry>) -> Result<Self, EmbreeError> {
-        let device = Device::new()?;
+        let device = Device::shared()?;
         let mut builder = SceneBuilder::new(&device)?;
         let mut geom_object = Vec::new();
         let mut objects = Vec::new();

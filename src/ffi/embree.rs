@@ -56,6 +56,22 @@ impl Device {
         }
     }
 
+    /// The process's device, made at the first call (Embree asks for one
+    /// per application: each new device starts its own task threads, and
+    /// an edit session rebuilt its scene on a new one at every edit). A
+    /// failure is not kept: the next call tries again.
+    pub fn shared() -> Result<Device, EmbreeError> {
+        use std::sync::Mutex;
+        static SHARED: Mutex<Option<Device>> = Mutex::new(None);
+        let mut d = SHARED.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(dev) = d.as_ref() {
+            return Ok(dev.clone());
+        }
+        let dev = Device::new()?;
+        *d = Some(dev.clone());
+        Ok(dev)
+    }
+
     /// Embree's version, e.g. 31305 for 3.13.5.
     pub fn version(&self) -> u32 {
         // Safety: a live device handle.
