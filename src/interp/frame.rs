@@ -500,13 +500,15 @@ impl Interpolator {
         stats.seconds.trace = trace_start.elapsed().as_secs_f64();
 
         // 5. Samples serve the builds of this frame only (their peak is
-        // reported); the cap; statistics.
+        // reported); the trees give back room they grew into; the cap;
+        // statistics.
         if opts.builds {
             stats.sample_bytes = self.memory().samples;
             for t in self.trees.values_mut() {
                 t.samples = Default::default();
                 t.tests = HashMap::default();
                 t.test_parts = HashMap::default();
+                t.lines.trim();
             }
         }
         (stats.evicted, stats.evicted_handles) = self.enforce_memory_limit();

@@ -262,14 +262,16 @@ const _: () = assert!(std::mem::size_of::<State>() == 8);
 /// Node index meaning "none" (the root has no parent).
 const NONE: u32 = u32::MAX;
 
-/// One linetree: a face pair of one object. Node i has state `states[i]`
-/// and cell `cells[i]`; nodes after the root come in blocks of 16 siblings,
-/// and a block freed by compaction is reused by the next split. Interpolants
-/// live in one list whose free entries are reused too.
+/// One linetree: a face pair of one object. Node i has state `states[i]`;
+/// nodes after the root come in blocks of 16 siblings, and a block freed by
+/// compaction is reused by the next split. A node's cell is not stored: it
+/// is its parent's child of the node's place in its block (descents carry
+/// it down; `cell` walks up), which took 10 of every node's 18 bytes, and
+/// three nodes in four are empty children. Interpolants live in one list
+/// whose free entries are reused too.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Linetree {
     states: Vec<State>,
-    cells: Vec<Cell>,
     /// Parent node of each block of 16 (NONE: the block is free).
     parents: Vec<u32>,
     free_blocks: Vec<u32>,
@@ -300,7 +302,6 @@ impl Linetree {
     pub fn new() -> Self {
         Linetree {
             states: vec![State::Empty],
-            cells: vec![Cell::ROOT],
             parents: Vec::new(),
             free_blocks: Vec::new(),
             interps: Vec::new(),
@@ -314,8 +315,20 @@ impl Linetree {
         self.states[node as usize]
     }
 
+    /// The cell of a node in use, from the places of its ancestors in
+    /// their blocks.
     pub fn cell(&self, node: u32) -> Cell {
-        self.cells[node as usize]
+        // Depth is at most log2(GRID) < 32.
+        let (mut places, mut n) = ([0u8; 32], 0);
+        let mut i = node;
+        while i != 0 {
+            let (b, first) = block_of(i);
+            places[n] = (i - first) as u8;
+            n += 1;
+            i = self.parents[b as usize];
+            debug_assert!(i != NONE, "node {node} is in a free block");
+        }
+        places[..n].iter().rev().fold(Cell::ROOT, |c, &p| c.child(p as usize))
     }
 
     /// The interpolant of a `Leaf` state.
@@ -344,13 +357,12 @@ impl Linetree {
 
     /// The leaf (Empty, Leaf or Failed node) holding grid point q.
     pub fn find(&self, q: [f32; 4]) -> u32 {
-        let mut i = 0u32;
-        loop {
-            match self.states[i as usize] {
-                State::Split(first) => i = first + self.cells[i as usize].child_of(q) as u32,
-                _ => return i,
-            }
+        let (mut i, mut cell) = (0u32, Cell::ROOT);
+        while let State::Split(first) = self.states[i as usize] {
+            let c = cell.child_of(q);
+            (i, cell) = (first + c as u32, cell.child(c));
         }
+        i
     }
 
     /// Like `find`, but starting from the deepest node of `path` (the last
@@ -379,22 +391,17 @@ impl Linetree {
 
     /// Splits a leaf; returns the index of its first child.
     pub fn split(&mut self, node: u32) -> u32 {
-        let cell = self.cells[node as usize];
         debug_assert!(!matches!(self.states[node as usize], State::Leaf(_) | State::Split(_)));
         let first = match self.free_blocks.pop() {
             Some(b) => {
                 let first = 1 + 16 * b;
-                for c in 0..16 {
-                    self.states[(first + c) as usize] = State::Empty;
-                    self.cells[(first + c) as usize] = cell.child(c as usize);
-                }
+                self.states[first as usize..(first + 16) as usize].fill(State::Empty);
                 self.parents[b as usize] = node;
                 first
             }
             None => {
                 let first = self.states.len() as u32;
                 self.states.extend([State::Empty; 16]);
-                self.cells.extend((0..16).map(|c| cell.child(c)));
                 self.parents.push(node);
                 first
             }
@@ -462,6 +469,23 @@ impl Linetree {
         self.find(std::array::from_fn(|i| cell.lo[i] as f32 + mid))
     }
 
+    /// Gives back the room the lists grew into when it is over a quarter
+    /// of what they hold (a frame's splits doubled them; at the museum's
+    /// first frame a third of the nodes' and interpolants' room was
+    /// empty). The next split grows them again.
+    pub fn trim(&mut self) {
+        fn fit<T>(v: &mut Vec<T>) {
+            if v.capacity() > v.len() + v.len() / 4 {
+                v.shrink_to_fit();
+            }
+        }
+        fit(&mut self.states);
+        fit(&mut self.parents);
+        fit(&mut self.free_blocks);
+        fit(&mut self.interps);
+        fit(&mut self.free_interps);
+    }
+
     /// Nodes, free ones included.
     pub fn node_count(&self) -> usize {
         self.states.len()
@@ -475,7 +499,6 @@ impl Linetree {
     /// Bytes held: nodes plus interpolants.
     pub fn bytes(&self) -> (usize, usize) {
         let nodes = self.states.capacity() * std::mem::size_of::<State>()
-            + self.cells.capacity() * std::mem::size_of::<Cell>()
             + self.parents.capacity() * 4
             + self.free_blocks.capacity() * 4;
         let interps = self.interps.capacity() * std::mem::size_of::<Option<Interpolant>>()
@@ -484,18 +507,14 @@ impl Linetree {
         (nodes, interps)
     }
 
-    /// Structural invariants: the children of every split node tile it
-    /// exactly, one level down; every block in use has exactly one parent,
+    /// Structural invariants: every node is in one block of 16 (so the
+    /// children of a split node tile it exactly, one level down); every
+    /// block in use has exactly one parent,
     /// the node that points at it; every interpolant held belongs to
     /// exactly one leaf; free entries are free.
     pub fn validate(&self) -> Result<(), String> {
-        if self.cells.len() != self.states.len() || self.states.len() != 1 + 16 * self.parents.len() {
-            return Err(format!(
-                "{} cells, {} states, {} blocks",
-                self.cells.len(),
-                self.states.len(),
-                self.parents.len()
-            ));
+        if self.states.len() != 1 + 16 * self.parents.len() {
+            return Err(format!("{} states, {} blocks", self.states.len(), self.parents.len()));
         }
         let mut owners = vec![0u32; self.interps.len()];
         let mut reached = vec![false; self.parents.len()];
@@ -513,13 +532,7 @@ impl Linetree {
                     if self.parents[b as usize] != i {
                         return Err(format!("block {b} names parent {}, not {i}", self.parents[b as usize]));
                     }
-                    for c in 0..16 {
-                        let j = first as usize + c;
-                        if self.cells[j] != self.cells[i as usize].child(c) {
-                            return Err(format!("node {i}: child {c} has cell {:?}", self.cells[j]));
-                        }
-                        stack.push(j as u32);
-                    }
+                    stack.extend(first..first + 16);
                 }
                 State::Leaf(k) => {
                     let o = owners.get_mut(k as usize).ok_or(format!("node {i}: interpolant {k} out of range"))?;
@@ -607,9 +620,18 @@ mod tests {
                 }
             }
         }
+        // A cell is its parent's child, one level down.
+        for j in 1..t.states.len() as u32 {
+            let (b, first) = block_of(j);
+            let parent = t.parents[b as usize];
+            assert_eq!(t.cell(j), t.cell(parent).child((j - first) as usize));
+        }
         // A broken tree is caught.
-        t.cells[17].depth = 5;
+        let p = t.parents[1];
+        t.parents[1] = 0;
         assert!(t.validate().is_err());
+        t.parents[1] = p;
+        t.validate().unwrap();
     }
 
     #[test]
