@@ -108,15 +108,19 @@ struct Group {
 
 /// A pixel settled: interpolated (with its value, basis and server) or to
 /// trace.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct Settled {
-    job: Job,
+    /// The pixel and its first hit (what a job was, less its line).
+    px: u32,
+    hit: Hit,
     class: PixelClass,
     value: Vec3,
     basis: Vec3,
     served: u32,
-    /// Each light's part, when its interpolant keeps them.
-    parts: Option<[Vec3; MAX_SPLIT_LIGHTS]>,
+    /// Each light's part, when its interpolant keeps them (boxed: every
+    /// pixel a build settles is held until the frame's end, and inline
+    /// parts were 52 of their 120 bytes).
+    parts: Option<Box<[Vec3; MAX_SPLIT_LIGHTS]>>,
 }
 
 /// What the image pass yields for one run of pixels of a row, or a band.
@@ -439,27 +443,27 @@ impl Interpolator {
 
         // 4. Trace the pixels that waited and got no interpolant.
         let trace_start = Instant::now();
-        let mut to_trace: Vec<(Job, PixelClass)> = Vec::new();
+        let mut to_trace: Vec<(u32, Hit, PixelClass)> = Vec::new();
         let mut fresh = Vec::new();
         // The interpolated pixels of the builds, recorded in one piece.
         let mut built = record.then(|| FrameRecords::new(scene.lights.len()));
         for s in done.iter().flatten() {
-            let px = s.job.px as usize;
+            let px = s.px as usize;
             if !compact {
                 class[px] = s.class;
                 rgb[px] = s.value;
             }
             if s.class == PixelClass::Interpolated {
                 fs.rays.primary += 1;
-                fresh.push(s.job.px);
+                fresh.push(s.px);
                 if opts.served && !compact {
                     served[px] = s.served;
                 }
                 if let Some(r) = built.as_mut() {
-                    r.interpolated(s.job.px, s.job.hit, s.value, s.basis, s.served, s.parts.as_ref().map(|p| &p[..]));
+                    r.interpolated(s.px, s.hit, s.value, s.basis, s.served, s.parts.as_ref().map(|p| &p[..]));
                 }
             } else {
-                to_trace.push((s.job, s.class));
+                to_trace.push((s.px, s.hit, s.class));
             }
         }
         drop(done);
@@ -475,11 +479,11 @@ impl Interpolator {
                 });
                 let v = chunk
                     .iter()
-                    .map(|(j, c)| {
-                        let ray = pixel_ray(&eye, w, j.px);
+                    .map(|&(px, hit, c)| {
+                        let ray = pixel_ray(&eye, w, px);
                         match rec.as_mut() {
-                            Some(r) => r.trace(&tracer, j.px, *c, &ray, Some(j.hit), &mut counts),
-                            None => tracer.radiance_hit(&ray, Some(j.hit), &mut counts),
+                            Some(r) => r.trace(&tracer, px, c, &ray, Some(hit), &mut counts),
+                            None => tracer.radiance_hit(&ray, Some(hit), &mut counts),
                         }
                     })
                     .collect();
@@ -487,8 +491,8 @@ impl Interpolator {
             })
             .collect();
         for (chunk, (v, counts, rec)) in to_trace.chunks(256).zip(traced) {
-            for ((j, _), v) in chunk.iter().zip(v).filter(|_| !compact) {
-                rgb[j.px as usize] = v;
+            for (&(px, _, _), v) in chunk.iter().zip(v).filter(|_| !compact) {
+                rgb[px as usize] = v;
             }
             fs.rays += counts;
             pieces.extend(rec);
@@ -503,12 +507,9 @@ impl Interpolator {
         // reported); the trees give back room they grew into; the cap;
         // statistics.
         if opts.builds {
-            stats.sample_bytes = self.memory().samples;
             for t in self.trees.values_mut() {
-                t.samples = Default::default();
-                t.tests = HashMap::default();
-                t.test_parts = HashMap::default();
-                t.lines.trim();
+                stats.sample_bytes = stats.sample_bytes.max(t.sample_bytes());
+                t.end_builds();
             }
         }
         (stats.evicted, stats.evicted_handles) = self.enforce_memory_limit();
@@ -623,6 +624,8 @@ impl Interpolator {
             }
             return (done, sample_counts);
         }
+        // Trees built this frame whose samples are still held.
+        let mut open: Vec<TreeKey> = Vec::new();
         while !groups.is_empty() {
             // Each round by tree, the trees in parallel: a tree's leaves
             // split and change under it alone, and its groups come out in
@@ -691,6 +694,7 @@ impl Interpolator {
                 }
             }
             let runs = by_tree(verdicts);
+            let keys: Vec<TreeKey> = runs.iter().map(|r| r.0).collect();
             let applied: Vec<(Vec<Settled>, Vec<Group>)> =
                 self.trees_of(&runs).into_par_iter().zip(runs).map(|(tree, (_, vs))| apply(tree, vs)).collect();
             groups = Vec::new();
@@ -698,6 +702,26 @@ impl Interpolator {
                 done.push(d);
                 groups.extend(g);
             }
+            // A tree with no group left is done building for the frame: its
+            // samples serve no other tree, and go now, not at the frame's
+            // end (the museum's held 119 MB at the end, 47 MB of them in
+            // trees still building). Groups come in tree order.
+            let mut going: Vec<TreeKey> = groups.iter().map(|g| g.key).collect();
+            going.dedup();
+            open.extend(keys);
+            open.sort_unstable();
+            open.dedup();
+            let mut held = 0;
+            open.retain(|k| {
+                let t = self.trees.get_mut(k).expect("built this frame");
+                held += t.sample_bytes();
+                let more = going.binary_search(k).is_ok();
+                if !more {
+                    t.end_builds();
+                }
+                more
+            });
+            stats.sample_bytes = stats.sample_bytes.max(held);
             stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
         }
         (done, sample_counts)
@@ -706,7 +730,7 @@ impl Interpolator {
 
 /// A pixel settled to be traced.
 fn to_trace(job: Job, class: PixelClass) -> Settled {
-    Settled { job, class, value: Vec3::ZERO, basis: Vec3::ZERO, served: NOT_SERVED, parts: None }
+    Settled { px: job.px, hit: job.hit, class, value: Vec3::ZERO, basis: Vec3::ZERO, served: NOT_SERVED, parts: None }
 }
 
 /// What belongs to one linetree.
@@ -840,8 +864,16 @@ fn judge(
                             let ray = pixel_ray(eye, w, j.px);
                             let local = cell.local(j.q);
                             let (value, basis, rho) = interpolate(&it, local, scene, &ray, j.hit);
-                            let parts = it.relight.as_ref().map(|rl| rl.parts(local, rho));
-                            Settled { job: j, class: PixelClass::Interpolated, value, basis, served: NOT_SERVED, parts }
+                            let parts = it.relight.as_ref().map(|rl| Box::new(rl.parts(local, rho)));
+                            Settled {
+                                px: j.px,
+                                hit: j.hit,
+                                class: PixelClass::Interpolated,
+                                value,
+                                basis,
+                                served: NOT_SERVED,
+                                parts,
+                            }
                         })
                         .collect();
                     Verdict::Accepted { key: g.key, leaf: g.leaf, it: Box::new(it), deps: deps.map(Box::new), px }

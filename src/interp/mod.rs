@@ -179,6 +179,26 @@ struct Tree {
     test_parts: HashMap<(Key, PiId), [Vec3; crate::trace::MAX_SPLIT_LIGHTS]>,
 }
 
+impl Tree {
+    /// Bytes of what serves this frame's builds alone: vertex samples and
+    /// test rays.
+    fn sample_bytes(&self) -> usize {
+        self.samples.bytes()
+            + self.tests.capacity() * (std::mem::size_of::<((Key, PiId), Option<Along>)>() + 1)
+            + self.test_parts.capacity()
+                * (std::mem::size_of::<((Key, PiId), [Vec3; crate::trace::MAX_SPLIT_LIGHTS])>() + 1)
+    }
+
+    /// Frees them once the tree's builds of the frame are done, and gives
+    /// back the room its lists grew into.
+    fn end_builds(&mut self) {
+        self.samples = Default::default();
+        self.tests = HashMap::default();
+        self.test_parts = HashMap::default();
+        self.lines.trim();
+    }
+}
+
 /// Statistics of an interpolated frame.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct InterpStats {
@@ -211,8 +231,9 @@ pub struct InterpStats {
     /// Dependency records and ray segment trees (edits only).
     pub deps_bytes: usize,
     pub rst_bytes: usize,
-    /// Peak bytes of vertex samples (with their ray trees) during the frame;
-    /// freed at its end.
+    /// Peak bytes of vertex samples (with their ray trees) and test rays
+    /// held during the frame: a tree's are freed when its builds of the
+    /// frame are done.
     pub sample_bytes: usize,
     pub evicted: usize,
     /// Handles of the interpolants evicted (their dependencies are gone:
@@ -483,10 +504,7 @@ impl Interpolator {
             let (nodes, interps) = t.lines.bytes();
             m.linetrees += nodes;
             m.interpolants += interps;
-            m.samples += t.samples.bytes()
-                + t.tests.capacity() * (std::mem::size_of::<((Key, PiId), Option<Along>)>() + 1)
-                + t.test_parts.capacity()
-                    * (std::mem::size_of::<((Key, PiId), [Vec3; crate::trace::MAX_SPLIT_LIGHTS])>() + 1);
+            m.samples += t.sample_bytes();
         }
         if let Some(e) = &self.edits {
             m.deps = e.deps.bytes();
