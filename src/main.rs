@@ -109,7 +109,7 @@ struct Cells {
     /// Depth limit of linetree cells, 2 to 10 [default: 9].
     #[arg(long, allow_negative_numbers = true)]
     max_depth: Option<i64>,
-    /// Cap the interpolants' memory, in MB.
+    /// Cap the interpolants' memory, in MB: interpolants, linetrees and, during a frame, vertex samples (builds stop when a round passes it).
     #[arg(long, allow_negative_numbers = true)]
     memory_limit: Option<f64>,
 }
@@ -435,6 +435,7 @@ fn cmd_render(view: &View, still: &Still, interpolate: bool, cells: Cells) -> Re
                 "pixels_by_class": s.classes,
                 "failed_cells": s.failures,
                 "cells_built": s.cells_built,
+                "capped": s.capped,
                 "evicted": s.evicted,
                 "sample_rays": s.sample_rays,
                 "seconds_by_phase": s.seconds,

@@ -722,6 +722,20 @@ impl Interpolator {
                 more
             });
             stats.sample_bytes = stats.sample_bytes.max(held);
+            // The memory cap covers samples too: once what the frame holds
+            // passes it, the cells still waiting are not built and their
+            // pixels are traced. It is asked after each round, so a frame
+            // can pass the cap by one round's samples.
+            let limit = self.params.memory_limit;
+            if limit > 0 && !groups.is_empty() && self.memory().total() > limit {
+                for k in open.drain(..) {
+                    self.trees.get_mut(&k).expect("built this frame").end_builds();
+                }
+                for g in std::mem::take(&mut groups) {
+                    stats.capped += g.jobs.len();
+                    done.push(g.jobs.iter().map(|&j| to_trace(j, PixelClass::Cheaper)).collect());
+                }
+            }
             stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
         }
         (done, sample_counts)

@@ -74,7 +74,8 @@ pub enum PixelClass {
     /// failed and the finer one holding the pixel was too sparse to build.
     Failed(Reason),
     /// Its cell would cover too few pixels to repay its samples, and no
-    /// coarser cell failed: traced.
+    /// coarser cell failed, or the memory cap stopped the frame's builds
+    /// (`InterpStats::capped`): traced.
     Cheaper,
     /// Not interpolatable: background, non-convex or transparent object, or
     /// the eye inside the object's line-space box.
@@ -223,6 +224,10 @@ pub struct InterpStats {
     /// marked failed).
     pub failures: BTreeMap<String, usize>,
     pub cells_built: usize,
+    /// Pixels traced because the memory cap stopped this frame's builds
+    /// (their cells were waiting for a build when the samples held took
+    /// the memory past the cap).
+    pub capped: usize,
     /// Interpolants accepted this frame.
     pub interpolants_built: usize,
     pub interpolants: usize,

@@ -101,13 +101,43 @@ fn the_memory_cap_holds() {
     let params = Params { memory_limit: cap, ..Params::default() };
     let mut capped = Interpolator::new(&s, params).unwrap();
     for _ in 0..2 {
-        capped.render(&s, a.as_ref(), 160, 160, 2);
+        let (_, _, cs, _) = capped.render(&s, a.as_ref(), 160, 160, 2);
         let total = capped.memory().total();
         assert!(total <= cap, "{total} bytes over a cap of {cap}");
-        // Linetrees went (those holding only failure marks first).
-        assert!(capped.trees.len() < free.trees.len());
+        // Builds stopped (the cap covers samples), or linetrees went
+        // (those holding only failure marks first).
+        assert!(cs.capped > 0 || capped.trees.len() < free.trees.len());
     }
     assert_eq!(capped.memory().samples, 0, "samples are freed after a frame");
+}
+
+#[test]
+fn the_memory_cap_covers_vertex_samples_during_a_frame() {
+    let s = load("cornell.toml");
+    let a = accel::build(&s, Backend::Bvh).unwrap();
+    let (w, h) = (160, 160);
+    let (base, _) = render(&s, a.as_ref(), &RenderOptions::new(w, h, 2));
+    let mut free = Interpolator::new(&s, Params::default()).unwrap();
+    let (_, _, st, _) = free.render(&s, a.as_ref(), w, h, 2);
+    assert_eq!(st.capped, 0, "no cap, nothing capped");
+    assert!(st.sample_bytes > 0);
+    // A cap a third of the samples the free frame held: builds stop once
+    // what the frame holds passes it, and the cells still waiting are
+    // traced.
+    let cap = st.sample_bytes / 3;
+    let params = Params { memory_limit: cap, ..Params::default() };
+    let mut capped = Interpolator::new(&s, params).unwrap();
+    let out = capped.render_with(&s, a.as_ref(), &FrameOptions::new(w, h, 2));
+    let c = &out.interp;
+    assert!(c.capped > 0, "the cap stopped the builds");
+    assert!(c.sample_bytes < st.sample_bytes, "{} held against {} without the cap", c.sample_bytes, st.sample_bytes);
+    assert!(c.cells_built < st.cells_built);
+    assert!(c.interpolated > 0 && c.interpolated < st.interpolated);
+    // Still the same frame within the bound: the capped pixels are traced.
+    assert_eq!(over_bound(&out, &base, capped.params.epsilon, capped.params.tau), 0);
+    assert_eq!(capped.memory().samples, 0, "samples are freed after a frame");
+    assert!(capped.memory().total() <= cap);
+    capped.validate().unwrap();
 }
 
 /// A one-object scene: a big matte square under a light, possibly with a
