@@ -192,7 +192,8 @@ enum retrace_status retrace_session_set_interpolate(struct retrace_session *sess
                                                     int32_t enabled);
 
 // Caps the memory of interpolants and linetrees, in bytes (0: no cap); held
-// after every frame.
+// after every frame, and during one over its vertex samples too (builds
+// stop after the round that passes it).
 enum retrace_status retrace_session_set_memory_limit(struct retrace_session *session,
                                                      uint64_t bytes);
 

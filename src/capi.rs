@@ -315,7 +315,8 @@ pub extern "C" fn retrace_session_set_interpolate(session: *mut retrace_session,
 }
 
 /// Caps the memory of interpolants and linetrees, in bytes (0: no cap); held
-/// after every frame.
+/// after every frame, and during one over its vertex samples too (builds
+/// stop after the round that passes it).
 #[unsafe(no_mangle)]
 pub extern "C" fn retrace_session_set_memory_limit(session: *mut retrace_session, bytes: u64) -> retrace_status {
     guard(|| {

@@ -25,7 +25,8 @@ pub struct Params {
     pub min_pixels: usize,
     /// Memory cap of interpolants, linetrees and their dependency records
     /// in bytes (0: none), held after every frame by dropping the least
-    /// recently used linetrees.
+    /// recently used linetrees; during a frame the vertex samples count
+    /// too, and builds stop after the round that passes it.
     pub memory_limit: usize,
 }
 
