@@ -507,10 +507,12 @@ impl Interpolator {
         // reported); the trees give back room they grew into; the cap;
         // statistics.
         if opts.builds {
+            let mut held = 0;
             for t in self.trees.values_mut() {
-                stats.sample_bytes = stats.sample_bytes.max(t.sample_bytes());
+                held += t.sample_bytes();
                 t.end_builds();
             }
+            stats.sample_bytes = stats.sample_bytes.max(held);
         }
         (stats.evicted, stats.evicted_handles) = self.enforce_memory_limit();
         let mut by_class: BTreeMap<PixelClass, usize> = BTreeMap::new();
