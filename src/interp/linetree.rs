@@ -635,6 +635,31 @@ mod tests {
     }
 
     #[test]
+    fn trimmed_trees_keep_their_nodes_and_grow_again() {
+        let it = || Interpolant::new([Vec3::ONE; 16], [Vec3::ZERO; 16], 0);
+        let mut t = Linetree::new();
+        let first = t.split(0);
+        for c in 0..16 {
+            t.split(first + c);
+        }
+        t.set_leaf(first + 16 + 3, it());
+        let (nodes, leaf) = (t.states.len(), t.find([GRID as f32 * 0.05; 4]));
+        let cells: Vec<Cell> = (0..nodes as u32).map(|n| t.cell(n)).collect();
+        t.trim();
+        assert!(t.states.capacity() <= nodes + nodes / 4, "room given back");
+        assert_eq!(t.states.len(), nodes);
+        assert_eq!(t.find([GRID as f32 * 0.05; 4]), leaf);
+        assert!((0..nodes as u32).all(|n| t.cell(n) == cells[n as usize]));
+        t.validate().unwrap();
+        // Splits after a trim grow the lists again.
+        let more = t.split(first + 16 + 5);
+        t.set_leaf(more, it());
+        assert_eq!(t.interpolants(), 2);
+        assert_eq!(t.cell(more), cells[(first + 16 + 5) as usize].child(0));
+        t.validate().unwrap();
+    }
+
+    #[test]
     fn removal_compacts_idle_siblings_and_reuses_space() {
         let it = || Interpolant::new([Vec3::ONE; 16], [Vec3::ZERO; 16], 0);
         let mut t = Linetree::new();
