@@ -134,6 +134,10 @@ pub struct Sample {
 struct Samples {
     index: HashMap<Key, u32>,
     list: Vec<Sample>,
+    /// Heap bytes of the samples' ray trees and light splits, counted as
+    /// they come (a frame asks after every build round: walking every
+    /// tree each time cost a twentieth of a camera step's frame).
+    heap: usize,
 }
 
 impl Samples {
@@ -145,19 +149,15 @@ impl Samples {
     fn insert(&mut self, k: Key, s: Sample) {
         let old = self.index.insert(k, self.list.len() as u32);
         debug_assert!(old.is_none(), "grid point {k:?} sampled twice");
+        self.heap += s.tree.as_ref().map_or(0, |r| ray_tree_bytes(r) - std::mem::size_of::<RayTree>())
+            + if s.split.is_some() { std::mem::size_of::<crate::trace::LightSplit>() } else { 0 };
         self.list.push(s);
     }
 
     fn bytes(&self) -> usize {
         self.list.capacity() * std::mem::size_of::<Sample>()
             + self.index.capacity() * (std::mem::size_of::<(Key, u32)>() + 1)
-            + self
-                .list
-                .iter()
-                .filter_map(|x| x.tree.as_ref())
-                .map(|r| ray_tree_bytes(r) - std::mem::size_of::<RayTree>())
-                .sum::<usize>()
-            + self.list.iter().filter(|x| x.split.is_some()).count() * std::mem::size_of::<crate::trace::LightSplit>()
+            + self.heap
     }
 }
 
