@@ -135,8 +135,8 @@ struct Samples {
     index: HashMap<Key, u32>,
     list: Vec<Sample>,
     /// Heap bytes of the samples' ray trees and light splits, counted as
-    /// they come (a frame asks after every build round: walking every
-    /// tree each time cost a twentieth of a camera step's frame).
+    /// they come: a frame asks after every build round, and walking every
+    /// tree at each ask grows with rounds times samples.
     heap: usize,
 }
 
