@@ -634,9 +634,13 @@ mod tests {
         t.validate().unwrap();
     }
 
+    /// An interpolant of a constant radiance, for the structure's tests.
+    fn it() -> Interpolant {
+        Interpolant::new([Vec3::ONE; 16], [Vec3::ZERO; 16], 0)
+    }
+
     #[test]
     fn trimmed_trees_keep_their_nodes_and_grow_again() {
-        let it = || Interpolant::new([Vec3::ONE; 16], [Vec3::ZERO; 16], 0);
         let mut t = Linetree::new();
         let first = t.split(0);
         for c in 0..16 {
@@ -661,7 +665,6 @@ mod tests {
 
     #[test]
     fn removal_compacts_idle_siblings_and_reuses_space() {
-        let it = || Interpolant::new([Vec3::ONE; 16], [Vec3::ZERO; 16], 0);
         let mut t = Linetree::new();
         let first = t.split(0);
         let second = t.split(first + 3);
