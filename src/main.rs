@@ -134,7 +134,7 @@ impl Cells {
         }
         if let Some(m) = self.memory_limit {
             if !(m > 0.0 && m.is_finite() && m < 1e9) {
-                return Err("--memory-limit must be a positive number of MB".into());
+                return Err(format!("--memory-limit must be a positive number of MB below 1e9, got {m}").into());
             }
             p.memory_limit = (m * 1e6) as usize;
         }
