@@ -278,9 +278,31 @@ impl Tiles {
         let e = self.bounds.extent();
         let idx: [u32; 3] = std::array::from_fn(|i| {
             let t = if e[i] > 0.0 { (p[i] - self.bounds.min[i]) / e[i] } else { 0.0 };
-            ((t * self.n[i] as f32).floor().max(0.0) as u32).min(self.n[i] - 1)
+            // Truncation is floor for t ≥ 0 (and NaN gives 0, as before):
+            // `floor` is a library call on the baseline x86-64 target, and
+            // this runs for every located pixel.
+            (((t * self.n[i] as f32).max(0.0)) as u32).min(self.n[i] - 1)
         });
         idx[0] + self.n[0] * (idx[1] + self.n[1] * idx[2])
+    }
+
+    /// Whether every point of b is given `tile` by `tile_of`, with a margin
+    /// for the rounding of its division: b lies inside the tile's slab on
+    /// each axis (the first and last tiles' slabs run on to infinity, as
+    /// `tile_of` clamps).
+    pub fn holds_box(&self, tile: u32, b: &Aabb) -> bool {
+        let e = self.bounds.extent();
+        let idx = [tile % self.n[0], tile / self.n[0] % self.n[1], tile / (self.n[0] * self.n[1])];
+        (0..3).all(|i| {
+            let n = self.n[i];
+            if n == 1 {
+                return true;
+            }
+            let side = e[i] / n as f32;
+            let margin = 1e-4 * side + 1e-6 * (self.bounds.min[i].abs() + self.bounds.max[i].abs());
+            let lo = self.bounds.min[i] + side * idx[i] as f32;
+            (idx[i] == 0 || b.min[i] >= lo + margin) && (idx[i] + 1 == n || b.max[i] <= lo + side - margin)
+        })
     }
 
     pub fn space(&self, tile: u32) -> &LineSpace {
@@ -296,6 +318,36 @@ mod tests {
 
     fn rng(seed: &mut Rng) -> f32 {
         seed.f32()
+    }
+
+    #[test]
+    fn a_box_held_by_a_tile_has_every_point_in_it() {
+        let floor = Aabb::new(Vec3::new(-3.0, -0.5, 2.0), Vec3::new(42.0, 0.0, 32.0));
+        let t = Tiles::new(floor, |b| b);
+        assert!(t.len() > 1);
+        let mut s = Rng::new(23);
+        let (mut held, mut not) = (0, 0);
+        for _ in 0..20000 {
+            // Boxes of every size about random points, some reaching past
+            // the object's bounds.
+            let c = floor.min - Vec3::splat(2.0)
+                + (floor.extent() + Vec3::splat(4.0)) * Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s));
+            let half = Vec3::new(rng(&mut s), rng(&mut s), rng(&mut s)) * 6.0 * rng(&mut s).powi(3);
+            let b = Aabb::new(c - half, c + half);
+            let tile = t.tile_of(c);
+            if !t.holds_box(tile, &b) {
+                not += 1;
+                continue;
+            }
+            held += 1;
+            for k in 0..64 {
+                let f = Vec3::new((k & 3) as f32 / 3.0, (k >> 2 & 3) as f32 / 3.0, (k >> 4) as f32 / 3.0);
+                let p = b.min + (b.max - b.min) * f;
+                assert_eq!(t.tile_of(p), tile, "{p} of {b:?} held by tile {tile}");
+            }
+        }
+        // Both answers come up: the test asks something.
+        assert!(held > 1000 && not > 1000, "{held} held, {not} not");
     }
 
     #[test]

@@ -34,8 +34,10 @@
 //!    line entering o where its ray does), so E lies outside o or o is
 //!    flat; for a convex o every ray from E that hits it then enters it
 //!    where its line does. With o cut into several tiles, o may reach
-//!    outside T's box, so each pixel's hit on o (one analytic
-//!    intersection, no traversal) must lie in T, as the pixel pass asks.
+//!    outside T's box, so each pixel's hit on o must lie in T, as the
+//!    pixel pass asks: proven once for all C's pixels where H lies inside
+//!    T's slabs by a rounding margin (`Tiles::holds_box`), checked per
+//!    pixel otherwise (one analytic intersection, no traversal).
 //!
 //! So the pixel sees o first, along a line of C, and C's interpolant gives
 //! its radiance within ε. A pixel that fails any step (coordinates out of
@@ -279,27 +281,32 @@ impl Interpolator {
         let m = &scene.materials[obj.material];
         let tiles = self.spaces[o as usize].as_ref().expect("located");
         let tiled = tiles.len() > 1;
-        // The hit itself only where a texture, the tiles or the records need
-        // it: one analytic intersection, no traversal.
-        let exact = tiled || m.texture.is_some() || run.records.is_some();
-        // Whether the eye sees each interpolant met so far clear (3).
-        let mut seen: Vec<(u32, bool)> = Vec::new();
+        let tile = key.1 / 6;
+        let textured = m.texture.is_some() || run.records.is_some();
+        // Per interpolant met so far: whether the eye sees it clear (3), and
+        // whether its pixels' hits need finding. A texture and the records
+        // need the hit itself (one analytic intersection, no traversal);
+        // the tiles need it only where the interpolant's hit region is not
+        // proven to lie in this tile.
+        let mut seen: Vec<(u32, bool, bool)> = Vec::new();
         let (x1, y1) = ((x0 + s).min(w), (y0 + s).min(h));
         for y in y0..y1 {
             for x in x0..x1 {
-                let q = lines.coords(eye.direction(x as f32 + 0.5, y as f32 + 0.5)).map(|c| c * GRID as f32);
+                let dir = eye.direction(x as f32 + 0.5, y as f32 + 0.5);
+                let q = lines.coords(dir).map(|c| c * GRID as f32);
                 if !q.iter().all(|c| (0.0..=GRID as f32).contains(c)) {
                     continue;
                 }
                 let leaf = tree.lines.find_from(&mut path.1, q);
                 let State::Leaf(k) = tree.lines.state(leaf) else { continue };
                 let it = tree.lines.interpolant(k);
-                let clear = match seen.iter().find(|v| v.0 == k) {
-                    Some(v) => v.1,
+                let (clear, exact) = match seen.iter().find(|v| v.0 == k) {
+                    Some(v) => (v.1, v.2),
                     None => {
                         let c = self.sees_clear(it, o, &cone);
-                        seen.push((k, c));
-                        c
+                        let exact = textured || (tiled && !tiles.holds_box(tile, &it.hits));
+                        seen.push((k, c, exact));
+                        (c, exact)
                     }
                 };
                 if !clear {
@@ -310,9 +317,10 @@ impl Interpolator {
                 let px = y * w + x;
                 let served = it.deps.unwrap_or(super::frame::NOT_SERVED);
                 let v = if exact {
-                    let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
+                    // The pixel pass's ray, bit for bit (`EyeRays::ray`).
+                    let ray = Ray::new(e, dir.normalize());
                     let Some((t, part)) = obj.prim.intersect(&ray) else { continue };
-                    if tiled && tiles.tile_of(ray.at(t)) != key.1 / 6 {
+                    if tiled && tiles.tile_of(ray.at(t)) != tile {
                         continue;
                     }
                     let hit = Hit { t, object: o, part };
