@@ -45,7 +45,7 @@
 //! left to the pixel pass. Tested against the pixel pass on random scenes
 //! and views (`blocks_interpolated_from_their_corners_match_pixels_done_one_by_one`).
 
-use super::frame::{Run, locate};
+use super::frame::{Locator, Run};
 use super::linetree::{self, GRID, State};
 use super::{Interpolator, PixelClass, TreeKey};
 use crate::accel::{Accel, Hit};
@@ -77,6 +77,7 @@ struct Lattice<'a> {
     /// A cast point's linetree (object, tile and face pair) once a block
     /// asked: corners serve up to four blocks, on every level.
     keys: Vec<Option<Option<TreeKey>>>,
+    locator: Locator,
 }
 
 impl Lattice<'_> {
@@ -132,7 +133,7 @@ impl Lattice<'_> {
         }
         let hit = self.hits[i].expect("cast");
         let key = hit
-            .and_then(|hit| locate(scene, &ip.spaces, &self.eye.ray(x as f32 + 0.5, y as f32 + 0.5), hit))
+            .and_then(|hit| self.locator.locate(scene, &ip.spaces, &self.eye.ray(x as f32 + 0.5, y as f32 + 0.5), hit))
             .map(|k| k.0);
         self.keys[i] = Some(key);
         key
@@ -185,7 +186,15 @@ impl Interpolator {
         let bx = w.div_ceil(BLOCK);
         let cols = (bx * BLOCK + 1) as usize;
         let n = cols * (BLOCK as usize + 1);
-        let mut lattice = Lattice { eye, accel, y0, cols, hits: vec![None; n], keys: vec![None; n] };
+        let mut lattice = Lattice {
+            eye,
+            accel,
+            y0,
+            cols,
+            hits: vec![None; n],
+            keys: vec![None; n],
+            locator: Locator::new(eye.eye()),
+        };
         let mut run = Run::new(record, scene.lights.len());
         // Every pixel of the band settles here or waits: grown once.
         run.settled.reserve((BLOCK.min(h - y0) * w) as usize);
@@ -234,7 +243,7 @@ impl Interpolator {
         // blocks' corners here.
         let total = lattice.hits.iter().filter(|h| h.is_some()).count();
         run.counts.primary += (total - left.len()) as u64;
-        let mut pixels = super::frame::PixelStep::new(self, scene, tracer, builds);
+        let mut pixels = super::frame::PixelStep::new(self, scene, tracer, eye.eye(), builds);
         for (x, y) in left {
             let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
             let hit = lattice.at(x, y).expect("cast");

@@ -16,7 +16,7 @@ use super::deps::Owner;
 use super::linetree::{self, Cell, GRID, Interpolant, State};
 use super::{InterpStats, Interpolator, PixelClass, Reason, Tree, TreeKey, predicate};
 use crate::accel::{Accel, Hit};
-use crate::geometry::line_space::Tiles;
+use crate::geometry::line_space::{EyeLines, FacePair, Tiles};
 use crate::math::Ray;
 use crate::render::{Frame, FrameRecords, FrameStats, batch_runs, pixel_runs, run_in_pool};
 use crate::scene::{Camera, EyeRays, Region, Scene};
@@ -168,14 +168,15 @@ pub(super) struct PixelStep<'a> {
     tracer: &'a Tracer<'a>,
     last: Option<(TreeKey, Option<&'a Tree>)>,
     path: linetree::Path,
+    locator: Locator,
     /// Whether the frame builds: if not, a pixel that would wait for a
     /// build is traced at once, as the build rounds would trace it.
     builds: bool,
 }
 
 impl<'a> PixelStep<'a> {
-    pub fn new(ip: &'a Interpolator, scene: &'a Scene, tracer: &'a Tracer<'a>, builds: bool) -> Self {
-        PixelStep { ip, scene, tracer, last: None, path: linetree::Path::new(), builds }
+    pub fn new(ip: &'a Interpolator, scene: &'a Scene, tracer: &'a Tracer<'a>, eye: Vec3, builds: bool) -> Self {
+        PixelStep { ip, scene, tracer, last: None, path: linetree::Path::new(), locator: Locator::new(eye), builds }
     }
 
     /// A pixel whose cell has no interpolant: waiting for a build, or
@@ -193,7 +194,7 @@ impl<'a> PixelStep<'a> {
     /// Interpolated at once, traced at once, or left waiting for a build.
     pub fn pixel(&mut self, run: &mut Run, px: u32, ray: &Ray, hit: Option<Hit>) {
         let ip = self.ip;
-        let located = hit.and_then(|h| locate(self.scene, &ip.spaces, ray, h).map(|(k, q)| (k, q, h)));
+        let located = hit.and_then(|h| self.locator.locate(self.scene, &ip.spaces, ray, h).map(|(k, q)| (k, q, h)));
         let Some((key, q, hit)) = located else {
             let v = run.trace(self.tracer, px, PixelClass::Never, ray, hit);
             run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
@@ -297,14 +298,67 @@ fn waits(state: &State, view: u32, scale_since: u32) -> bool {
     }
 }
 
+/// `locate` for rays from one eye: the line coordinates of the last
+/// linetree's eye rays (`EyeLines`: one division a ray instead of six) are
+/// kept, as neighbouring pixels mostly share a linetree.
+pub(super) struct Locator {
+    eye: Vec3,
+    last: Option<(u32, u32, FacePair, EyeLines)>,
+}
+
+impl Locator {
+    pub fn new(eye: Vec3) -> Self {
+        Locator { eye, last: None }
+    }
+
+    /// As `locate`, for a ray from the eye (any other ray goes to `locate`).
+    pub fn locate(
+        &mut self,
+        scene: &Scene,
+        spaces: &[Option<Tiles>],
+        ray: &Ray,
+        hit: Hit,
+    ) -> Option<(TreeKey, [f32; 4])> {
+        if ray.o != self.eye {
+            return locate(scene, spaces, ray, hit);
+        }
+        let tiles = spaces.get(hit.object as usize)?.as_ref()?;
+        let p = ray.at(hit.t);
+        let tile = tiles.tile_of(p);
+        let fp = FacePair::of(ray.d)?;
+        let lines = match &self.last {
+            Some((o, t, f, l)) if (*o, *t, *f) == (hit.object, tile, fp) => l,
+            _ => {
+                let l = tiles.space(tile).eye_lines(fp, self.eye);
+                &self.last.insert((hit.object, tile, fp, l)).3
+            }
+        };
+        let q = lines.coords(ray.d);
+        finish(scene, tiles, tile, fp, q, ray, hit)
+    }
+}
+
 /// The linetree and grid point of an eye ray's line, if its object takes
 /// interpolants and the eye is outside the line-space box.
 pub(super) fn locate(scene: &Scene, spaces: &[Option<Tiles>], ray: &Ray, hit: Hit) -> Option<(TreeKey, [f32; 4])> {
     let tiles = spaces.get(hit.object as usize)?.as_ref()?;
+    let tile = tiles.tile_of(ray.at(hit.t));
+    let (fp, q) = tiles.space(tile).coords(ray)?;
+    finish(scene, tiles, tile, fp, q, ray, hit)
+}
+
+/// `locate` given the tile and the line's coordinates.
+fn finish(
+    scene: &Scene,
+    tiles: &Tiles,
+    tile: u32,
+    fp: FacePair,
+    q: [f32; 4],
+    ray: &Ray,
+    hit: Hit,
+) -> Option<(TreeKey, [f32; 4])> {
     let p = ray.at(hit.t);
-    let tile = tiles.tile_of(p);
     let space = tiles.space(tile);
-    let (fp, q) = space.coords(ray)?;
     let g = q.map(|x| x * GRID as f32);
     if !g.iter().all(|x| (0.0..=GRID as f32).contains(x)) {
         return None;
@@ -581,7 +635,7 @@ impl Interpolator {
                 if let Some(r) = run.records.as_mut() {
                     r.reserve(batch.iter().map(|(_, xs)| xs.len()).sum(), 2);
                 }
-                let mut step = PixelStep::new(self, scene, tracer, opts.builds);
+                let mut step = PixelStep::new(self, scene, tracer, eye.eye(), opts.builds);
                 for (y, xs) in *batch {
                     let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
                     let mut hits: Vec<Option<Hit>> = vec![None; rays.len()];
