@@ -7,7 +7,7 @@
 
 use crate::accel::Backend;
 use crate::compare::error_stats;
-use crate::interp::Params;
+use crate::interp::{FrameOptions, Params};
 use crate::render::Frame;
 use crate::scene::Scene;
 use crate::session::{Session, SessionError};
@@ -72,6 +72,17 @@ pub struct PixelCosts {
     pub eye_rays_cast: usize,
     /// CPU nanoseconds per interpolated pixel beyond its eye ray.
     pub interpolated_ns: f64,
+    /// The same frame again with its traced pixels left black
+    /// (`FrameOptions::trace` off): the interpolants' own work and the eye
+    /// rays, measured directly instead of by difference.
+    pub bare_seconds: f64,
+    /// Eye rays that frame cast for pixels (interpolated and traced alike).
+    pub bare_eye_rays: usize,
+    /// CPU nanoseconds per interpolated pixel of that frame less its eye
+    /// rays: every other cost of the interpolants (lookups, blocks,
+    /// interpolation, and the lookups of pixels that end up traced) charged
+    /// to the pixels they serve.
+    pub interpolated_ns_bare: f64,
 }
 
 /// What `PixelCosts` needs of the base tracer, found once a run.
@@ -106,11 +117,13 @@ impl BaseCosts {
     }
 
     /// The costs of a frame of `seconds` with these classes and stats.
+    #[allow(clippy::too_many_arguments)]
     fn of(
         &self,
         setup: &Setup,
         base_seconds: f64,
         seconds: f64,
+        bare_seconds: f64,
         classes: &[crate::interp::PixelClass],
         st: &crate::interp::InterpStats,
     ) -> Result<PixelCosts, SessionError> {
@@ -133,12 +146,17 @@ impl BaseCosts {
         let share = base_seconds * part / whole;
         let cast = st.interpolated.saturating_sub(st.eye_rays_skipped);
         let cpu_ns = (seconds - share) * self.cores as f64 * 1e9 - self.eye_ray_ns * cast as f64;
+        let bare_eye_rays = st.pixels.saturating_sub(st.eye_rays_skipped);
+        let bare_ns = bare_seconds * self.cores as f64 * 1e9 - self.eye_ray_ns * bare_eye_rays as f64;
         Ok(PixelCosts {
             cores: self.cores,
             traced_share_seconds: share,
             eye_ray_ns: self.eye_ray_ns,
             eye_rays_cast: cast,
             interpolated_ns: cpu_ns / st.interpolated.max(1) as f64,
+            bare_seconds,
+            bare_eye_rays,
+            interpolated_ns_bare: bare_ns / st.interpolated.max(1) as f64,
         })
     }
 }
@@ -237,13 +255,17 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
             // in a fresh session a first frame and the pan, so that neither
             // move gains from the other's interpolants. Frames do not depend
             // on the run (tested), so the last run's are kept.
-            let (mut fs, mut rs) = (f64::MAX, f64::MAX);
+            let (mut fs, mut rs, mut bare) = (f64::MAX, f64::MAX, f64::MAX);
             let mut ms = [f64::MAX; 2];
             let mut last = None;
             for _ in 0..RUNS {
                 let mut s = setup.session(scene, Some(params))?;
                 let first = s.render()?;
                 let again = s.render()?;
+                // The same view once more, tracing nothing: it builds
+                // nothing either (every cell it meets was settled above).
+                let opts = FrameOptions { trace: false, ..FrameOptions::new(setup.width, setup.height, setup.threads) };
+                bare = bare.min(s.render_with(&opts)?.stats.seconds);
                 let memory = s.memory();
                 let mut moved = Vec::new();
                 for (i, m) in moves.iter().enumerate() {
@@ -264,7 +286,7 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
             let (frame, st) = (first.frame, first.interp.expect("interpolated"));
             let again_classes = again.classes.expect("interpolated");
             let again = again.interp.expect("interpolated");
-            let reuse_costs = base_costs.of(setup, bs, rs, &again_classes, &again)?;
+            let reuse_costs = base_costs.of(setup, bs, rs, bare, &again_classes, &again)?;
             let e = error_stats(&base.rgb, &frame.rgb, eps);
             let mut m = moved.into_iter().zip(&bases).zip(ms).map(|((f, (b, bs)), t)| Moved {
                 seconds: t,
@@ -306,7 +328,7 @@ pub fn csv(rows: &[Row]) -> String {
         write!(s, ",{m}_base_s,{m}_s,speedup_{m},{m}_fraction_over_bound,{m}_interpolated_fraction,{m}_p999_error")
             .expect("writing to a String");
     }
-    s.push('\n');
+    s.push_str(",reuse_bare_s,reuse_bare_eye_rays,interpolated_ns_bare\n");
     for r in rows {
         write!(
             s,
@@ -339,7 +361,9 @@ pub fn csv(rows: &[Row]) -> String {
             )
             .expect("writing to a String");
         }
-        s.push('\n');
+        let c = &r.reuse_costs;
+        writeln!(s, ",{:.4},{},{:.1}", c.bare_seconds, c.bare_eye_rays, c.interpolated_ns_bare)
+            .expect("writing to a String");
     }
     s
 }

@@ -330,6 +330,12 @@ fn bench_writes_csv_and_plot() {
         let interpolated = col("interpolated_fraction").parse::<f64>().unwrap() * 64.0 * 64.0;
         assert!(cast <= interpolated + 0.5, "{cast} eye rays cast for {interpolated} interpolated pixels");
         assert!(col("interpolated_ns").parse::<f64>().unwrap().is_finite(), "{row}");
+        // The frame that traces nothing casts the eye rays of interpolated
+        // pixels and of traced ones alike.
+        let bare_rays: f64 = col("reuse_bare_eye_rays").parse().unwrap();
+        assert!(bare_rays >= cast && bare_rays <= 64.0 * 64.0, "{row}");
+        assert!(col("interpolated_ns_bare").parse::<f64>().unwrap().is_finite(), "{row}");
+        assert!(col("reuse_bare_s").parse::<f64>().unwrap() > 0.0, "{row}");
     }
     let svg = std::fs::read_to_string(out.join("bench.svg")).unwrap();
     assert!(svg.contains("<svg"));

@@ -181,6 +181,7 @@ impl Interpolator {
         j: u32,
         record: bool,
         builds: bool,
+        traces: bool,
     ) -> Run {
         let y0 = j * BLOCK;
         let bx = w.div_ceil(BLOCK);
@@ -195,7 +196,7 @@ impl Interpolator {
             keys: vec![None; n],
             locator: Locator::new(eye.eye()),
         };
-        let mut run = Run::new(record, scene.lights.len());
+        let mut run = Run::new(record, scene.lights.len(), traces);
         // Every pixel of the band settles here or waits: grown once.
         run.settled.reserve((BLOCK.min(h - y0) * w) as usize);
         let top: Vec<(u32, u32)> =

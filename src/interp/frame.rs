@@ -52,6 +52,11 @@ pub struct FrameOptions {
     /// Only this rectangle of the width × height frame, as an image of its
     /// own size (`pixels` then index the rectangle).
     pub region: Option<Region>,
+    /// Trace the pixels no interpolant serves; false: they are left black
+    /// (classes and statistics as ever), so that the frame's time is the
+    /// interpolants' own work and the eye rays (`retrace bench` measures
+    /// what an interpolated pixel costs this way).
+    pub trace: bool,
 }
 
 impl FrameOptions {
@@ -66,6 +71,7 @@ impl FrameOptions {
             record: false,
             blocks: true,
             region: None,
+            trace: true,
         }
     }
 }
@@ -135,11 +141,14 @@ pub(super) struct Run {
     pub skipped: usize,
     /// Pixels that wait on a cell marked sparse in an earlier view.
     pub sparse_asked: usize,
+    /// Whether pixels are traced (`FrameOptions::trace`).
+    traces: bool,
 }
 
 impl Run {
-    pub fn new(record: bool, lights: usize) -> Self {
+    pub fn new(record: bool, lights: usize, traces: bool) -> Self {
         Run {
+            traces,
             settled: Vec::new(),
             waiting: Vec::new(),
             counts: RayCounts::default(),
@@ -152,6 +161,9 @@ impl Run {
 
     /// A pixel traced, logged if records are kept.
     fn trace(&mut self, tracer: &Tracer, px: u32, c: PixelClass, ray: &Ray, hit: Option<Hit>) -> Vec3 {
+        if !self.traces {
+            return Vec3::ZERO;
+        }
         match self.records.as_mut() {
             Some(r) => r.trace(tracer, px, c, ray, hit, &mut self.counts),
             None => tracer.radiance_hit(ray, hit, &mut self.counts),
@@ -522,6 +534,9 @@ impl Interpolator {
         }
         drop(done);
         let lights = scene.lights.len();
+        if !opts.trace {
+            to_trace.clear();
+        }
         let traced: Vec<(Vec<Vec3>, RayCounts, Option<FrameRecords>)> = to_trace
             .par_chunks(256)
             .map(|chunk| {
@@ -624,14 +639,14 @@ impl Interpolator {
         if opts.blocks && opts.pixels.is_none() && self.interpolant_count() > 0 {
             return (0..h.div_ceil(BLOCK))
                 .into_par_iter()
-                .map(|j| self.band(scene, accel, tracer, eye, (w, h), j, record, opts.builds))
+                .map(|j| self.band(scene, accel, tracer, eye, (w, h), j, record, opts.builds, opts.trace))
                 .collect();
         }
         let runs = pixel_runs(w, h, opts.pixels.as_deref());
         batch_runs(&runs)
             .par_iter()
             .map(|batch| {
-                let mut run = Run::new(record, lights);
+                let mut run = Run::new(record, lights, opts.trace);
                 if let Some(r) = run.records.as_mut() {
                     r.reserve(batch.iter().map(|(_, xs)| xs.len()).sum(), 2);
                 }

@@ -728,3 +728,34 @@ fn textures_seen_in_a_mirror_swing_by_their_stripes_over_the_cell() {
     assert_eq!(mirrored_swing("striped:0.01"), Vec3::ZERO);
     assert_eq!(mirrored_swing("plain"), Vec3::ZERO);
 }
+
+#[test]
+fn a_frame_that_traces_nothing_keeps_its_classes_and_interpolated_pixels() {
+    // What `retrace bench` times as the interpolants' own work: the same
+    // frame, its traced pixels left black and nothing else changed.
+    let s = load("museum.toml");
+    let a = accel::build(&s, Backend::default()).unwrap();
+    let mut ip = Interpolator::new(&s, Params::default()).unwrap();
+    let (w, h) = (240, 180);
+    ip.render(&s, a.as_ref(), w, h, 2);
+    let full = ip.render_with(&s, a.as_ref(), &FrameOptions::new(w, h, 2));
+    let bare = ip.render_with(&s, a.as_ref(), &FrameOptions { trace: false, ..FrameOptions::new(w, h, 2) });
+    assert_eq!(full.classes, bare.classes);
+    assert_eq!(full.interp.interpolated, bare.interp.interpolated);
+    assert_eq!(full.interp.eye_rays_skipped, bare.interp.eye_rays_skipped);
+    assert!(full.interp.interpolated > 0 && full.interp.interpolated < full.classes.len());
+    for (i, c) in full.classes.iter().enumerate() {
+        if *c == PixelClass::Interpolated {
+            assert_eq!(full.frame.rgb[i], bare.frame.rgb[i], "pixel {i}");
+        } else {
+            assert_eq!(bare.frame.rgb[i], Vec3::ZERO, "pixel {i}");
+        }
+    }
+    // A first frame traces nothing either, and builds as ever.
+    let mut fresh = Interpolator::new(&s, Params::default()).unwrap();
+    let first = fresh.render_with(&s, a.as_ref(), &FrameOptions { trace: false, ..FrameOptions::new(w, h, 2) });
+    assert!(first.interp.interpolated > 0);
+    assert!(
+        first.classes.iter().zip(&first.frame.rgb).all(|(c, v)| *c == PixelClass::Interpolated || *v == Vec3::ZERO)
+    );
+}
