@@ -6,11 +6,15 @@
 //! bottom edges: a corner needs no pixel of its own). In a block whose four
 //! corner rays all first hit object o and are located in one linetree of o
 //! (tile T, face pair F), each pixel proven to see o first along a line of
-//! an accepted cell is interpolated without an eye ray of its own. A block
-//! whose corners disagree is cut in four, its new corners cast, down to
-//! single pixels, which the pixel pass takes with the rays already cast,
-//! together with the pixels a block could not prove. No ray is cast twice:
-//! the corners of a cut block are pixels of the blocks below it.
+//! an accepted cell is interpolated without an eye ray of its own. The
+//! pixel pass takes the rest (every pixel of a block whose corners
+//! disagree, and the pixels a block could not prove) with the rays already
+//! cast. Blocks are not cut smaller: a cut block's new corners are rays
+//! scattered over the band, about 200 ns each against 103 ns in rows of
+//! 16, and on the museum blocks below 8 × 8 served 60 000 of the 576 000
+//! interpolated pixels; not cutting took the same view's frame without
+//! its traced pixels from 0.144 to 0.127 s (three interleaved bench runs,
+//! medians), its eye rays skipped from 76% to 67% of those pixels.
 //!
 //! Why it is safe. A pixel of the block has its centre in the convex hull
 //! of the corners' image points, and eye directions are affine in the image
@@ -53,20 +57,12 @@ use crate::math::{Aabb, Ray};
 use crate::scene::{EyeRays, Scene};
 use glam::Vec3;
 
-/// Side of a top-level block, in pixels (a power of two).
+/// Side of a block, in pixels: 16 skipped only 52% of the eye rays, for the
+/// same time.
 pub(super) const BLOCK: u32 = 8;
 
-/// A block's outcome.
-enum Outcome {
-    Done,
-    /// Some corner lies in an accepted cell: smaller blocks may succeed.
-    Split,
-    /// None does: no block below can succeed.
-    Stop,
-}
-
-/// The eye rays cast for one band of BLOCK rows: the band's lattice, with
-/// its top and bottom rows, and whatever the cut blocks added.
+/// The eye rays cast for one band of BLOCK rows: the band's lattice (its
+/// top and bottom rows of corners), then the pixels the blocks left.
 struct Lattice<'a> {
     eye: &'a EyeRays,
     accel: &'a dyn Accel,
@@ -75,7 +71,7 @@ struct Lattice<'a> {
     /// None: not cast; Some(hit) once cast.
     hits: Vec<Option<Option<Hit>>>,
     /// A cast point's linetree (object, tile and face pair) once a block
-    /// asked: corners serve up to four blocks, on every level.
+    /// asked: a corner serves two blocks.
     keys: Vec<Option<Option<TreeKey>>>,
     locator: Locator,
 }
@@ -204,32 +200,9 @@ impl Interpolator {
         lattice.cast(&top);
         let rows = BLOCK.min(h - y0);
         let mut done = vec![false; (rows * w) as usize];
-        // Level by level, so that each level's new corners go out in long
-        // packets.
-        let mut level: Vec<(u32, u32)> = (0..bx).map(|i| (i * BLOCK, y0)).filter(|b| b.0 < w).collect();
-        let mut s = BLOCK;
         let mut path = (None, linetree::Path::new());
-        while s > 1 && !level.is_empty() {
-            let mut split = Vec::new();
-            for &(x, y) in &level {
-                if let Outcome::Split =
-                    self.try_block(scene, &mut lattice, (w, h), (x, y, s), &mut run, &mut path, &mut done)
-                {
-                    split.push((x, y));
-                }
-            }
-            let hs = s / 2;
-            let fresh: Vec<(u32, u32)> = split
-                .iter()
-                .flat_map(|&(x, y)| [(x + hs, y), (x, y + hs), (x + hs, y + hs), (x + s, y + hs), (x + hs, y + s)])
-                .collect();
-            lattice.cast(&fresh);
-            level = split
-                .iter()
-                .flat_map(|&(x, y)| [(x, y), (x + hs, y), (x, y + hs), (x + hs, y + hs)])
-                .filter(|&(x, y)| x < w && y < h)
-                .collect();
-            s = hs;
+        for x in (0..bx).map(|i| i * BLOCK).filter(|&x| x < w) {
+            self.try_block(scene, &mut lattice, (w, h), (x, y0, BLOCK), &mut run, &mut path, &mut done);
         }
         // The pixel pass over what is left, in pixel order.
         let left: Vec<(u32, u32)> = (0..rows)
@@ -267,17 +240,14 @@ impl Interpolator {
         run: &mut Run,
         path: &mut (Option<TreeKey>, linetree::Path),
         done: &mut [bool],
-    ) -> Outcome {
+    ) {
         let eye = lattice.eye;
         // Top left, top right, bottom left, bottom right.
         let corners = [(x0, y0), (x0 + s, y0), (x0, y0 + s), (x0 + s, y0 + s)];
         let keys = corners.map(|c| lattice.key(self, scene, c));
-        let Some(key) = keys[0].filter(|k| keys.iter().all(|x| *x == Some(*k))) else {
-            // Corners in several linetrees: smaller blocks may share one.
-            let located = keys.iter().any(|k| k.is_some_and(|k| self.trees.contains_key(&k)));
-            return if located { Outcome::Split } else { Outcome::Stop };
-        };
-        let Some(tree) = self.trees.get(&key) else { return Outcome::Stop };
+        // Corners in several linetrees: the pixel pass takes the block.
+        let Some(key) = keys[0].filter(|k| keys.iter().all(|x| *x == Some(*k))) else { return };
+        let Some(tree) = self.trees.get(&key) else { return };
         if path.0 != Some(key) {
             path.0 = Some(key);
             path.1.clear();
@@ -350,7 +320,6 @@ impl Interpolator {
                 done[(px - lattice.y0 * w) as usize] = true;
             }
         }
-        Outcome::Done
     }
 
     /// Whether nothing but o can stand between the eye and the part of an
