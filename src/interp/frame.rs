@@ -268,22 +268,38 @@ impl<'a> PixelStep<'a> {
 /// A built cell's outcome, with its pixels interpolated or partitioned.
 enum Verdict {
     Accepted { key: TreeKey, leaf: u32, it: Box<Interpolant>, deps: Option<Box<super::deps::Deps>>, px: Vec<Settled> },
-    Split { key: TreeKey, leaf: u32, reason: Reason, parts: Box<[Vec<Job>; 16]> },
+    Split { key: TreeKey, leaf: u32, reason: Reason, parts: Box<Parts> },
     Failed { key: TreeKey, leaf: u32, reason: Reason, jobs: Vec<Job> },
 }
 
-/// Splits jobs among the 16 children of a cell, keeping pixel order.
-fn partition(cell: &Cell, jobs: Vec<Job>) -> [Vec<Job>; 16] {
+/// A cell's jobs among its 16 children, in pixel order: a list for each
+/// child given at least `min` of them, and the jobs of the others (too
+/// sparse to build: traced) in one list with their child. Most children of
+/// a failed cell are that sparse, and a list each was most of the cost of
+/// splitting (an allocation per child, then a copy to trace them).
+struct Parts {
+    lists: [Vec<Job>; 16],
+    sparse: Vec<(u8, Job)>,
+}
+
+fn partition(cell: &Cell, jobs: Vec<Job>, min: usize) -> Parts {
     let which: Vec<u8> = jobs.iter().map(|j| cell.child_of(j.q) as u8).collect();
     let mut count = [0usize; 16];
     for &c in &which {
         count[c as usize] += 1;
     }
-    let mut out: [Vec<Job>; 16] = std::array::from_fn(|c| Vec::with_capacity(count[c]));
+    let kept = |c: usize| count[c] >= min;
+    let mut lists: [Vec<Job>; 16] =
+        std::array::from_fn(|c| if kept(c) { Vec::with_capacity(count[c]) } else { Vec::new() });
+    let mut sparse = Vec::with_capacity((0..16).filter(|&c| !kept(c)).map(|c| count[c]).sum());
     for (j, c) in jobs.into_iter().zip(which) {
-        out[c as usize].push(j);
+        if kept(c as usize) {
+            lists[c as usize].push(j);
+        } else {
+            sparse.push((c, j));
+        }
     }
-    out
+    Parts { lists, sparse }
 }
 
 /// Views a sparse mark holds for at one scale.
@@ -746,7 +762,8 @@ impl Interpolator {
             // order (the ray segment trees are one); then each tree takes
             // its verdicts, the trees in parallel.
             let apply_start = Instant::now();
-            let mut verdicts = judge(&self.trees, scene, eye, w, waiting, outcomes, params.max_depth, frame_no);
+            let mut verdicts =
+                judge(&self.trees, scene, eye, w, waiting, outcomes, params.max_depth, params.min_pixels, frame_no);
             for v in verdicts.iter_mut() {
                 match v {
                     Verdict::Accepted { key, leaf, it, deps, px } => {
@@ -767,7 +784,7 @@ impl Interpolator {
             let runs = by_tree(verdicts);
             let keys: Vec<TreeKey> = runs.iter().map(|r| r.0).collect();
             let applied: Vec<(Vec<Settled>, Vec<Group>)> =
-                self.trees_of(&runs).into_par_iter().zip(runs).map(|(tree, (_, vs))| apply(tree, vs)).collect();
+                self.trees_of(&runs).into_par_iter().zip(runs).map(|(tree, (_, vs))| apply(tree, vs, view)).collect();
             groups = Vec::new();
             for (d, g) in applied {
                 done.push(d);
@@ -874,7 +891,9 @@ fn settle(tree: &mut Tree, groups: Vec<Group>, params: &super::Params, view: u32
         let cell = tree.lines.cell(g.leaf);
         if cell.depth < params.min_depth {
             let first = tree.lines.split(g.leaf);
-            for (c, jobs) in partition(&cell, g.jobs).into_iter().enumerate() {
+            // Below the minimum depth every child splits again, however few
+            // its pixels.
+            for (c, jobs) in partition(&cell, g.jobs, 0).lists.into_iter().enumerate() {
                 if !jobs.is_empty() {
                     stack.push(Group { key: g.key, leaf: first + c as u32, jobs, failed: None });
                 }
@@ -891,8 +910,10 @@ fn settle(tree: &mut Tree, groups: Vec<Group>, params: &super::Params, view: u32
 }
 
 /// A tree's verdicts of a round: interpolants set in their leaves, cells
-/// split (their pixels grouped for the next round), failures marked.
-fn apply(tree: &mut Tree, verdicts: Vec<Verdict>) -> (Vec<Settled>, Vec<Group>) {
+/// split (their pixels grouped for the next round, or traced where a child
+/// is too sparse to build: marked so in this view, as `settle` would),
+/// failures marked.
+fn apply(tree: &mut Tree, verdicts: Vec<Verdict>, view: u32) -> (Vec<Settled>, Vec<Group>) {
     let (mut done, mut groups) = (Vec::new(), Vec::new());
     for v in verdicts {
         match v {
@@ -903,10 +924,18 @@ fn apply(tree: &mut Tree, verdicts: Vec<Verdict>) -> (Vec<Settled>, Vec<Group>) 
             }
             Verdict::Split { key, leaf, reason, parts } => {
                 let first = tree.lines.split(leaf);
-                for (c, jobs) in parts.into_iter().enumerate() {
+                let Parts { lists, sparse } = *parts;
+                for (c, jobs) in lists.into_iter().enumerate() {
                     if !jobs.is_empty() {
                         groups.push(Group { key, leaf: first + c as u32, jobs, failed: Some(reason) });
                     }
+                }
+                let mut marked = [false; 16];
+                for (c, j) in sparse {
+                    if !std::mem::replace(&mut marked[c as usize], true) {
+                        tree.lines.mark(first + c as u32, State::Sparse(view, Some(reason)));
+                    }
+                    done.push(to_trace(j, PixelClass::Failed(reason)));
                 }
             }
             Verdict::Failed { leaf, reason, jobs, .. } => {
@@ -929,6 +958,7 @@ fn judge(
     waiting: Vec<Group>,
     outcomes: Vec<Outcome>,
     max_depth: u8,
+    min_pixels: usize,
     frame_no: u64,
 ) -> Vec<Verdict> {
     waiting
@@ -963,9 +993,12 @@ fn judge(
                         .collect();
                     Verdict::Accepted { key: g.key, leaf: g.leaf, it: Box::new(it), deps: deps.map(Box::new), px }
                 }
-                Err(reason) if cell.depth < max_depth => {
-                    Verdict::Split { key: g.key, leaf: g.leaf, reason, parts: Box::new(partition(&cell, g.jobs)) }
-                }
+                Err(reason) if cell.depth < max_depth => Verdict::Split {
+                    key: g.key,
+                    leaf: g.leaf,
+                    reason,
+                    parts: Box::new(partition(&cell, g.jobs, min_pixels)),
+                },
                 Err(reason) => Verdict::Failed { key: g.key, leaf: g.leaf, reason, jobs: g.jobs },
             }
         })
