@@ -53,9 +53,10 @@ pub struct FrameOptions {
     /// own size (`pixels` then index the rectangle).
     pub region: Option<Region>,
     /// Trace the pixels no interpolant serves; false: they are left black
-    /// (classes and statistics as ever), so that the frame's time is the
-    /// interpolants' own work and the eye rays (`retrace bench` measures
-    /// what an interpolated pixel costs this way).
+    /// (classes and statistics as ever; with `record`, their records are
+    /// missing), so that the frame's time is the interpolants' own work and
+    /// the eye rays (`retrace bench` measures what an interpolated pixel
+    /// costs this way).
     pub trace: bool,
 }
 
