@@ -202,7 +202,7 @@ impl Interpolator {
         let mut done = vec![false; (rows * w) as usize];
         let mut path = (None, linetree::Path::new());
         for x in (0..bx).map(|i| i * BLOCK).filter(|&x| x < w) {
-            self.try_block(scene, &mut lattice, (w, h), (x, y0, BLOCK), &mut run, &mut path, &mut done);
+            self.try_block(scene, tracer, &mut lattice, (w, h), (x, y0, BLOCK), &mut run, &mut path, &mut done);
         }
         // The pixel pass over what is left, in pixel order.
         let left: Vec<(u32, u32)> = (0..rows)
@@ -234,6 +234,7 @@ impl Interpolator {
     fn try_block(
         &self,
         scene: &Scene,
+        tracer: &crate::trace::Tracer,
         lattice: &mut Lattice,
         (w, h): (u32, u32),
         (x0, y0, s): (u32, u32, u32),
@@ -264,8 +265,9 @@ impl Interpolator {
         let tile = key.1 / 6;
         let textured = m.texture.is_some() || run.records.is_some();
         // Per interpolant met so far: whether the eye sees it clear (3), and
-        // whether its pixels' hits need finding. A texture and the records
-        // need the hit itself (one analytic intersection, no traversal);
+        // whether its pixels' hits need finding. A texture, the records and
+        // the lights a partial interpolant leaves to its pixels need the
+        // hit itself (one analytic intersection, no traversal);
         // the tiles need it only where the interpolant's hit region is not
         // proven to lie in this tile.
         let mut seen: Vec<(u32, bool, bool)> = Vec::new();
@@ -284,7 +286,7 @@ impl Interpolator {
                     Some(v) => (v.1, v.2),
                     None => {
                         let c = self.sees_clear(it, o, &cone);
-                        let exact = textured || (tiled && !tiles.holds_box(tile, &it.hits));
+                        let exact = textured || it.exact != 0 || (tiled && !tiles.holds_box(tile, &it.hits));
                         seen.push((k, c, exact));
                         (c, exact)
                     }
@@ -305,6 +307,7 @@ impl Interpolator {
                     }
                     let hit = Hit { t, object: o, part };
                     let (rho, tex) = super::frame::diffuse_terms(scene, &ray, hit);
+                    let (d, r) = super::frame::with_exact(it, tracer, &ray, hit, rho, (d, r), &mut run.counts);
                     let v = rho * d + r;
                     if let Some(rec) = run.records.as_mut() {
                         let parts = it.relight.as_ref().map(|rl| rl.parts(cell.local(q), rho));

@@ -22,6 +22,9 @@ use std::time::Instant;
 pub(super) struct Build {
     pub key: TreeKey,
     pub leaf: u32,
+    /// May be accepted as a partial interpolant (`predicate::Context::
+    /// partial`): a cell too small to split into children that are built.
+    pub partial: bool,
 }
 
 /// A cell's verdict: accepted (with its dependencies, when edits are
@@ -60,7 +63,9 @@ pub(super) fn build_cells(
     let mut counts = RayCounts::default();
     // Corners first; discontinuous cells stop there.
     counts += trace_missing(trees, spaces, ctx, tracer, builds, &cells);
-    let first: Vec<Result<(crate::math::Aabb, Option<Deps>), Reason>> = {
+    // Per cell: its hit region and the lights it leaves to its pixels.
+    type First = Result<((crate::math::Aabb, u32), Option<Deps>), Reason>;
+    let first: Vec<First> = {
         let trees = &*trees;
         builds
             .par_iter()
@@ -69,7 +74,7 @@ pub(super) fn build_cells(
                 let tree = &trees[&b.key];
                 let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
                 let mut deps = record.then(Deps::default);
-                predicate::discontinuities(ctx, b.key.0, &corners, deps.as_mut()).map(|hits| (hits, deps))
+                predicate::discontinuities(ctx, b.key.0, &corners, b.partial, deps.as_mut()).map(|hits| (hits, deps))
             })
             .collect()
     };
@@ -85,7 +90,7 @@ pub(super) fn build_cells(
             .map(|((b, cell), first)| {
                 let mut fresh = Vec::new();
                 let mut c = RayCounts::default();
-                let (hits, deps) = match first {
+                let ((hits, exact), deps) = match first {
                     Err(r) => return Tested { outcome: Err(r), fresh, counts: c },
                     Ok(x) => x,
                 };
@@ -94,11 +99,31 @@ pub(super) fn build_cells(
                 let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
                 let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
                 let (space, fp) = tile_space(spaces, b.key);
+                // A partial cell (lights left to its pixels): the corners'
+                // radiance without those lights, along their own trees; test
+                // rays then decide, along the first corner's tree, uncached
+                // (the cache holds whole radiance).
+                let partial: Option<[Along; 16]> = match exact {
+                    0 => None,
+                    _ => {
+                        let along: Option<Vec<Along>> = (0..16)
+                            .map(|i| {
+                                let ray = space.ray(fp, key_coords(cell.corner(i)));
+                                let own = corners[i].tree.as_ref().expect("hit").pi;
+                                tracer.radiance_along(&ray, own, ctx.interner, 0, Vec3::ONE, &mut c, None, exact)
+                            })
+                            .collect();
+                        match along {
+                            Some(a) => Some(std::array::from_fn(|i| a[i])),
+                            None => return Tested { outcome: Err(Reason::RayTree), fresh, counts: c },
+                        }
+                    }
+                };
                 // Where the interval bound proves the cell, no test ray is cast;
                 // what it cannot prove (its intervals overestimate, by far near
                 // a light or a highlight), test rays decide.
                 let node = ctx.interner.get(pi);
-                if bound::applies(ctx.scene, o, &node) {
+                if partial.is_none() && bound::applies(ctx.scene, o, &node) {
                     let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
                     let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
                     let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
@@ -138,7 +163,8 @@ pub(super) fn build_cells(
                     for &at in &points[tests.len()..] {
                         let k = cell.point(at);
                         let mut part = [Vec3::ZERO; MAX_SPLIT_LIGHTS];
-                        let v = match tree.tests.get(&(k, pi)) {
+                        let cached = if partial.is_some() { None } else { tree.tests.get(&(k, pi)) };
+                        let v = match cached {
                             Some(v) if !ctx.relight || v.is_none() || tree.test_parts.contains_key(&(k, pi)) => {
                                 if let Some(p) = tree.test_parts.get(&(k, pi)) {
                                     part = *p;
@@ -149,18 +175,29 @@ pub(super) fn build_cells(
                                 let ray = space.ray(fp, key_coords(k));
                                 c.primary += 1;
                                 let mut split = ctx.relight.then(LightSplit::default);
-                                let v =
-                                    tracer.radiance_along(&ray, pi, ctx.interner, 0, Vec3::ONE, &mut c, split.as_mut());
+                                let v = tracer.radiance_along(
+                                    &ray,
+                                    pi,
+                                    ctx.interner,
+                                    0,
+                                    Vec3::ONE,
+                                    &mut c,
+                                    split.as_mut(),
+                                    exact,
+                                );
                                 let p = split.map(|s| s.part);
                                 part = p.unwrap_or_default();
-                                fresh.push((k, pi, v, p));
+                                if partial.is_none() {
+                                    fresh.push((k, pi, v, p));
+                                }
                                 v
                             }
                         };
                         parts.push(part);
                         tests.push(v);
                     }
-                    outcome = predicate::linearity(ctx, &corners, &points, &tests);
+                    outcome =
+                        predicate::linearity(ctx, &corners, partial.as_ref().map(|a| (a, exact)), &points, &tests);
                 }
                 let outcome = outcome.map(|mut a| {
                     if let (true, Some(d)) = (ctx.relight, deps.as_ref()) {

@@ -246,7 +246,7 @@ impl<'a> PixelStep<'a> {
                 run.counts.primary += 1;
                 run.proven += it.proven as usize;
                 let cell = self.path.last().expect("found").1;
-                let (v, basis, rho) = interpolate(it, cell.local(q), self.scene, ray, hit);
+                let (v, basis, rho) = interpolate(it, cell.local(q), self.tracer, ray, hit, &mut run.counts);
                 let served = it.deps.unwrap_or(NOT_SERVED);
                 run.settled.push((px, v, PixelClass::Interpolated, served));
                 if let Some(r) = run.records.as_mut() {
@@ -268,9 +268,27 @@ impl<'a> PixelStep<'a> {
 
 /// A built cell's outcome, with its pixels interpolated or partitioned.
 enum Verdict {
-    Accepted { key: TreeKey, leaf: u32, it: Box<Interpolant>, deps: Option<Box<super::deps::Deps>>, px: Vec<Settled> },
-    Split { key: TreeKey, leaf: u32, reason: Reason, parts: Box<Parts> },
-    Failed { key: TreeKey, leaf: u32, reason: Reason, jobs: Vec<Job> },
+    Accepted {
+        key: TreeKey,
+        leaf: u32,
+        it: Box<Interpolant>,
+        deps: Option<Box<super::deps::Deps>>,
+        px: Vec<Settled>,
+        /// The shadow rays its pixels cast (partial interpolants).
+        counts: RayCounts,
+    },
+    Split {
+        key: TreeKey,
+        leaf: u32,
+        reason: Reason,
+        parts: Box<Parts>,
+    },
+    Failed {
+        key: TreeKey,
+        leaf: u32,
+        reason: Reason,
+        jobs: Vec<Job>,
+    },
 }
 
 /// A cell's jobs among its 16 children, in pixel order: a list for each
@@ -423,10 +441,36 @@ pub(super) fn diffuse_terms(scene: &Scene, ray: &Ray, h: Hit) -> (Vec3, Vec3) {
 }
 
 /// An interpolated pixel: its radiance ρd·D + R, its basis tex·D, its ρd.
-fn interpolate(it: &Interpolant, local: [f32; 4], scene: &Scene, ray: &Ray, hit: Hit) -> (Vec3, Vec3, Vec3) {
+fn interpolate(
+    it: &Interpolant,
+    local: [f32; 4],
+    tracer: &Tracer,
+    ray: &Ray,
+    hit: Hit,
+    counts: &mut RayCounts,
+) -> (Vec3, Vec3, Vec3) {
     let (d, r) = it.eval_parts(local);
-    let (rho, tex) = diffuse_terms(scene, ray, hit);
+    let (rho, tex) = diffuse_terms(tracer.scene, ray, hit);
+    let (d, r) = with_exact(it, tracer, ray, hit, rho, (d, r), counts);
     (rho * d + r, tex * d, rho)
+}
+
+/// D and R with the lights a partial interpolant left out added back, each
+/// through the pixel's own shadow ray.
+pub(super) fn with_exact(
+    it: &Interpolant,
+    tracer: &Tracer,
+    ray: &Ray,
+    hit: Hit,
+    rho: Vec3,
+    (d, r): (Vec3, Vec3),
+    counts: &mut RayCounts,
+) -> (Vec3, Vec3) {
+    if it.exact == 0 {
+        return (d, r);
+    }
+    let (c, dd) = tracer.direct(ray, hit, it.exact, counts);
+    (d + dd, r + c - rho * dd)
 }
 
 fn pixel_ray(eye: &EyeRays, w: u32, px: u32) -> Ray {
@@ -522,7 +566,8 @@ impl Interpolator {
         stats.seconds.lookup += lookup_start.elapsed().as_secs_f64();
 
         // 3. Build rounds.
-        let (done, sample_counts) = self.build_rounds(scene, &tracer, &eye, w, groups, opts.builds, &mut stats);
+        let (done, sample_counts, pixel_counts) =
+            self.build_rounds(scene, &tracer, &eye, w, groups, opts.builds, &mut stats);
 
         // 4. Trace the pixels that waited and got no interpolant.
         let trace_start = Instant::now();
@@ -586,6 +631,7 @@ impl Interpolator {
         pieces.extend(built);
         let records = record.then_some(pieces);
         fs.rays += sample_counts;
+        fs.rays += pixel_counts;
         stats.sample_rays = sample_counts;
         stats.seconds.trace = trace_start.elapsed().as_secs_f64();
 
@@ -696,7 +742,7 @@ impl Interpolator {
         mut groups: Vec<Group>,
         builds: bool,
         stats: &mut InterpStats,
-    ) -> (Vec<Vec<Settled>>, RayCounts) {
+    ) -> (Vec<Vec<Settled>>, RayCounts, RayCounts) {
         let params = self.params;
         let view = self.view;
         let frame_no = self.frame;
@@ -704,13 +750,15 @@ impl Interpolator {
         // Pieces, in order: joined, they were copied once more.
         let mut done: Vec<Vec<Settled>> = Vec::new();
         let mut sample_counts = RayCounts::default();
+        // The shadow rays of pixels that partial interpolants served.
+        let mut pixel_counts = RayCounts::default();
         if !builds {
             // Nothing is built: these pixels are traced.
             for g in groups {
                 let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
                 done.push(g.jobs.iter().map(|&j| to_trace(j, class)).collect());
             }
-            return (done, sample_counts);
+            return (done, sample_counts, RayCounts::default());
         }
         // Trees built this frame whose samples are still held.
         let mut open: Vec<TreeKey> = Vec::new();
@@ -736,7 +784,18 @@ impl Interpolator {
             if waiting.is_empty() {
                 break;
             }
-            let builds: Vec<Build> = waiting.iter().map(|g| Build { key: g.key, leaf: g.leaf }).collect();
+            // A cell that splits into children with eye rays enough to be
+            // built is split rather than made partial: a partial interpolant
+            // costs each pixel its shadow rays, and most of the children
+            // would need none.
+            let builds: Vec<Build> = waiting
+                .iter()
+                .map(|g| {
+                    let depth = self.trees[&g.key].lines.cell(g.leaf).depth;
+                    let partial = g.jobs.len() < 4 * params.min_pixels || depth >= params.max_depth;
+                    Build { key: g.key, leaf: g.leaf, partial }
+                })
+                .collect();
             // Rays to the background are clipped to the world box; with
             // edits tracked, to the ray segment trees' box, which an edit
             // never reaches past without every interpolant going (a box
@@ -754,6 +813,7 @@ impl Interpolator {
                 tau: params.tau,
                 scale: tracer.scale,
                 relight: record && scene.lights.len() <= crate::trace::MAX_SPLIT_LIGHTS,
+                partial: !record,
             };
             let (outcomes, counts) =
                 build_cells(&mut self.trees, &self.spaces, &ctx, tracer, &builds, record, &mut stats.seconds);
@@ -764,10 +824,11 @@ impl Interpolator {
             // its verdicts, the trees in parallel.
             let apply_start = Instant::now();
             let mut verdicts =
-                judge(&self.trees, scene, eye, w, waiting, outcomes, params.max_depth, params.min_pixels, frame_no);
+                judge(&self.trees, tracer, eye, w, waiting, outcomes, params.max_depth, params.min_pixels, frame_no);
             for v in verdicts.iter_mut() {
                 match v {
-                    Verdict::Accepted { key, leaf, it, deps, px } => {
+                    Verdict::Accepted { key, leaf, it, deps, px, counts } => {
+                        pixel_counts += *counts;
                         stats.interpolated_proven += if it.proven { px.len() } else { 0 };
                         stats.cells_proven += it.proven as usize;
                         stats.interpolants_built += 1;
@@ -827,7 +888,7 @@ impl Interpolator {
             }
             stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
         }
-        (done, sample_counts)
+        (done, sample_counts, pixel_counts)
     }
 }
 
@@ -953,7 +1014,7 @@ fn apply(tree: &mut Tree, verdicts: Vec<Verdict>, view: u32) -> (Vec<Settled>, V
 #[allow(clippy::too_many_arguments)]
 fn judge(
     trees: &HashMap<TreeKey, Tree>,
-    scene: &Scene,
+    tracer: &Tracer,
     eye: &EyeRays,
     w: u32,
     waiting: Vec<Group>,
@@ -973,13 +1034,15 @@ fn judge(
                     it.proven = a.proven;
                     it.hits = a.hits;
                     it.relight = a.relight;
+                    it.exact = a.exact;
+                    let mut counts = RayCounts::default();
                     let px = g
                         .jobs
                         .iter()
                         .map(|&j| {
                             let ray = pixel_ray(eye, w, j.px);
                             let local = cell.local(j.q);
-                            let (value, basis, rho) = interpolate(&it, local, scene, &ray, j.hit);
+                            let (value, basis, rho) = interpolate(&it, local, tracer, &ray, j.hit, &mut counts);
                             let parts = it.relight.as_ref().map(|rl| Box::new(rl.parts(local, rho)));
                             Settled {
                                 px: j.px,
@@ -992,7 +1055,14 @@ fn judge(
                             }
                         })
                         .collect();
-                    Verdict::Accepted { key: g.key, leaf: g.leaf, it: Box::new(it), deps: deps.map(Box::new), px }
+                    Verdict::Accepted {
+                        key: g.key,
+                        leaf: g.leaf,
+                        it: Box::new(it),
+                        deps: deps.map(Box::new),
+                        px,
+                        counts,
+                    }
                 }
                 Err(reason) if cell.depth < max_depth => Verdict::Split {
                     key: g.key,

@@ -125,6 +125,10 @@ pub struct Interpolant {
     /// Each light's part at the corners and how to check it at another
     /// emission, when kept (`super::relight`).
     pub relight: Option<Box<super::relight::Relight>>,
+    /// Lights left out of D and R (a mask): a shadow edge of theirs crosses
+    /// the cell, so each pixel adds them through its own shadow rays
+    /// (`Tracer::direct`).
+    pub exact: u32,
 }
 
 impl Clone for Interpolant {
@@ -134,6 +138,7 @@ impl Clone for Interpolant {
             deps: self.deps,
             hits: self.hits,
             relight: self.relight.clone(),
+            exact: self.exact,
             ..Interpolant::new(self.diffuse, self.rest, self.last_used())
         }
     }
@@ -141,7 +146,7 @@ impl Clone for Interpolant {
 
 impl PartialEq for Interpolant {
     fn eq(&self, o: &Self) -> bool {
-        self.diffuse == o.diffuse && self.rest == o.rest
+        self.diffuse == o.diffuse && self.rest == o.rest && self.exact == o.exact
     }
 }
 
@@ -157,6 +162,7 @@ impl Interpolant {
             eye: AtomicU32::new(0),
             eye_objects: [AtomicU32::new(0), AtomicU32::new(0)],
             relight: None,
+            exact: 0,
         }
     }
 

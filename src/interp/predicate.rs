@@ -2,6 +2,15 @@
 //! interpolant only if
 //! 1. all 16 corner rays hit the object (no silhouette);
 //! 2. their position-independent ray trees are equal (one interned id);
+//!    or, beyond the paper, they differ only in which lights reach the
+//!    first hits (a shadow edge crosses the cell), tracing the pixel would
+//!    cast more shadow rays than those lights', and no edits are tracked:
+//!    then those lights are left out of the interpolant (corners and test
+//!    rays evaluated without them, tests 3 and 4 on the rest) and each of
+//!    its pixels adds them through its own shadow rays (`Tracer::direct`),
+//!    so its error is the rest's, within ε of a radiance no larger than
+//!    the pixel's. Only cells too small to split into children that are
+//!    built are made partial: most children would need no shadow ray;
 //! 3. for every arc of that tree — to a light, or a reflected or refracted
 //!    segment — the shaft bounding the 16 corresponding segments meets no
 //!    object other than the arc's own ends (Haines–Wallace shafts against
@@ -26,7 +35,7 @@ use crate::geometry::Shaft;
 use crate::math::Aabb;
 use crate::scene::Scene;
 use crate::trace::Along;
-use crate::trace::ray_tree::{BACKGROUND, Interner, OPAQUE, RayTree};
+use crate::trace::ray_tree::{BACKGROUND, Interner, OPAQUE, PiNode, RayTree};
 use glam::Vec3;
 
 /// Local coordinates of the test rays, in quarters of the cell: the centre,
@@ -94,6 +103,8 @@ pub struct Accepted {
     pub rho_hi: Vec3,
     /// Each light's part and check, when kept (`super::relight`).
     pub relight: Option<Box<super::relight::Relight>>,
+    /// Lights left to the pixels (`Interpolant::exact`).
+    pub exact: u32,
 }
 
 /// The values an interpolant keeps at its corners.
@@ -107,6 +118,22 @@ pub fn corner_values(corners: &[&Sample; 16], proven: bool) -> Accepted {
         rho_lo: Vec3::INFINITY,
         rho_hi: Vec3::NEG_INFINITY,
         relight: None,
+        exact: 0,
+    }
+}
+
+/// The same from the corners' radiance without the lights `exact` leaves
+/// to the pixels (`Tracer::radiance_along` skipping them).
+pub fn partial_values(along: &[Along; 16], exact: u32) -> Accepted {
+    Accepted {
+        diffuse: std::array::from_fn(|i| along[i].diffuse_light),
+        rest: std::array::from_fn(|i| along[i].radiance - along[i].rho_d * along[i].diffuse_light),
+        proven: false,
+        hits: Aabb::EMPTY,
+        rho_lo: Vec3::INFINITY,
+        rho_hi: Vec3::NEG_INFINITY,
+        relight: None,
+        exact,
     }
 }
 
@@ -125,6 +152,11 @@ pub struct Context<'a> {
     pub scale: f32,
     /// Keep each light's part with accepted cells (`super::relight`).
     pub relight: bool,
+    /// Accept cells whose corners differ only in which lights reach their
+    /// first hits, leaving those lights to each pixel (`discontinuities`);
+    /// off while edits are tracked (their pixels' shadow rays would need
+    /// dependencies of their own).
+    pub partial: bool,
 }
 
 /// Accepts the cell (its 16 corner radiances) or says why not.
@@ -136,26 +168,68 @@ pub fn discontinuities(
     ctx: &Context,
     object: u32,
     corners: &[&Sample; 16],
+    partial: bool,
     mut deps: Option<&mut Deps>,
-) -> Result<Aabb, Reason> {
+) -> Result<(Aabb, u32), Reason> {
     // 1. Silhouette.
     let trees: Vec<&RayTree> =
         corners.iter().map(|s| s.tree.as_ref()).collect::<Option<_>>().ok_or(Reason::Silhouette)?;
-    // 2. Equal position-independent trees.
+    // 2. Equal position-independent trees; or trees that differ only in
+    // which lights reach the first hit (a shadow edge crosses the cell):
+    // those lights are left out of the interpolant, and its pixels cast
+    // their shadow rays (`Tracer::direct`).
     let pi = trees[0].pi;
+    let mut exact = 0;
     if trees.iter().any(|t| t.pi != pi) {
-        return Err(Reason::RayTree);
+        exact = match ctx.partial && partial && deps.is_none() {
+            true => varying_lights(ctx, &trees).ok_or(Reason::RayTree)?,
+            false => return Err(Reason::RayTree),
+        };
     }
-    // 3. Shafts around every arc.
+    // 3. Shafts around every arc but those of the lights left out.
     let Some(start) = start_region(ctx, object, &trees) else { return Err(Reason::Shaft) };
     let nodes: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
-    if !arcs_clear(ctx, &nodes, start, object, deps.as_deref_mut()) {
+    if !arcs_clear(ctx, &nodes, start, object, exact, deps.as_deref_mut()) {
         return Err(Reason::Shaft);
     }
     if let Some(d) = deps {
         d.finish();
     }
-    Ok(start)
+    Ok((start, exact))
+}
+
+/// The lights (a mask of the first 32) that reach the first hits of some
+/// corners and not others, or meet other occluders there, when the trees
+/// agree on all else: the same object and part, the same reflected and
+/// refracted trees. None if they differ in more, or in a light past 32.
+fn varying_lights(ctx: &Context, trees: &[&RayTree]) -> Option<u32> {
+    let first = ctx.interner.get(trees[0].pi);
+    let mut mask = 0u32;
+    for t in &trees[1..] {
+        if t.pi == trees[0].pi {
+            continue;
+        }
+        let n = ctx.interner.get(t.pi);
+        if (n.object, n.part, n.reflected, n.refracted) != (first.object, first.part, first.reflected, first.refracted)
+        {
+            return None;
+        }
+        for l in 0..ctx.scene.lights.len() as u32 {
+            let lit = |x: &PiNode| x.lights.binary_search(&l).is_ok();
+            let met = |x: &PiNode| x.occluders.iter().filter(|o| o.0 == l).copied().collect::<Vec<_>>();
+            if lit(&n) != lit(&first) || met(&n) != met(&first) {
+                if l >= 32 {
+                    return None;
+                }
+                mask |= 1 << l;
+            }
+        }
+    }
+    // A pixel of the cell then casts the shadow rays of those lights, as
+    // tracing it would: worth it only if tracing casts more.
+    let saved =
+        first.lights.iter().chain(first.occluders.iter().map(|o| &o.0)).any(|&l| l >= 32 || mask & (1 << l) == 0);
+    (saved || first.reflected.is_some() || first.refracted.is_some()).then_some(mask)
 }
 
 /// Test 4, on a cell that passed tests 1–3: interpolation within ε (with
@@ -164,10 +238,14 @@ pub fn discontinuities(
 pub fn linearity(
     ctx: &Context,
     corners: &[&Sample; 16],
+    partial: Option<(&[Along; 16], u32)>,
     points: &[[u32; 4]],
     tests: &[Option<Along>],
 ) -> Result<Accepted, Reason> {
-    let mut accepted = corner_values(corners, false);
+    let mut accepted = match partial {
+        Some((along, exact)) => partial_values(along, exact),
+        None => corner_values(corners, false),
+    };
     let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("corners hit"));
     let swing = texture_swing(ctx, &trees, Vec3::ONE).ok_or(Reason::Nonlinear)?;
     let (diffuse, rest) = (&accepted.diffuse, &accepted.rest);
@@ -308,12 +386,21 @@ fn clear(ctx: &Context, shaft: &Shaft, allowed: &[u32]) -> bool {
 /// Checks the arcs leaving 16 corresponding ray-tree nodes (equal
 /// position-independent parts), whose hit points lie in `start`; records
 /// each arc's tunnel and what else the proof rests on in `deps`.
-fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32, mut deps: Option<&mut Deps>) -> bool {
+/// Lights in `skip` (a mask) are left out at these nodes.
+fn arcs_clear(
+    ctx: &Context,
+    nodes: &[&RayTree; 16],
+    start: Aabb,
+    object: u32,
+    skip: u32,
+    mut deps: Option<&mut Deps>,
+) -> bool {
     let pi = ctx.interner.get(nodes[0].pi);
     if pi.object == BACKGROUND {
         return true;
     }
-    for &l in &pi.lights {
+    let kept = |l: u32| l >= 32 || skip & (1 << l) == 0;
+    for &l in pi.lights.iter().filter(|&&l| kept(l)) {
         // A visible light: only the object itself and transparent occluders
         // met on the way may overlap the shaft.
         let mut allowed: Vec<u32> = pi.occluders.iter().filter(|o| o.0 == l).map(|o| o.1).collect();
@@ -333,7 +420,7 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32, m
     // of those the corners met first, whose shadow volume (points whose
     // segment to the light meets b) is convex, so if all eight corners of
     // the start region are in it, every hit is.
-    for &(l, b) in &pi.occluders {
+    for &(l, b) in pi.occluders.iter().filter(|o| kept(o.0)) {
         if b != OPAQUE {
             // Only transparent occluders met: a light they dim to nothing
             // has no convex occluder to prove its shadow with.
@@ -391,7 +478,7 @@ fn arcs_clear(ctx: &Context, nodes: &[&RayTree; 16], start: Aabb, object: u32, m
                 d.objects.push(kpi.object);
             }
         }
-        if kpi.object != BACKGROUND && !arcs_clear(ctx, &kids, ends, kpi.object, deps.as_deref_mut()) {
+        if kpi.object != BACKGROUND && !arcs_clear(ctx, &kids, ends, kpi.object, 0, deps.as_deref_mut()) {
             return false;
         }
     }

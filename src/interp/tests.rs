@@ -49,6 +49,28 @@ fn interpolated_pixels_stay_within_epsilon() {
 }
 
 #[test]
+fn cells_crossed_by_shadow_edges_become_partial_interpolants_within_epsilon() {
+    // The museum's floor is crossed by the shadows of columns and posts:
+    // cells there differ only in which light reaches their corners, and
+    // become partial interpolants whose pixels cast those lights' shadow
+    // rays. Editable interpolators do not make them (edits would need their
+    // dependencies): the same frame there interpolates less.
+    let s = load("museum.toml");
+    let (w, h, eps) = (240, 180, 0.05);
+    let (over, n, frac, ip) = check(&s, eps, w, h);
+    assert_eq!(over, 0, "{over} of {n} interpolated pixels over the bound");
+    let all: Vec<&Interpolant> = ip.trees.values().flat_map(|t| t.lines.all_interpolants().map(|(_, i)| i)).collect();
+    let partial = all.iter().filter(|i| i.exact != 0).count();
+    eprintln!("{partial} partial of {} interpolants, {:.1}% interpolated", all.len(), 100.0 * frac);
+    assert!(partial * 20 > all.len(), "{partial} partial of {}", all.len());
+    let a = accel::build(&s, Backend::default()).unwrap();
+    let mut editable = Interpolator::new(&s, Params::new(eps)).unwrap().editable(&s);
+    let (_, _, st, _) = editable.render(&s, a.as_ref(), w, h, 2);
+    assert!(editable.trees.values().all(|t| t.lines.all_interpolants().all(|(_, i)| i.exact == 0)));
+    assert!(frac > st.interpolated_fraction + 0.03, "{frac} against {} without partial", st.interpolated_fraction);
+}
+
+#[test]
 fn frames_are_deterministic_and_reuse_interpolants() {
     let s = load("three_spheres.toml");
     let a = accel::build(&s, Backend::default()).unwrap();
@@ -357,6 +379,7 @@ fn context<'a>(s: &'a Scene, index: &'a BoxIndex, interner: &'a Interner, scale:
         tau: 0.02,
         scale,
         relight: false,
+        partial: false,
     }
 }
 
@@ -404,7 +427,7 @@ fn floor_cell_of(boxes: &[(f32, f32, f32, &str)]) -> (Result<(), Reason>, usize)
         samples.iter().flat_map(|x| x.tree.as_ref().unwrap().blockers.iter().copied()).collect();
     blockers.sort_unstable();
     blockers.dedup();
-    (predicate::discontinuities(&ctx, 0, &corners, None).map(|_| ()), blockers.len())
+    (predicate::discontinuities(&ctx, 0, &corners, false, None).map(|_| ()), blockers.len())
 }
 
 #[test]

@@ -455,6 +455,7 @@ impl<'a> Tracer<'a> {
         weight: Vec3,
         counts: &mut RayCounts,
         mut split: Option<&mut LightSplit>,
+        skip: u32,
     ) -> Option<Along> {
         let scene = self.scene;
         let node = interner.get(pi);
@@ -473,6 +474,9 @@ impl<'a> Tracer<'a> {
         let mut diffuse_light = scene.settings.ambient;
         let mut scratch = Vec::new();
         for (li, light) in scene.lights.iter().enumerate() {
+            if li < 32 && skip & (1 << li) != 0 {
+                continue;
+            }
             let seen = node.lights.binary_search(&(li as u32)).is_ok();
             let Some((l, dist)) = fr.facing(m, light.position) else {
                 if seen {
@@ -507,8 +511,9 @@ impl<'a> Tracer<'a> {
         let (refracted, reflected) = (refr.is_some(), refl.is_some());
         for (ray, child) in [(refr, node.refracted), (refl, node.reflected)] {
             if let Some((r, w, k)) = ray {
-                color +=
-                    k * self.radiance_along(&r, child?, interner, depth + 1, w, counts, split.as_deref_mut())?.radiance;
+                color += k * self
+                    .radiance_along(&r, child?, interner, depth + 1, w, counts, split.as_deref_mut(), 0)?
+                    .radiance;
             }
         }
         (reflected == node.reflected.is_some() && refracted == node.refracted.is_some()).then_some(Along {
@@ -521,6 +526,26 @@ impl<'a> Tracer<'a> {
     /// Light transmitted along a shadow segment: 1 if clear, 0 if an opaque
     /// object blocks it, the product of transmittances of the transparent
     /// surfaces it enters otherwise. Records occluders when asked.
+    /// What the lights in `lights` (a mask) add at an eye ray's first hit,
+    /// each through its own shadow ray: the radiance and the light it
+    /// reflects diffusely (the terms a partial interpolant leaves out).
+    pub fn direct(&self, ray: &Ray, hit: Hit, lights: u32, counts: &mut RayCounts) -> (Vec3, Vec3) {
+        let scene = self.scene;
+        let m = scene.material_of(hit.object);
+        let fr = self.hit_frame(ray, hit);
+        let (mut color, mut diffuse_light) = (Vec3::ZERO, Vec3::ZERO);
+        let mut scratch = Vec::new();
+        for (li, light) in scene.lights.iter().enumerate().take(32).filter(|(li, _)| lights & (1 << li) != 0) {
+            let Some((l, dist)) = fr.facing(m, light.position) else { continue };
+            counts.shadow += 1;
+            let t = self.transmittance::<false>(&Ray::segment(fr.above, l, dist), li as u32, &mut scratch);
+            if t.max_element() > 0.0 {
+                fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
+            }
+        }
+        (color, diffuse_light)
+    }
+
     fn transmittance<const REC: bool>(&self, shadow: &Ray, light: u32, occluders: &mut Vec<(u32, u32)>) -> Vec3 {
         if !self.transparent {
             // Any-hit is enough when nothing transmits; a recorded ray that

@@ -308,7 +308,7 @@ fn radiance_along_a_known_tree_equals_the_traced_radiance() {
             let ray = cam.ray(x * cam.width as f32, y * cam.height as f32);
             let Some(h) = a.intersect(&ray) else { continue };
             let (traced, tree) = tr.radiance_on(&ray, h.object, &it, &mut c, None);
-            let along = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c, None).expect("its own tree");
+            let along = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c, None, 0).expect("its own tree");
             let tol = 1e-4 * traced.max_element().max(1.0);
             assert!((along.radiance - traced).abs().max_element() <= tol, "{name}: {} vs {traced}", along.radiance);
             assert_eq!(along.rho_d, tree.rho_d);
@@ -316,7 +316,44 @@ fn radiance_along_a_known_tree_equals_the_traced_radiance() {
             checked += 1;
             // A ray that misses the tree's object leaves the tree.
             let away = Ray::new(tree.point + ray.d.normalize() * 1e3, ray.d);
-            assert!(tr.radiance_along(&away, tree.pi, &it, 0, Vec3::ONE, &mut c, None).is_none());
+            assert!(tr.radiance_along(&away, tree.pi, &it, 0, Vec3::ONE, &mut c, None, 0).is_none());
+        }
+    }
+    assert!(checked > 600, "{checked}");
+}
+
+#[test]
+fn lights_left_out_of_a_tree_and_added_back_give_the_traced_radiance() {
+    // A partial interpolant keeps the radiance without some lights and each
+    // pixel adds them through its own shadow rays: the two must sum to what
+    // tracing gives, for every subset of the lights.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut checked = 0;
+    for name in ["museum.toml", "glass.toml", "cornell.toml", "three_spheres.toml"] {
+        let s = Scene::load(&root.join(name)).unwrap();
+        let a = accel::build(&s, Backend::default()).unwrap();
+        let tr = Tracer::new(&s, a.as_ref());
+        let it = Interner::new();
+        let mut c = RayCounts::default();
+        let cam = s.camera.clone();
+        let all = (1u32 << s.lights.len().min(31)) - 1;
+        for i in 0..300u32 {
+            let (x, y) = ((i * 37 % 101) as f32 / 101.0, (i * 53 % 97) as f32 / 97.0);
+            let ray = cam.ray(x * cam.width as f32, y * cam.height as f32);
+            let Some(h) = a.intersect(&ray) else { continue };
+            let (traced, tree) = tr.radiance_on(&ray, h.object, &it, &mut c, None);
+            let skip = (i * 2654435761u32) & all;
+            let rest = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c, None, skip).expect("its own tree");
+            let (added, d) = tr.direct(&ray, h, skip, &mut c);
+            let tol = 1e-4 * traced.max_element().max(1.0);
+            let sum = rest.radiance + added;
+            assert!((sum - traced).abs().max_element() <= tol, "{name} skip {skip:b}: {sum} vs {traced}");
+            assert!((rest.diffuse_light + d - tree.diffuse_light).abs().max_element() <= tol, "{name}");
+            if skip == all {
+                // All lights out: ambient and what the reflections bring.
+                assert!(rest.diffuse_light == s.settings.ambient, "{name}");
+            }
+            checked += 1;
         }
     }
     assert!(checked > 600, "{checked}");
