@@ -342,7 +342,7 @@ fn lights_left_out_of_a_tree_and_added_back_give_the_traced_radiance() {
             let ray = cam.ray(x * cam.width as f32, y * cam.height as f32);
             let Some(h) = a.intersect(&ray) else { continue };
             let (traced, tree) = tr.radiance_on(&ray, h.object, &it, &mut c, None);
-            let skip = (i * 2654435761u32) & all;
+            let skip = i.wrapping_mul(2654435761) & all;
             let rest = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c, None, skip).expect("its own tree");
             let (added, d) = tr.direct(&ray, h, skip, &mut c);
             let tol = 1e-4 * traced.max_element().max(1.0);
