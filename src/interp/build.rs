@@ -22,8 +22,9 @@ use std::time::Instant;
 pub(super) struct Build {
     pub key: TreeKey,
     pub leaf: u32,
-    /// May be accepted as a partial interpolant (`predicate::Context::
-    /// partial`): a cell too small to split into children that are built.
+    /// Too small to split into children that are built: may then be
+    /// accepted as a partial interpolant whatever lights it leaves out
+    /// (`predicate::discontinuities`).
     pub partial: bool,
 }
 

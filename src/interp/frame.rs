@@ -785,9 +785,10 @@ impl Interpolator {
                 break;
             }
             // A cell that splits into children with eye rays enough to be
-            // built is split rather than made partial: a partial interpolant
-            // costs each pixel its shadow rays, and most of the children
-            // would need none.
+            // built is split rather than made partial, unless it leaves out
+            // few of the lights: a partial interpolant costs each pixel
+            // those lights' shadow rays, and most of the children would
+            // need none.
             let builds: Vec<Build> = waiting
                 .iter()
                 .map(|g| {

@@ -9,8 +9,9 @@
 //!    rays evaluated without them, tests 3 and 4 on the rest) and each of
 //!    its pixels adds them through its own shadow rays (`Tracer::direct`),
 //!    so its error is the rest's, within ε of a radiance no larger than
-//!    the pixel's. Only cells too small to split into children that are
-//!    built are made partial: most children would need no shadow ray;
+//!    the pixel's. A cell that could split into children that are built
+//!    is made partial only if its pixels cast at most a quarter of the
+//!    scene's shadow rays: most children would need none;
 //! 3. for every arc of that tree — to a light, or a reflected or refracted
 //!    segment — the shaft bounding the 16 corresponding segments meets no
 //!    object other than the arc's own ends (Haines–Wallace shafts against
@@ -181,10 +182,15 @@ pub fn discontinuities(
     let pi = trees[0].pi;
     let mut exact = 0;
     if trees.iter().any(|t| t.pi != pi) {
-        exact = match ctx.partial && partial && deps.is_none() {
+        exact = match ctx.partial && deps.is_none() {
             true => varying_lights(ctx, &trees).ok_or(Reason::RayTree)?,
             false => return Err(Reason::RayTree),
         };
+        // A cell that could split instead is made partial only if its
+        // pixels would cast a quarter of the shadow rays or fewer.
+        if !partial && exact.count_ones() as usize * 4 > ctx.scene.lights.len() {
+            return Err(Reason::RayTree);
+        }
     }
     // 3. Shafts around every arc but those of the lights left out.
     let Some(start) = start_region(ctx, object, &trees) else { return Err(Reason::Shaft) };
