@@ -39,6 +39,10 @@ pub struct Row {
     /// Eye rays the block pass skipped in the second frame, per
     /// interpolated pixel.
     pub reuse_eye_rays_skipped: f64,
+    /// The same view again without the block pass (`FrameOptions::blocks`
+    /// off: every pixel casts its eye ray), to show what skipping them
+    /// saves.
+    pub reuse_no_blocks_seconds: f64,
     /// After the camera step, and after the pan.
     pub step: Moved,
     pub pan: Moved,
@@ -255,7 +259,7 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
             // in a fresh session a first frame and the pan, so that neither
             // move gains from the other's interpolants. Frames do not depend
             // on the run (tested), so the last run's are kept.
-            let (mut fs, mut rs, mut bare) = (f64::MAX, f64::MAX, f64::MAX);
+            let (mut fs, mut rs, mut bare, mut no_blocks) = (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
             let mut ms = [f64::MAX; 2];
             let mut last = None;
             for _ in 0..RUNS {
@@ -266,6 +270,9 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
                 // nothing either (every cell it meets was settled above).
                 let opts = FrameOptions { trace: false, ..FrameOptions::new(setup.width, setup.height, setup.threads) };
                 bare = bare.min(s.render_with(&opts)?.stats.seconds);
+                let opts =
+                    FrameOptions { blocks: false, ..FrameOptions::new(setup.width, setup.height, setup.threads) };
+                no_blocks = no_blocks.min(s.render_with(&opts)?.stats.seconds);
                 let memory = s.memory();
                 let mut moved = Vec::new();
                 for (i, m) in moves.iter().enumerate() {
@@ -305,6 +312,7 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
                 speedup_first: bs / fs,
                 speedup_reuse: bs / rs,
                 reuse_eye_rays_skipped: again.eye_rays_skipped as f64 / again.interpolated.max(1) as f64,
+                reuse_no_blocks_seconds: no_blocks,
                 step,
                 pan,
                 max_error: e.max,
@@ -328,7 +336,7 @@ pub fn csv(rows: &[Row]) -> String {
         write!(s, ",{m}_base_s,{m}_s,speedup_{m},{m}_fraction_over_bound,{m}_interpolated_fraction,{m}_p999_error")
             .expect("writing to a String");
     }
-    s.push_str(",reuse_bare_s,reuse_bare_eye_rays,interpolated_ns_bare\n");
+    s.push_str(",reuse_bare_s,reuse_bare_eye_rays,interpolated_ns_bare,reuse_no_blocks_s\n");
     for r in rows {
         write!(
             s,
@@ -362,8 +370,12 @@ pub fn csv(rows: &[Row]) -> String {
             .expect("writing to a String");
         }
         let c = &r.reuse_costs;
-        writeln!(s, ",{:.4},{},{:.1}", c.bare_seconds, c.bare_eye_rays, c.interpolated_ns_bare)
-            .expect("writing to a String");
+        writeln!(
+            s,
+            ",{:.4},{},{:.1},{:.4}",
+            c.bare_seconds, c.bare_eye_rays, c.interpolated_ns_bare, r.reuse_no_blocks_seconds
+        )
+        .expect("writing to a String");
     }
     s
 }

@@ -336,6 +336,7 @@ fn bench_writes_csv_and_plot() {
         assert!(bare_rays >= cast && bare_rays <= 64.0 * 64.0, "{row}");
         assert!(col("interpolated_ns_bare").parse::<f64>().unwrap().is_finite(), "{row}");
         assert!(col("reuse_bare_s").parse::<f64>().unwrap() > 0.0, "{row}");
+        assert!(col("reuse_no_blocks_s").parse::<f64>().unwrap() > 0.0, "{row}");
     }
     let svg = std::fs::read_to_string(out.join("bench.svg")).unwrap();
     assert!(svg.contains("<svg"));
