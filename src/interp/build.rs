@@ -22,7 +22,7 @@ use std::time::Instant;
 pub(super) struct Build {
     pub key: TreeKey,
     pub leaf: u32,
-    /// Too small to split into children that are built: may then be
+    /// Too few eye rays to split (`frame::PARTIAL_SPLIT`): may then be
     /// accepted as a partial interpolant whatever lights it leaves out
     /// (`predicate::discontinuities`).
     pub partial: bool,

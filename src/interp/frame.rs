@@ -95,6 +95,15 @@ pub struct FrameOutput {
 
 pub use crate::render::records::NOT_SERVED;
 
+/// A cell with this many times the cost rule's eye rays or more splits
+/// instead of becoming a partial interpolant (when it leaves out more than
+/// a quarter of the lights). The children along a shadow edge fail and are
+/// traced, two shadow rays a pixel in the museum, so splitting saves fewer
+/// than it seems: against 4, 16 interpolated 62.6% of the museum's first
+/// frame instead of 60.2% with 46 614 cells built instead of 50 233, and
+/// the same view again cast 1% more shadow rays in the same time.
+const PARTIAL_SPLIT: usize = 16;
+
 /// An eye ray waiting for a cell: its pixel, grid point and first hit.
 #[derive(Clone, Copy, Debug)]
 struct Job {
@@ -784,16 +793,15 @@ impl Interpolator {
             if waiting.is_empty() {
                 break;
             }
-            // A cell that splits into children with eye rays enough to be
-            // built is split rather than made partial, unless it leaves out
-            // few of the lights: a partial interpolant costs each pixel
-            // those lights' shadow rays, and most of the children would
-            // need none.
+            // A cell with many eye rays is split rather than made partial,
+            // unless it leaves out few of the lights: a partial interpolant
+            // costs each pixel those lights' shadow rays, and most of its
+            // children would need none (`PARTIAL_SPLIT`).
             let builds: Vec<Build> = waiting
                 .iter()
                 .map(|g| {
                     let depth = self.trees[&g.key].lines.cell(g.leaf).depth;
-                    let partial = g.jobs.len() < 4 * params.min_pixels || depth >= params.max_depth;
+                    let partial = g.jobs.len() < PARTIAL_SPLIT * params.min_pixels || depth >= params.max_depth;
                     Build { key: g.key, leaf: g.leaf, partial }
                 })
                 .collect();

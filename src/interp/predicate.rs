@@ -9,9 +9,9 @@
 //!    rays evaluated without them, tests 3 and 4 on the rest) and each of
 //!    its pixels adds them through its own shadow rays (`Tracer::direct`),
 //!    so its error is the rest's, within ε of a radiance no larger than
-//!    the pixel's. A cell that could split into children that are built
-//!    is made partial only if its pixels cast at most a quarter of the
-//!    scene's shadow rays: most children would need none;
+//!    the pixel's. A cell with many eye rays (`frame::PARTIAL_SPLIT`) is
+//!    made partial only if its pixels cast at most a quarter of the
+//!    scene's shadow rays; else it splits, and most children need none;
 //! 3. for every arc of that tree — to a light, or a reflected or refracted
 //!    segment — the shaft bounding the 16 corresponding segments meets no
 //!    object other than the arc's own ends (Haines–Wallace shafts against
