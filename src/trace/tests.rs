@@ -290,35 +290,44 @@ fn the_image_does_not_depend_on_the_thread_count() {
     assert_eq!(s1.rays, s2.rays);
 }
 
-#[test]
-fn radiance_along_a_known_tree_equals_the_traced_radiance() {
-    // Test rays of the error predicate are evaluated along the corners' tree;
-    // on the ray whose own tree it is, that must be the traced radiance.
+/// Calls `f` with the i-th of n eye rays spread over each scene's view
+/// that hit something, the scene, its tracer and an interner.
+fn each_eye_hit(names: &[&str], n: u32, mut f: impl FnMut(&str, u32, &Scene, &Tracer, &Interner, &Ray, Hit)) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut checked = 0;
-    for name in ["museum.toml", "glass.toml", "cornell.toml"] {
+    for name in names {
         let s = Scene::load(&root.join(name)).unwrap();
         let a = accel::build(&s, Backend::default()).unwrap();
         let tr = Tracer::new(&s, a.as_ref());
         let it = Interner::new();
-        let mut c = RayCounts::default();
         let cam = s.camera.clone();
-        for i in 0..400u32 {
+        for i in 0..n {
             let (x, y) = ((i * 37 % 101) as f32 / 101.0, (i * 53 % 97) as f32 / 97.0);
             let ray = cam.ray(x * cam.width as f32, y * cam.height as f32);
-            let Some(h) = a.intersect(&ray) else { continue };
-            let (traced, tree) = tr.radiance_on(&ray, h.object, &it, &mut c, None);
-            let along = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c, None, 0).expect("its own tree");
-            let tol = 1e-4 * traced.max_element().max(1.0);
-            assert!((along.radiance - traced).abs().max_element() <= tol, "{name}: {} vs {traced}", along.radiance);
-            assert_eq!(along.rho_d, tree.rho_d);
-            assert!((along.diffuse_light - tree.diffuse_light).abs().max_element() <= tol);
-            checked += 1;
-            // A ray that misses the tree's object leaves the tree.
-            let away = Ray::new(tree.point + ray.d.normalize() * 1e3, ray.d);
-            assert!(tr.radiance_along(&away, tree.pi, &it, 0, Vec3::ONE, &mut c, None, 0).is_none());
+            if let Some(h) = a.intersect(&ray) {
+                f(name, i, &s, &tr, &it, &ray, h);
+            }
         }
     }
+}
+
+#[test]
+fn radiance_along_a_known_tree_equals_the_traced_radiance() {
+    // Test rays of the error predicate are evaluated along the corners' tree;
+    // on the ray whose own tree it is, that must be the traced radiance.
+    let mut checked = 0;
+    let mut c = RayCounts::default();
+    each_eye_hit(&["museum.toml", "glass.toml", "cornell.toml"], 400, |name, _, _, tr, it, ray, h| {
+        let (traced, tree) = tr.radiance_on(ray, h.object, it, &mut c, None);
+        let along = tr.radiance_along(ray, tree.pi, it, 0, Vec3::ONE, &mut c, None, 0).expect("its own tree");
+        let tol = 1e-4 * traced.max_element().max(1.0);
+        assert!((along.radiance - traced).abs().max_element() <= tol, "{name}: {} vs {traced}", along.radiance);
+        assert_eq!(along.rho_d, tree.rho_d);
+        assert!((along.diffuse_light - tree.diffuse_light).abs().max_element() <= tol);
+        checked += 1;
+        // A ray that misses the tree's object leaves the tree.
+        let away = Ray::new(tree.point + ray.d.normalize() * 1e3, ray.d);
+        assert!(tr.radiance_along(&away, tree.pi, it, 0, Vec3::ONE, &mut c, None, 0).is_none());
+    });
     assert!(checked > 600, "{checked}");
 }
 
@@ -327,35 +336,25 @@ fn lights_left_out_of_a_tree_and_added_back_give_the_traced_radiance() {
     // A partial interpolant keeps the radiance without some lights and each
     // pixel adds them through its own shadow rays: the two must sum to what
     // tracing gives, for every subset of the lights.
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut checked = 0;
-    for name in ["museum.toml", "glass.toml", "cornell.toml", "three_spheres.toml"] {
-        let s = Scene::load(&root.join(name)).unwrap();
-        let a = accel::build(&s, Backend::default()).unwrap();
-        let tr = Tracer::new(&s, a.as_ref());
-        let it = Interner::new();
-        let mut c = RayCounts::default();
-        let cam = s.camera.clone();
+    let mut c = RayCounts::default();
+    let names = ["museum.toml", "glass.toml", "cornell.toml", "three_spheres.toml"];
+    each_eye_hit(&names, 300, |name, i, s, tr, it, ray, h| {
         let all = (1u32 << s.lights.len().min(31)) - 1;
-        for i in 0..300u32 {
-            let (x, y) = ((i * 37 % 101) as f32 / 101.0, (i * 53 % 97) as f32 / 97.0);
-            let ray = cam.ray(x * cam.width as f32, y * cam.height as f32);
-            let Some(h) = a.intersect(&ray) else { continue };
-            let (traced, tree) = tr.radiance_on(&ray, h.object, &it, &mut c, None);
-            let skip = i.wrapping_mul(2654435761) & all;
-            let rest = tr.radiance_along(&ray, tree.pi, &it, 0, Vec3::ONE, &mut c, None, skip).expect("its own tree");
-            let (added, d) = tr.direct(&ray, h, skip, &mut c);
-            let tol = 1e-4 * traced.max_element().max(1.0);
-            let sum = rest.radiance + added;
-            assert!((sum - traced).abs().max_element() <= tol, "{name} skip {skip:b}: {sum} vs {traced}");
-            assert!((rest.diffuse_light + d - tree.diffuse_light).abs().max_element() <= tol, "{name}");
-            if skip == all {
-                // All lights out: ambient and what the reflections bring.
-                assert!(rest.diffuse_light == s.settings.ambient, "{name}");
-            }
-            checked += 1;
+        let (traced, tree) = tr.radiance_on(ray, h.object, it, &mut c, None);
+        let skip = i.wrapping_mul(2654435761) & all;
+        let rest = tr.radiance_along(ray, tree.pi, it, 0, Vec3::ONE, &mut c, None, skip).expect("its own tree");
+        let (added, d) = tr.direct(ray, h, skip, &mut c);
+        let tol = 1e-4 * traced.max_element().max(1.0);
+        let sum = rest.radiance + added;
+        assert!((sum - traced).abs().max_element() <= tol, "{name} skip {skip:b}: {sum} vs {traced}");
+        assert!((rest.diffuse_light + d - tree.diffuse_light).abs().max_element() <= tol, "{name}");
+        if skip == all {
+            // All lights out: ambient and what the reflections bring.
+            assert!(rest.diffuse_light == s.settings.ambient, "{name}");
         }
-    }
+        checked += 1;
+    });
     assert!(checked > 600, "{checked}");
 }
 
