@@ -11,7 +11,10 @@
 //!    so its error is the rest's, within ε of a radiance no larger than
 //!    the pixel's. A cell with many eye rays (`frame::PARTIAL_SPLIT`) is
 //!    made partial only if its pixels cast at most a quarter of the
-//!    scene's shadow rays; else it splits, and most children need none;
+//!    scene's shadow rays; else it splits, and most children need none.
+//!    On the same terms a light whose arc test 3 cannot prove (an object
+//!    in its shaft, a shadow no one convex occluder casts) is left out
+//!    rather than failing the cell;
 //! 3. for every arc of that tree — to a light, or a reflected or refracted
 //!    segment — the shaft bounding the 16 corresponding segments meets no
 //!    object other than the arc's own ends (Haines–Wallace shafts against
@@ -180,23 +183,31 @@ pub fn discontinuities(
     // those lights are left out of the interpolant, and its pixels cast
     // their shadow rays (`Tracer::direct`).
     let pi = trees[0].pi;
+    let lenient = ctx.partial && deps.is_none();
     let mut exact = 0;
     if trees.iter().any(|t| t.pi != pi) {
-        exact = match ctx.partial && deps.is_none() {
+        exact = match lenient {
             true => varying_lights(ctx, &trees).ok_or(Reason::RayTree)?,
             false => return Err(Reason::RayTree),
         };
-        // A cell that could split instead is made partial only if its
-        // pixels would cast a quarter of the shadow rays or fewer.
-        if !partial && exact.count_ones() as usize * 4 > ctx.scene.lights.len() {
+        if !worth_leaving(ctx, &ctx.interner.get(pi), exact, partial) {
             return Err(Reason::RayTree);
         }
     }
-    // 3. Shafts around every arc but those of the lights left out.
+    // 3. Shafts around every arc but those of the lights left out; a
+    // light whose arc the shafts cannot prove is left out too, on the
+    // same terms.
     let Some(start) = start_region(ctx, object, &trees) else { return Err(Reason::Shaft) };
     let nodes: [&RayTree; 16] = std::array::from_fn(|i| trees[i]);
-    if !arcs_clear(ctx, &nodes, start, object, exact, deps.as_deref_mut()) {
+    let mut unproven = 0;
+    if !arcs_clear(ctx, &nodes, start, object, exact, lenient.then_some(&mut unproven), deps.as_deref_mut()) {
         return Err(Reason::Shaft);
+    }
+    if unproven != 0 {
+        exact |= unproven;
+        if !worth_leaving(ctx, &ctx.interner.get(pi), exact, partial) {
+            return Err(Reason::Shaft);
+        }
     }
     if let Some(d) = deps {
         d.finish();
@@ -231,11 +242,19 @@ fn varying_lights(ctx: &Context, trees: &[&RayTree]) -> Option<u32> {
             }
         }
     }
-    // A pixel of the cell then casts the shadow rays of those lights, as
-    // tracing it would: worth it only if tracing casts more.
-    let saved =
-        first.lights.iter().chain(first.occluders.iter().map(|o| &o.0)).any(|&l| l >= 32 || mask & (1 << l) == 0);
-    (saved || first.reflected.is_some() || first.refracted.is_some()).then_some(mask)
+    Some(mask)
+}
+
+/// Whether a cell whose tree is `first` may leave the lights `exact` to
+/// its pixels: they then cast those lights' shadow rays, so tracing them
+/// must cast more (or spawn secondary rays); and a cell with eye rays
+/// enough to split (`partial` false) splits unless it leaves out at most a
+/// quarter of the lights.
+fn worth_leaving(ctx: &Context, first: &PiNode, exact: u32, partial: bool) -> bool {
+    let kept = |l: &u32| *l >= 32 || exact & (1 << l) == 0;
+    let saved = first.lights.iter().chain(first.occluders.iter().map(|o| &o.0)).any(kept);
+    (saved || first.reflected.is_some() || first.refracted.is_some())
+        && (partial || exact.count_ones() as usize * 4 <= ctx.scene.lights.len())
 }
 
 /// Test 4, on a cell that passed tests 1–3: interpolation within ε (with
@@ -392,13 +411,16 @@ fn clear(ctx: &Context, shaft: &Shaft, allowed: &[u32]) -> bool {
 /// Checks the arcs leaving 16 corresponding ray-tree nodes (equal
 /// position-independent parts), whose hit points lie in `start`; records
 /// each arc's tunnel and what else the proof rests on in `deps`.
-/// Lights in `skip` (a mask) are left out at these nodes.
+/// Lights in `skip` (a mask) are left out at these nodes; with `unproven`,
+/// a light of theirs (one of the first 32) whose arc cannot be proven goes
+/// there instead of failing the cell.
 fn arcs_clear(
     ctx: &Context,
     nodes: &[&RayTree; 16],
     start: Aabb,
     object: u32,
     skip: u32,
+    mut unproven: Option<&mut u32>,
     mut deps: Option<&mut Deps>,
 ) -> bool {
     let pi = ctx.interner.get(nodes[0].pi);
@@ -406,6 +428,14 @@ fn arcs_clear(
         return true;
     }
     let kept = |l: u32| l >= 32 || skip & (1 << l) == 0;
+    // Fails the cell, or leaves the light to the pixels.
+    let mut give_up = |l: u32| match unproven.as_deref_mut() {
+        Some(m) if l < 32 => {
+            *m |= 1 << l;
+            true
+        }
+        _ => false,
+    };
     for &l in pi.lights.iter().filter(|&&l| kept(l)) {
         // A visible light: only the object itself and transparent occluders
         // met on the way may overlap the shaft.
@@ -414,6 +444,9 @@ fn arcs_clear(
         let light = point_box(ctx.scene.lights[l as usize].position);
         let shaft = Shaft::new(start, light);
         if !clear(ctx, &shaft, &allowed) {
+            if give_up(l) {
+                continue;
+            }
             return false;
         }
         if let Some(d) = deps.as_deref_mut() {
@@ -430,7 +463,7 @@ fn arcs_clear(
         if b != OPAQUE {
             // Only transparent occluders met: a light they dim to nothing
             // has no convex occluder to prove its shadow with.
-            if !pi.lights.contains(&l) && !pi.occluders.contains(&(l, OPAQUE)) {
+            if !pi.lights.contains(&l) && !pi.occluders.contains(&(l, OPAQUE)) && !give_up(l) {
                 return false;
             }
             continue;
@@ -448,7 +481,12 @@ fn arcs_clear(
                     occ.prim.intersect(&crate::math::Ray::segment(c, d, 1.0)).is_some()
                 })
         };
-        let Some(&b) = candidates.iter().find(|b| shadows(b)) else { return false };
+        let Some(&b) = candidates.iter().find(|b| shadows(b)) else {
+            if give_up(l) {
+                continue;
+            }
+            return false;
+        };
         if let Some(d) = deps.as_deref_mut() {
             d.occluders.push(b);
             d.shadowed.push(l);
@@ -484,7 +522,7 @@ fn arcs_clear(
                 d.objects.push(kpi.object);
             }
         }
-        if kpi.object != BACKGROUND && !arcs_clear(ctx, &kids, ends, kpi.object, 0, deps.as_deref_mut()) {
+        if kpi.object != BACKGROUND && !arcs_clear(ctx, &kids, ends, kpi.object, 0, None, deps.as_deref_mut()) {
             return false;
         }
     }
