@@ -430,6 +430,8 @@ fn cmd_render(view: &View, still: &Still, interpolate: bool, cells: Cells) -> Re
                 "interpolated_fraction": s.interpolated_fraction,
                 "interpolated_proven": s.interpolated_proven,
                 "cells_proven": s.cells_proven,
+                "interpolated_partial": s.interpolated_partial,
+                "cells_partial": s.cells_partial,
                 "interpolants": s.interpolants,
                 "memory_bytes": {"interpolants": s.interpolant_bytes, "linetrees": s.linetree_bytes, "samples": s.sample_bytes},
                 "pixels_by_class": s.classes,

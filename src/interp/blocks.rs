@@ -319,6 +319,7 @@ impl Interpolator {
                 };
                 it.touch(self.frame);
                 run.proven += it.proven as usize;
+                run.partial += (it.exact != 0) as usize;
                 run.settled.push((px, v, PixelClass::Interpolated, served));
                 done[(px - lattice.y0 * w) as usize] = true;
             }

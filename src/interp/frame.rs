@@ -146,6 +146,8 @@ pub(super) struct Run {
     waiting: Vec<(TreeKey, u32, Job)>,
     pub counts: RayCounts,
     pub proven: usize,
+    /// Pixels served by partial interpolants.
+    pub partial: usize,
     pub records: Option<FrameRecords>,
     /// Eye rays the blocks did not cast.
     pub skipped: usize,
@@ -163,6 +165,7 @@ impl Run {
             waiting: Vec::new(),
             counts: RayCounts::default(),
             proven: 0,
+            partial: 0,
             records: record.then(|| FrameRecords::new(lights)),
             skipped: 0,
             sparse_asked: 0,
@@ -254,6 +257,7 @@ impl<'a> PixelStep<'a> {
                 it.touch(ip.frame);
                 run.counts.primary += 1;
                 run.proven += it.proven as usize;
+                run.partial += (it.exact != 0) as usize;
                 let cell = self.path.last().expect("found").1;
                 let (v, basis, rho) = interpolate(it, cell.local(q), self.tracer, ray, hit, &mut run.counts);
                 let served = it.deps.unwrap_or(NOT_SERVED);
@@ -543,6 +547,7 @@ impl Interpolator {
         for run in runs {
             fs.rays += run.counts;
             stats.interpolated_proven += run.proven;
+            stats.interpolated_partial += run.partial;
             stats.eye_rays_skipped += run.skipped;
             stats.sparse_asked += run.sparse_asked;
             pieces.extend(run.records);
@@ -840,6 +845,8 @@ impl Interpolator {
                         pixel_counts += *counts;
                         stats.interpolated_proven += if it.proven { px.len() } else { 0 };
                         stats.cells_proven += it.proven as usize;
+                        stats.interpolated_partial += if it.exact != 0 { px.len() } else { 0 };
+                        stats.cells_partial += (it.exact != 0) as usize;
                         stats.interpolants_built += 1;
                         if let (Some(e), Some(d)) = (&mut self.edits, deps.take()) {
                             let index_start = Instant::now();

@@ -212,6 +212,11 @@ pub struct InterpStats {
     pub interpolated_proven: usize,
     /// Cells accepted this frame by the interval bound.
     pub cells_proven: usize,
+    /// Interpolated pixels served by partial interpolants (their pixels
+    /// cast the shadow rays of the lights left out).
+    pub interpolated_partial: usize,
+    /// Partial interpolants built this frame.
+    pub cells_partial: usize,
     /// Eye rays not cast: pixels of blocks interpolated from their
     /// corners' rays alone (`Interpolants::try_block`).
     pub eye_rays_skipped: usize,

@@ -64,8 +64,14 @@ fn cells_crossed_by_shadow_edges_become_partial_interpolants_within_epsilon() {
     eprintln!("{partial} partial of {} interpolants, {:.1}% interpolated", all.len(), 100.0 * frac);
     assert!(partial * 20 > all.len(), "{partial} partial of {}", all.len());
     let a = accel::build(&s, Backend::default()).unwrap();
+    // The same view again counts the pixels they serve (stats).
+    let mut ip = ip;
+    let (_, _, again, classes) = ip.render(&s, a.as_ref(), w, h, 2);
+    assert!(again.interpolated_partial > 0 && again.interpolated_partial < again.interpolated, "{again:?}");
+    assert_eq!(again.interpolated, classes.iter().filter(|c| **c == PixelClass::Interpolated).count());
     let mut editable = Interpolator::new(&s, Params::new(eps)).unwrap().editable(&s);
     let (_, _, st, _) = editable.render(&s, a.as_ref(), w, h, 2);
+    assert_eq!((st.interpolated_partial, st.cells_partial), (0, 0));
     assert!(editable.trees.values().all(|t| t.lines.all_interpolants().all(|(_, i)| i.exact == 0)));
     assert!(frac > st.interpolated_fraction + 0.03, "{frac} against {} without partial", st.interpolated_fraction);
 }
