@@ -113,26 +113,25 @@ pub struct Accepted {
 
 /// The values an interpolant keeps at its corners.
 pub fn corner_values(corners: &[&Sample; 16], proven: bool) -> Accepted {
-    let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("corners hit"));
-    Accepted {
-        diffuse: std::array::from_fn(|i| trees[i].diffuse_light),
-        rest: std::array::from_fn(|i| corners[i].radiance - trees[i].rho_d * trees[i].diffuse_light),
-        proven,
-        hits: Aabb::EMPTY,
-        rho_lo: Vec3::INFINITY,
-        rho_hi: Vec3::NEG_INFINITY,
-        relight: None,
-        exact: 0,
-    }
+    let along = std::array::from_fn(|i| {
+        let t = corners[i].tree.as_ref().expect("corners hit");
+        Along { radiance: corners[i].radiance, rho_d: t.rho_d, diffuse_light: t.diffuse_light }
+    });
+    values(&along, proven, 0)
 }
 
 /// The same from the corners' radiance without the lights `exact` leaves
 /// to the pixels (`Tracer::radiance_along` skipping them).
 pub fn partial_values(along: &[Along; 16], exact: u32) -> Accepted {
+    values(along, false, exact)
+}
+
+/// D and R at the corners: radiance = ρd·D + R.
+fn values(along: &[Along; 16], proven: bool, exact: u32) -> Accepted {
     Accepted {
         diffuse: std::array::from_fn(|i| along[i].diffuse_light),
         rest: std::array::from_fn(|i| along[i].radiance - along[i].rho_d * along[i].diffuse_light),
-        proven: false,
+        proven,
         hits: Aabb::EMPTY,
         rho_lo: Vec3::INFINITY,
         rho_hi: Vec3::NEG_INFINITY,
