@@ -139,6 +139,46 @@ struct Settled {
     parts: Option<Box<[Vec3; MAX_SPLIT_LIGHTS]>>,
 }
 
+/// Where the build rounds put the pixels they settle: into the frame (a
+/// partial frame has no image arrays and keeps its values in its records),
+/// the builds' records, and the list to trace.
+struct Sink<'a> {
+    rgb: &'a mut [Vec3],
+    class: &'a mut [PixelClass],
+    /// Empty unless the frame reports servers.
+    served: &'a mut [u32],
+    built: Option<&'a mut FrameRecords>,
+    to_trace: &'a mut Vec<(u32, Hit, PixelClass)>,
+    fresh: &'a mut Vec<u32>,
+    /// Eye rays of the interpolated pixels.
+    primary: u64,
+}
+
+impl Sink<'_> {
+    fn take(&mut self, settled: Vec<Settled>) {
+        let whole = !self.rgb.is_empty();
+        for s in settled {
+            let px = s.px as usize;
+            if whole {
+                self.class[px] = s.class;
+                self.rgb[px] = s.value;
+            }
+            if s.class == PixelClass::Interpolated {
+                self.primary += 1;
+                self.fresh.push(s.px);
+                if let Some(v) = self.served.get_mut(px) {
+                    *v = s.served;
+                }
+                if let Some(r) = self.built.as_deref_mut() {
+                    r.interpolated(s.px, s.hit, s.value, s.basis, s.served, s.parts.as_ref().map(|p| &p[..]));
+                }
+            } else {
+                self.to_trace.push((s.px, s.hit, s.class));
+            }
+        }
+    }
+}
+
 /// What the image pass yields for one run of pixels of a row, or a band.
 pub(super) struct Run {
     /// (pixel, value, class, server) of the pixels settled in the pass.
@@ -579,36 +619,27 @@ impl Interpolator {
         drop(waiting);
         stats.seconds.lookup += lookup_start.elapsed().as_secs_f64();
 
-        // 3. Build rounds.
-        let (done, sample_counts, pixel_counts) =
-            self.build_rounds(scene, &tracer, &eye, w, groups, opts.builds, &mut stats);
-
-        // 4. Trace the pixels that waited and got no interpolant.
-        let trace_start = Instant::now();
+        // 3. Build rounds, each round's settled pixels written out as it
+        // ends (held to the frame's end, they were its largest allocation).
         let mut to_trace: Vec<(u32, Hit, PixelClass)> = Vec::new();
         let mut fresh = Vec::new();
         // The interpolated pixels of the builds, recorded in one piece.
         let mut built = record.then(|| FrameRecords::new(scene.lights.len()));
-        for s in done.iter().flatten() {
-            let px = s.px as usize;
-            if !compact {
-                class[px] = s.class;
-                rgb[px] = s.value;
-            }
-            if s.class == PixelClass::Interpolated {
-                fs.rays.primary += 1;
-                fresh.push(s.px);
-                if opts.served && !compact {
-                    served[px] = s.served;
-                }
-                if let Some(r) = built.as_mut() {
-                    r.interpolated(s.px, s.hit, s.value, s.basis, s.served, s.parts.as_ref().map(|p| &p[..]));
-                }
-            } else {
-                to_trace.push((s.px, s.hit, s.class));
-            }
-        }
-        drop(done);
+        let mut sink = Sink {
+            rgb: &mut rgb,
+            class: &mut class,
+            served: &mut served,
+            built: built.as_mut(),
+            to_trace: &mut to_trace,
+            fresh: &mut fresh,
+            primary: 0,
+        };
+        let (sample_counts, pixel_counts) =
+            self.build_rounds(scene, &tracer, &eye, w, groups, opts.builds, &mut stats, &mut sink);
+        fs.rays.primary += sink.primary;
+
+        // 4. Trace the pixels that waited and got no interpolant.
+        let trace_start = Instant::now();
         let lights = scene.lights.len();
         if !opts.trace {
             to_trace.clear();
@@ -724,9 +755,11 @@ impl Interpolator {
             .par_iter()
             .map(|batch| {
                 let mut run = Run::new(record, lights, opts.trace);
+                let n = batch.iter().map(|(_, xs)| xs.len()).sum();
                 if let Some(r) = run.records.as_mut() {
-                    r.reserve(batch.iter().map(|(_, xs)| xs.len()).sum(), 2);
+                    r.reserve(n, 2);
                 }
+                run.waiting.reserve(n);
                 let mut step = PixelStep::new(self, scene, tracer, eye.eye(), opts.builds);
                 for (y, xs) in *batch {
                     let rays: Vec<Ray> = xs.iter().map(|&x| eye.ray(x as f32 + 0.5, *y as f32 + 0.5)).collect();
@@ -756,13 +789,12 @@ impl Interpolator {
         mut groups: Vec<Group>,
         builds: bool,
         stats: &mut InterpStats,
-    ) -> (Vec<Vec<Settled>>, RayCounts, RayCounts) {
+        done: &mut Sink,
+    ) -> (RayCounts, RayCounts) {
         let params = self.params;
         let view = self.view;
         let frame_no = self.frame;
         let record = self.edits.is_some();
-        // Pieces, in order: joined, they were copied once more.
-        let mut done: Vec<Vec<Settled>> = Vec::new();
         let mut sample_counts = RayCounts::default();
         // The shadow rays of pixels that partial interpolants served.
         let mut pixel_counts = RayCounts::default();
@@ -770,9 +802,9 @@ impl Interpolator {
             // Nothing is built: these pixels are traced.
             for g in groups {
                 let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
-                done.push(g.jobs.iter().map(|&j| to_trace(j, class)).collect());
+                done.take(g.jobs.iter().map(|&j| to_trace(j, class)).collect());
             }
-            return (done, sample_counts, RayCounts::default());
+            return (sample_counts, RayCounts::default());
         }
         // Trees built this frame whose samples are still held.
         let mut open: Vec<TreeKey> = Vec::new();
@@ -791,7 +823,7 @@ impl Interpolator {
                 .collect();
             let mut waiting: Vec<Group> = Vec::new();
             for (d, wt) in settled {
-                done.push(d);
+                done.take(d);
                 waiting.extend(wt);
             }
             stats.seconds.lookup += settle_start.elapsed().as_secs_f64();
@@ -865,7 +897,7 @@ impl Interpolator {
                 self.trees_of(&runs).into_par_iter().zip(runs).map(|(tree, (_, vs))| apply(tree, vs, view)).collect();
             groups = Vec::new();
             for (d, g) in applied {
-                done.push(d);
+                done.take(d);
                 groups.extend(g);
             }
             // A tree with no group left is done building for the frame: its
@@ -899,12 +931,12 @@ impl Interpolator {
                 }
                 for g in std::mem::take(&mut groups) {
                     stats.capped += g.jobs.len();
-                    done.push(g.jobs.iter().map(|&j| to_trace(j, PixelClass::Cheaper)).collect());
+                    done.take(g.jobs.iter().map(|&j| to_trace(j, PixelClass::Cheaper)).collect());
                 }
             }
             stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
         }
-        (done, sample_counts, pixel_counts)
+        (sample_counts, pixel_counts)
     }
 }
 
