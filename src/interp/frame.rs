@@ -104,6 +104,15 @@ pub use crate::render::records::NOT_SERVED;
 /// the same view again cast 1% more shadow rays in the same time.
 const PARTIAL_SPLIT: usize = 16;
 
+/// Eye rays per batch of a build round (`build_rounds`): enough cells to
+/// keep the threads busy, few enough that their pixels and verdicts are a
+/// small part of the frame's memory.
+const BATCH_JOBS: usize = 1 << 16;
+
+/// Eye rays per chunk of trees built together (`build_rounds`): the
+/// samples of a chunk's trees are held until its last round.
+const CHUNK_JOBS: usize = 1 << 17;
+
 /// An eye ray waiting for a cell: its pixel, grid point and first hit.
 #[derive(Clone, Copy, Debug)]
 struct Job {
@@ -786,7 +795,7 @@ impl Interpolator {
         tracer: &Tracer,
         eye: &EyeRays,
         w: u32,
-        mut groups: Vec<Group>,
+        groups: Vec<Group>,
         builds: bool,
         stats: &mut InterpStats,
         done: &mut Sink,
@@ -808,136 +817,196 @@ impl Interpolator {
         }
         // Trees built this frame whose samples are still held.
         let mut open: Vec<TreeKey> = Vec::new();
-        while !groups.is_empty() {
-            // Each round by tree, the trees in parallel: a tree's leaves
-            // split and change under it alone, and its groups come out in
-            // the order they went in (the frame is the same on any number
-            // of threads).
-            let settle_start = Instant::now();
-            let runs = by_tree(groups);
-            let settled: Vec<(Vec<Settled>, Vec<Group>)> = self
-                .trees_of(&runs)
-                .into_par_iter()
-                .zip(runs)
-                .map(|(tree, (_, gs))| settle(tree, gs, &params, view))
-                .collect();
-            let mut waiting: Vec<Group> = Vec::new();
-            for (d, wt) in settled {
-                done.take(d);
-                waiting.extend(wt);
-            }
-            stats.seconds.lookup += settle_start.elapsed().as_secs_f64();
-            if waiting.is_empty() {
-                break;
-            }
-            // A cell with many eye rays is split rather than made partial,
-            // unless it leaves out few of the lights: a partial interpolant
-            // costs each pixel those lights' shadow rays, and most of its
-            // children would need none (`PARTIAL_SPLIT`).
-            let builds: Vec<Build> = waiting
-                .iter()
-                .map(|g| {
-                    let depth = self.trees[&g.key].lines.cell(g.leaf).depth;
-                    let partial = g.jobs.len() < PARTIAL_SPLIT * params.min_pixels || depth >= params.max_depth;
-                    Build { key: g.key, leaf: g.leaf, partial }
-                })
-                .collect();
-            // Rays to the background are clipped to the world box; with
-            // edits tracked, to the ray segment trees' box, which an edit
-            // never reaches past without every interpolant going (a box
-            // that shrank with a deletion would leave tunnels short).
-            let world = match &self.edits {
-                Some(e) => e.rsts.bounds(),
-                None => scene.bounds().padded(0.01, 1e-6),
-            };
-            let ctx = predicate::Context {
-                scene,
-                index: &self.index,
-                interner: &self.interner,
-                world,
-                epsilon: params.epsilon,
-                tau: params.tau,
-                scale: tracer.scale,
-                relight: record && scene.lights.len() <= crate::trace::MAX_SPLIT_LIGHTS,
-                partial: !record,
-            };
-            let (outcomes, counts) =
-                build_cells(&mut self.trees, &self.spaces, &ctx, tracer, &builds, record, &mut stats.seconds);
-            sample_counts += counts;
-            stats.cells_built += builds.len();
-            // Interpolate or partition in parallel; dependencies indexed in
-            // order (the ray segment trees are one); then each tree takes
-            // its verdicts, the trees in parallel.
-            let apply_start = Instant::now();
-            let mut verdicts =
-                judge(&self.trees, tracer, eye, w, waiting, outcomes, params.max_depth, params.min_pixels, frame_no);
-            for v in verdicts.iter_mut() {
-                match v {
-                    Verdict::Accepted { key, leaf, it, deps, px, counts } => {
-                        pixel_counts += *counts;
-                        stats.interpolated_proven += if it.proven { px.len() } else { 0 };
-                        stats.cells_proven += it.proven as usize;
-                        stats.interpolated_partial += if it.exact != 0 { px.len() } else { 0 };
-                        stats.cells_partial += (it.exact != 0) as usize;
-                        stats.interpolants_built += 1;
-                        if let (Some(e), Some(d)) = (&mut self.edits, deps.take()) {
-                            let index_start = Instant::now();
-                            it.deps = Some(e.add(Owner { key: *key, node: *leaf }, *d));
-                            stats.seconds.index += index_start.elapsed().as_secs_f64();
-                        }
-                    }
-                    Verdict::Split { reason, .. } | Verdict::Failed { reason, .. } => {
-                        *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
-                    }
-                }
-            }
-            let runs = by_tree(verdicts);
-            let keys: Vec<TreeKey> = runs.iter().map(|r| r.0).collect();
-            let applied: Vec<(Vec<Settled>, Vec<Group>)> =
-                self.trees_of(&runs).into_par_iter().zip(runs).map(|(tree, (_, vs))| apply(tree, vs, view)).collect();
-            groups = Vec::new();
-            for (d, g) in applied {
-                done.take(d);
-                groups.extend(g);
-            }
-            // A tree with no group left is done building for the frame: its
-            // samples serve no other tree, and go now, not at the frame's
-            // end (the museum's held 119 MB at the end, 47 MB of them in
-            // trees still building). Groups come in tree order.
-            let mut going: Vec<TreeKey> = groups.iter().map(|g| g.key).collect();
-            going.dedup();
-            open.extend(keys);
-            open.sort_unstable();
-            open.dedup();
-            let mut held = 0;
-            open.retain(|k| {
-                let t = self.trees.get_mut(k).expect("built this frame");
-                held += t.sample_bytes();
-                let more = going.binary_search(k).is_ok();
-                if !more {
-                    t.end_builds();
-                }
-                more
-            });
-            stats.sample_bytes = stats.sample_bytes.max(held);
-            // The memory cap covers samples too: once what the frame holds
-            // passes it, the cells still waiting are not built and their
-            // pixels are traced. It is asked after each round, so a frame
-            // can pass the cap by one round's samples.
-            let limit = self.params.memory_limit;
-            if limit > 0 && !groups.is_empty() && self.memory().total() > limit {
-                for k in open.drain(..) {
-                    self.trees.get_mut(&k).expect("built this frame").end_builds();
-                }
-                for g in std::mem::take(&mut groups) {
+        let mut capped = false;
+        // The trees in chunks, each built to the end before the next: only
+        // one chunk's samples are held at once. A tree's builds are its
+        // own, so the chunks change nothing but the order of work.
+        for mut groups in tree_chunks(groups, CHUNK_JOBS) {
+            if capped {
+                for g in groups {
                     stats.capped += g.jobs.len();
                     done.take(g.jobs.iter().map(|&j| to_trace(j, PixelClass::Cheaper)).collect());
                 }
+                continue;
             }
-            stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
+            while !groups.is_empty() {
+                // Each round by tree, the trees in parallel: a tree's leaves
+                // split and change under it alone, and its groups come out in
+                // the order they went in (the frame is the same on any number
+                // of threads).
+                let settle_start = Instant::now();
+                let runs = by_tree(groups);
+                let settled: Vec<(Vec<Settled>, Vec<Group>)> = self
+                    .trees_of(&runs)
+                    .into_par_iter()
+                    .zip(runs)
+                    .map(|(tree, (_, gs))| settle(tree, gs, &params, view))
+                    .collect();
+                let mut waiting: Vec<Group> = Vec::new();
+                for (d, wt) in settled {
+                    done.take(d);
+                    waiting.extend(wt);
+                }
+                stats.seconds.lookup += settle_start.elapsed().as_secs_f64();
+                if waiting.is_empty() {
+                    break;
+                }
+                // The round's cells in batches of about `BATCH_JOBS` eye rays,
+                // each built, judged and written out before the next: the
+                // round's settled pixels and verdicts, held at once, were the
+                // frame's largest allocation. A cell's verdict is its own and
+                // the batches keep the round's order, so the frame is the same.
+                groups = Vec::new();
+                let mut keys: Vec<TreeKey> = Vec::new();
+                let mut rest = waiting.into_iter().peekable();
+                while rest.peek().is_some() {
+                    let mut jobs = 0;
+                    let batch: Vec<Group> = std::iter::from_fn(|| {
+                        (jobs < BATCH_JOBS).then(|| rest.next()).flatten().inspect(|g| jobs += g.jobs.len())
+                    })
+                    .collect();
+                    // A cell with many eye rays is split rather than made partial,
+                    // unless it leaves out few of the lights: a partial interpolant
+                    // costs each pixel those lights' shadow rays, and most of its
+                    // children would need none (`PARTIAL_SPLIT`).
+                    let builds: Vec<Build> = batch
+                        .iter()
+                        .map(|g| {
+                            let depth = self.trees[&g.key].lines.cell(g.leaf).depth;
+                            let partial = g.jobs.len() < PARTIAL_SPLIT * params.min_pixels || depth >= params.max_depth;
+                            Build { key: g.key, leaf: g.leaf, partial }
+                        })
+                        .collect();
+                    // Rays to the background are clipped to the world box; with
+                    // edits tracked, to the ray segment trees' box, which an edit
+                    // never reaches past without every interpolant going (a box
+                    // that shrank with a deletion would leave tunnels short).
+                    let world = match &self.edits {
+                        Some(e) => e.rsts.bounds(),
+                        None => scene.bounds().padded(0.01, 1e-6),
+                    };
+                    let ctx = predicate::Context {
+                        scene,
+                        index: &self.index,
+                        interner: &self.interner,
+                        world,
+                        epsilon: params.epsilon,
+                        tau: params.tau,
+                        scale: tracer.scale,
+                        relight: record && scene.lights.len() <= crate::trace::MAX_SPLIT_LIGHTS,
+                        partial: !record,
+                    };
+                    let (outcomes, counts) =
+                        build_cells(&mut self.trees, &self.spaces, &ctx, tracer, &builds, record, &mut stats.seconds);
+                    sample_counts += counts;
+                    stats.cells_built += builds.len();
+                    // Interpolate or partition in parallel; dependencies indexed in
+                    // order (the ray segment trees are one); then each tree takes
+                    // its verdicts, the trees in parallel.
+                    let apply_start = Instant::now();
+                    let mut verdicts = judge(
+                        &self.trees,
+                        tracer,
+                        eye,
+                        w,
+                        batch,
+                        outcomes,
+                        params.max_depth,
+                        params.min_pixels,
+                        frame_no,
+                    );
+                    for v in verdicts.iter_mut() {
+                        match v {
+                            Verdict::Accepted { key, leaf, it, deps, px, counts } => {
+                                pixel_counts += *counts;
+                                stats.interpolated_proven += if it.proven { px.len() } else { 0 };
+                                stats.cells_proven += it.proven as usize;
+                                stats.interpolated_partial += if it.exact != 0 { px.len() } else { 0 };
+                                stats.cells_partial += (it.exact != 0) as usize;
+                                stats.interpolants_built += 1;
+                                if let (Some(e), Some(d)) = (&mut self.edits, deps.take()) {
+                                    let index_start = Instant::now();
+                                    it.deps = Some(e.add(Owner { key: *key, node: *leaf }, *d));
+                                    stats.seconds.index += index_start.elapsed().as_secs_f64();
+                                }
+                            }
+                            Verdict::Split { reason, .. } | Verdict::Failed { reason, .. } => {
+                                *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
+                            }
+                        }
+                    }
+                    let runs = by_tree(verdicts);
+                    keys.extend(runs.iter().map(|r| r.0));
+                    let applied: Vec<(Vec<Settled>, Vec<Group>)> = self
+                        .trees_of(&runs)
+                        .into_par_iter()
+                        .zip(runs)
+                        .map(|(tree, (_, vs))| apply(tree, vs, view))
+                        .collect();
+                    for (d, g) in applied {
+                        done.take(d);
+                        groups.extend(g);
+                    }
+                    stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
+                }
+                let tail_start = Instant::now();
+                // A tree with no group left is done building for the frame: its
+                // samples serve no other tree, and go now, not at the frame's
+                // end (the museum's held 119 MB at the end, 47 MB of them in
+                // trees still building). Groups come in tree order.
+                let mut going: Vec<TreeKey> = groups.iter().map(|g| g.key).collect();
+                going.dedup();
+                open.extend(keys);
+                open.sort_unstable();
+                open.dedup();
+                let mut held = 0;
+                open.retain(|k| {
+                    let t = self.trees.get_mut(k).expect("built this frame");
+                    held += t.sample_bytes();
+                    let more = going.binary_search(k).is_ok();
+                    if !more {
+                        t.end_builds();
+                    }
+                    more
+                });
+                stats.sample_bytes = stats.sample_bytes.max(held);
+                // The memory cap covers samples too: once what the frame holds
+                // passes it, the cells still waiting are not built and their
+                // pixels are traced. It is asked after each round, so a frame
+                // can pass the cap by one round's samples.
+                let limit = self.params.memory_limit;
+                if limit > 0 && !groups.is_empty() && self.memory().total() > limit {
+                    for k in open.drain(..) {
+                        self.trees.get_mut(&k).expect("built this frame").end_builds();
+                    }
+                    for g in std::mem::take(&mut groups) {
+                        stats.capped += g.jobs.len();
+                        done.take(g.jobs.iter().map(|&j| to_trace(j, PixelClass::Cheaper)).collect());
+                    }
+                    capped = true;
+                }
+                stats.seconds.lookup += tail_start.elapsed().as_secs_f64();
+            }
         }
         (sample_counts, pixel_counts)
     }
+}
+
+/// Groups (in tree order) cut into chunks of whole trees of about `jobs`
+/// eye rays each.
+fn tree_chunks(groups: Vec<Group>, jobs: usize) -> Vec<Vec<Group>> {
+    let mut chunks: Vec<Vec<Group>> = Vec::new();
+    let mut n = 0;
+    for g in groups {
+        let same_tree = chunks.last().and_then(|c| c.last()).is_some_and(|l| l.key == g.key);
+        if chunks.is_empty() || (n >= jobs && !same_tree) {
+            chunks.push(Vec::new());
+            n = 0;
+        }
+        n += g.jobs.len();
+        chunks.last_mut().expect("pushed").push(g);
+    }
+    chunks
 }
 
 /// A pixel settled to be traced.
