@@ -111,7 +111,7 @@ const BATCH_JOBS: usize = 1 << 16;
 
 /// Eye rays per chunk of trees built together (`build_rounds`): the
 /// samples of a chunk's trees are held until its last round.
-const CHUNK_JOBS: usize = 1 << 17;
+const CHUNK_JOBS: usize = 1 << 16;
 
 /// An eye ray waiting for a cell: its pixel, grid point and first hit.
 #[derive(Clone, Copy, Debug)]
