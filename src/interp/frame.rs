@@ -113,6 +113,21 @@ const BATCH_JOBS: usize = 1 << 16;
 /// samples of a chunk's trees are held until its last round.
 const CHUNK_JOBS: usize = 1 << 16;
 
+/// How a frame's builds are cut up: chunks of trees and batches of a
+/// round, in eye rays. Other sizes than the defaults serve the test that
+/// the cut changes nothing.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct WorkSizes {
+    pub chunk: usize,
+    pub batch: usize,
+}
+
+impl Default for WorkSizes {
+    fn default() -> Self {
+        WorkSizes { chunk: CHUNK_JOBS, batch: BATCH_JOBS }
+    }
+}
+
 /// An eye ray waiting for a cell: its pixel, grid point and first hit.
 #[derive(Clone, Copy, Debug)]
 struct Job {
@@ -801,6 +816,7 @@ impl Interpolator {
         done: &mut Sink,
     ) -> (RayCounts, RayCounts) {
         let params = self.params;
+        let batch = self.work.batch;
         let view = self.view;
         let frame_no = self.frame;
         let record = self.edits.is_some();
@@ -821,7 +837,7 @@ impl Interpolator {
         // The trees in chunks, each built to the end before the next: only
         // one chunk's samples are held at once. A tree's builds are its
         // own, so the chunks change nothing but the order of work.
-        for mut groups in tree_chunks(groups, CHUNK_JOBS) {
+        for mut groups in tree_chunks(groups, self.work.chunk) {
             if capped {
                 for g in groups {
                     stats.capped += g.jobs.len();
@@ -862,7 +878,7 @@ impl Interpolator {
                 while rest.peek().is_some() {
                     let mut jobs = 0;
                     let batch: Vec<Group> = std::iter::from_fn(|| {
-                        (jobs < BATCH_JOBS).then(|| rest.next()).flatten().inspect(|g| jobs += g.jobs.len())
+                        (jobs < batch).then(|| rest.next()).flatten().inspect(|g| jobs += g.jobs.len())
                     })
                     .collect();
                     // A cell with many eye rays is split rather than made partial,

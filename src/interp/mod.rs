@@ -416,6 +416,8 @@ pub struct Interpolator {
     /// Present when edits may come (`editable`): no dependency is kept
     /// and no tree indexed otherwise.
     edits: Option<EditIndex>,
+    /// How builds are cut up (memory, not results).
+    work: frame::WorkSizes,
 }
 
 /// The line space tiles of an object, if it takes interpolants: convex and
@@ -449,6 +451,7 @@ impl Interpolator {
             scale_since: 0,
             sight: 0,
             edits: None,
+            work: frame::WorkSizes::default(),
         })
     }
 

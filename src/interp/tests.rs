@@ -77,6 +77,53 @@ fn cells_crossed_by_shadow_edges_become_partial_interpolants_within_epsilon() {
 }
 
 #[test]
+fn cutting_the_builds_into_chunks_and_batches_changes_nothing() {
+    // A frame's builds go in chunks of trees and batches of cells so that
+    // few samples and settled pixels are held at once; a tree's builds and
+    // a cell's verdict are their own, so any cut gives the same frame. Small
+    // cuts here make dozens of chunks, and split trees' rounds in batches.
+    for (name, editable) in [("museum.toml", false), ("three_spheres.toml", true)] {
+        let s = load(name);
+        let a = accel::build(&s, Backend::default()).unwrap();
+        let make = |work: super::frame::WorkSizes| {
+            let ip = Interpolator::new(&s, Params::default()).unwrap();
+            let mut ip = if editable { ip.editable(&s) } else { ip };
+            ip.work = work;
+            ip
+        };
+        let mut whole = make(super::frame::WorkSizes { chunk: usize::MAX, batch: usize::MAX });
+        let mut cut = make(super::frame::WorkSizes { chunk: 400, batch: 150 });
+        let opts = FrameOptions { record: editable, served: true, ..FrameOptions::new(160, 120, 2) };
+        let (x, y) = (whole.render_with(&s, a.as_ref(), &opts), cut.render_with(&s, a.as_ref(), &opts));
+        assert!(x.interp.interpolated > 0, "{name}");
+        assert_eq!(x.frame, y.frame, "{name}");
+        assert_eq!(x.classes, y.classes, "{name}");
+        // Servers are named in the order they are indexed, which the cut
+        // changes: the same pixels share one, under another name.
+        let mut names: HashMap<u32, u32> = HashMap::default();
+        assert_eq!(x.served.len(), y.served.len());
+        for (a, b) in x.served.iter().zip(&y.served) {
+            assert_eq!(*names.entry(*a).or_insert(*b), *b, "{name}");
+        }
+        let mut seen: Vec<u32> = names.values().copied().collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), names.len(), "{name}: one server for two");
+        assert_eq!(x.fresh, y.fresh, "{name}");
+        assert_eq!(x.records.is_some(), editable);
+        assert_eq!((x.interp.interpolants, x.interp.cells_built), (y.interp.interpolants, y.interp.cells_built));
+        // Held at once: the samples of one chunk, not of every tree.
+        assert!(
+            y.interp.sample_bytes * 2 < x.interp.sample_bytes,
+            "{name}: {} {}",
+            y.interp.sample_bytes,
+            x.interp.sample_bytes
+        );
+        cut.validate().unwrap();
+    }
+}
+
+#[test]
 fn frames_are_deterministic_and_reuse_interpolants() {
     let s = load("three_spheres.toml");
     let a = accel::build(&s, Backend::default()).unwrap();
