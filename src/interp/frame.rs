@@ -207,7 +207,11 @@ impl Sink<'_> {
 pub(super) struct Run {
     /// (pixel, value, class, server) of the pixels settled in the pass.
     pub settled: Vec<(u32, Vec3, PixelClass, u32)>,
-    waiting: Vec<(TreeKey, u32, Job)>,
+    /// Eye rays waiting for builds, and their (tree, leaf, count) in
+    /// stretches as they came: neighbours mostly wait on one leaf, and a
+    /// tree and leaf per pixel made the list 44 bytes a pixel, not 32.
+    waiting: Vec<Job>,
+    stretches: Vec<(TreeKey, u32, u32)>,
     pub counts: RayCounts,
     pub proven: usize,
     /// Pixels served by partial interpolants.
@@ -227,6 +231,7 @@ impl Run {
             traces,
             settled: Vec::new(),
             waiting: Vec::new(),
+            stretches: Vec::new(),
             counts: RayCounts::default(),
             proven: 0,
             partial: 0,
@@ -272,7 +277,11 @@ impl<'a> PixelStep<'a> {
     /// traced now when none comes (of the class the build rounds give).
     fn unbuilt(&self, run: &mut Run, key: TreeKey, leaf: u32, job: Job, failed: Option<Reason>, ray: &Ray) {
         if self.builds {
-            run.waiting.push((key, leaf, job));
+            run.waiting.push(job);
+            match run.stretches.last_mut() {
+                Some((k, l, n)) if (*k, *l) == (key, leaf) => *n += 1,
+                _ => run.stretches.push((key, leaf, 1)),
+            }
         } else {
             let c = failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
             let v = run.trace(self.tracer, job.px, c, ray, Some(job.hit));
@@ -606,7 +615,7 @@ impl Interpolator {
 
         // 1. The image pass.
         let runs = self.image_pass(scene, accel, &tracer, &eye, (w, h), opts, record);
-        let mut waiting = Vec::with_capacity(runs.iter().map(|r| r.waiting.len()).sum());
+        let mut waiting = Vec::with_capacity(runs.len());
         let mut pieces = Vec::with_capacity(runs.len() + 1);
         for run in runs {
             fs.rays += run.counts;
@@ -622,22 +631,42 @@ impl Interpolator {
                     served[px as usize] = s;
                 }
             }
-            waiting.extend(run.waiting);
+            waiting.push((run.waiting, run.stretches));
         }
         stats.seconds.image_pass = start.elapsed().as_secs_f64();
 
-        // 2. The waiting pixels by linetree and leaf, in pixel order within each.
+        // 2. The waiting pixels by linetree and leaf, in pixel order within
+        // each: the stretches sorted, then each leaf's copied out of the runs
+        // (one list of them all, then its groups, held every eye ray twice
+        // over, 44 bytes and 32).
         let lookup_start = Instant::now();
-        waiting.par_sort_unstable_by_key(|(k, leaf, j)| (*k, *leaf, j.px));
-        let groups: Vec<Group> = waiting
+        let mut index: Vec<(TreeKey, u32, u32, u32, u32)> = Vec::new();
+        for (r, (_, stretches)) in waiting.iter().enumerate() {
+            let mut start = 0;
+            for &(key, leaf, n) in stretches {
+                index.push((key, leaf, r as u32, start, n));
+                start += n;
+            }
+        }
+        index.par_sort_unstable_by_key(|&(key, leaf, r, start, _)| (key, leaf, r, start));
+        let groups: Vec<Group> = index
             .chunk_by(|a, b| (a.0, a.1) == (b.0, b.1))
-            .map(|run| {
-                let (key, leaf) = (run[0].0, run[0].1);
+            .map(|stretches| {
+                let (key, leaf) = (stretches[0].0, stretches[0].1);
                 let failed = match self.trees.get(&key).map(|t| t.lines.state(leaf)) {
                     Some(State::Sparse(_, r)) => r,
                     _ => None,
                 };
-                Group { key, leaf, jobs: run.iter().map(|x| x.2).collect(), failed }
+                let mut jobs = Vec::with_capacity(stretches.iter().map(|s| s.4 as usize).sum());
+                for &(_, _, r, start, n) in stretches {
+                    jobs.extend_from_slice(&waiting[r as usize].0[start as usize..(start + n) as usize]);
+                }
+                // Runs are rows or bands in order; a band visits its pixels
+                // block by block.
+                if !jobs.is_sorted_by_key(|j: &Job| j.px) {
+                    jobs.sort_unstable_by_key(|j| j.px);
+                }
+                Group { key, leaf, jobs, failed }
             })
             .collect();
         drop(waiting);
