@@ -866,7 +866,10 @@ impl Interpolator {
         // The trees in chunks, each built to the end before the next: only
         // one chunk's samples are held at once. A tree's builds are its
         // own, so the chunks change nothing but the order of work.
+        let limit = self.params.memory_limit;
         for mut groups in tree_chunks(groups, self.work.chunk) {
+            // What the chunks before keep counts against the cap too.
+            capped |= limit > 0 && self.memory().total() > limit;
             if capped {
                 for g in groups {
                     stats.capped += g.jobs.len();
@@ -1019,7 +1022,6 @@ impl Interpolator {
                 // passes it, the cells still waiting are not built and their
                 // pixels are traced. It is asked after each round, so a frame
                 // can pass the cap by one round's samples.
-                let limit = self.params.memory_limit;
                 if limit > 0 && !groups.is_empty() && self.memory().total() > limit {
                     for k in open.drain(..) {
                         self.trees.get_mut(&k).expect("built this frame").end_builds();

@@ -120,6 +120,16 @@ fn cutting_the_builds_into_chunks_and_batches_changes_nothing() {
             x.interp.sample_bytes
         );
         cut.validate().unwrap();
+        // The cap counts what the chunks before keep: at half of what the
+        // frame keeps, the later chunks are traced.
+        let kept = cut.memory().total();
+        let mut capped = make(super::frame::WorkSizes { chunk: 400, batch: 150 });
+        capped.params.memory_limit = kept / 2;
+        let z = capped.render_with(&s, a.as_ref(), &opts);
+        assert!(z.interp.capped > 0 && z.interp.interpolated < y.interp.interpolated, "{name}: {:?}", z.interp);
+        assert!(capped.memory().total() <= kept / 2);
+        let (base, _) = render(&s, a.as_ref(), &RenderOptions::new(160, 120, 2));
+        assert_eq!(over_bound(&z, &base, capped.params.epsilon, capped.params.tau), 0, "{name}");
     }
 }
 
