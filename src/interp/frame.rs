@@ -6,7 +6,10 @@
 //! 2. grouping: the waiting pixels by leaf;
 //! 3. build rounds: leaves too shallow are split, those too sparse marked,
 //!    the rest built together; their pixels interpolated, or passed down
-//!    to the children of a cell that failed;
+//!    to the children of a cell that failed. The trees go in chunks, each
+//!    built to the end before the next, and a round's cells in batches,
+//!    each written out before the next: a frame holds one chunk's samples
+//!    and one batch's verdicts at a time, never all of them;
 //! 4. tracing the pixels that waited and got no interpolant;
 //! 5. the end: samples freed, the memory cap held, statistics.
 
