@@ -848,20 +848,18 @@ impl Interpolator {
         done: &mut Sink,
     ) -> (RayCounts, RayCounts) {
         let params = self.params;
-        let batch = self.work.batch;
+        let batch_jobs = self.work.batch;
         let view = self.view;
-        let frame_no = self.frame;
-        let record = self.edits.is_some();
-        let mut sample_counts = RayCounts::default();
-        // The shadow rays of pixels that partial interpolants served.
-        let mut pixel_counts = RayCounts::default();
+        // The sample rays, and the shadow rays of pixels that partial
+        // interpolants served.
+        let mut counts = (RayCounts::default(), RayCounts::default());
         if !builds {
             // Nothing is built: these pixels are traced.
             for g in groups {
                 let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
                 done.take(g.jobs.iter().map(|&j| to_trace(j, class)).collect());
             }
-            return (sample_counts, RayCounts::default());
+            return counts;
         }
         // Trees built this frame whose samples are still held.
         let mut open: Vec<TreeKey> = Vec::new();
@@ -913,92 +911,12 @@ impl Interpolator {
                 while rest.peek().is_some() {
                     let mut jobs = 0;
                     let batch: Vec<Group> = std::iter::from_fn(|| {
-                        (jobs < batch).then(|| rest.next()).flatten().inspect(|g| jobs += g.jobs.len())
+                        (jobs < batch_jobs).then(|| rest.next()).flatten().inspect(|g| jobs += g.jobs.len())
                     })
                     .collect();
-                    // A cell with many eye rays is split rather than made partial,
-                    // unless it leaves out few of the lights: a partial interpolant
-                    // costs each pixel those lights' shadow rays, and most of its
-                    // children would need none (`PARTIAL_SPLIT`).
-                    let builds: Vec<Build> = batch
-                        .iter()
-                        .map(|g| {
-                            let depth = self.trees[&g.key].lines.cell(g.leaf).depth;
-                            let partial = g.jobs.len() < PARTIAL_SPLIT * params.min_pixels || depth >= params.max_depth;
-                            Build { key: g.key, leaf: g.leaf, partial }
-                        })
-                        .collect();
-                    // Rays to the background are clipped to the world box; with
-                    // edits tracked, to the ray segment trees' box, which an edit
-                    // never reaches past without every interpolant going (a box
-                    // that shrank with a deletion would leave tunnels short).
-                    let world = match &self.edits {
-                        Some(e) => e.rsts.bounds(),
-                        None => scene.bounds().padded(0.01, 1e-6),
-                    };
-                    let ctx = predicate::Context {
-                        scene,
-                        index: &self.index,
-                        interner: &self.interner,
-                        world,
-                        epsilon: params.epsilon,
-                        tau: params.tau,
-                        scale: tracer.scale,
-                        relight: record && scene.lights.len() <= crate::trace::MAX_SPLIT_LIGHTS,
-                        partial: !record,
-                    };
-                    let (outcomes, counts) =
-                        build_cells(&mut self.trees, &self.spaces, &ctx, tracer, &builds, record, &mut stats.seconds);
-                    sample_counts += counts;
-                    stats.cells_built += builds.len();
-                    // Interpolate or partition in parallel; dependencies indexed in
-                    // order (the ray segment trees are one); then each tree takes
-                    // its verdicts, the trees in parallel.
-                    let apply_start = Instant::now();
-                    let mut verdicts = judge(
-                        &self.trees,
-                        tracer,
-                        eye,
-                        w,
-                        batch,
-                        outcomes,
-                        params.max_depth,
-                        params.min_pixels,
-                        frame_no,
-                    );
-                    for v in verdicts.iter_mut() {
-                        match v {
-                            Verdict::Accepted { key, leaf, it, deps, px, counts } => {
-                                pixel_counts += *counts;
-                                stats.interpolated_proven += if it.proven { px.len() } else { 0 };
-                                stats.cells_proven += it.proven as usize;
-                                stats.interpolated_partial += if it.exact != 0 { px.len() } else { 0 };
-                                stats.cells_partial += (it.exact != 0) as usize;
-                                stats.interpolants_built += 1;
-                                if let (Some(e), Some(d)) = (&mut self.edits, deps.take()) {
-                                    let index_start = Instant::now();
-                                    it.deps = Some(e.add(Owner { key: *key, node: *leaf }, *d));
-                                    stats.seconds.index += index_start.elapsed().as_secs_f64();
-                                }
-                            }
-                            Verdict::Split { reason, .. } | Verdict::Failed { reason, .. } => {
-                                *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
-                            }
-                        }
-                    }
-                    let runs = by_tree(verdicts);
-                    keys.extend(runs.iter().map(|r| r.0));
-                    let applied: Vec<(Vec<Settled>, Vec<Group>)> = self
-                        .trees_of(&runs)
-                        .into_par_iter()
-                        .zip(runs)
-                        .map(|(tree, (_, vs))| apply(tree, vs, view))
-                        .collect();
-                    for (d, g) in applied {
-                        done.take(d);
-                        groups.extend(g);
-                    }
-                    stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
+                    let (next, touched) = self.build_batch(scene, tracer, eye, w, batch, stats, done, &mut counts);
+                    groups.extend(next);
+                    keys.extend(touched);
                 }
                 let tail_start = Instant::now();
                 // A tree with no group left is done building for the frame: its
@@ -1038,7 +956,99 @@ impl Interpolator {
                 stats.seconds.lookup += tail_start.elapsed().as_secs_f64();
             }
         }
-        (sample_counts, pixel_counts)
+        counts
+    }
+
+    /// One batch of a build round: its cells built and judged, their
+    /// verdicts applied and their settled pixels written out. Returns the
+    /// groups passed down to children, and the trees it built in. `totals`
+    /// gathers the sample rays and the partial pixels' shadow rays.
+    #[allow(clippy::too_many_arguments)]
+    fn build_batch(
+        &mut self,
+        scene: &Scene,
+        tracer: &Tracer,
+        eye: &EyeRays,
+        w: u32,
+        batch: Vec<Group>,
+        stats: &mut InterpStats,
+        done: &mut Sink,
+        totals: &mut (RayCounts, RayCounts),
+    ) -> (Vec<Group>, Vec<TreeKey>) {
+        let params = self.params;
+        let (view, frame_no, record) = (self.view, self.frame, self.edits.is_some());
+        // A cell with many eye rays is split rather than made partial,
+        // unless it leaves out few of the lights: a partial interpolant
+        // costs each pixel those lights' shadow rays, and most of its
+        // children would need none (`PARTIAL_SPLIT`).
+        let builds: Vec<Build> = batch
+            .iter()
+            .map(|g| {
+                let depth = self.trees[&g.key].lines.cell(g.leaf).depth;
+                let partial = g.jobs.len() < PARTIAL_SPLIT * params.min_pixels || depth >= params.max_depth;
+                Build { key: g.key, leaf: g.leaf, partial }
+            })
+            .collect();
+        // Rays to the background are clipped to the world box; with
+        // edits tracked, to the ray segment trees' box, which an edit
+        // never reaches past without every interpolant going (a box
+        // that shrank with a deletion would leave tunnels short).
+        let world = match &self.edits {
+            Some(e) => e.rsts.bounds(),
+            None => scene.bounds().padded(0.01, 1e-6),
+        };
+        let ctx = predicate::Context {
+            scene,
+            index: &self.index,
+            interner: &self.interner,
+            world,
+            epsilon: params.epsilon,
+            tau: params.tau,
+            scale: tracer.scale,
+            relight: record && scene.lights.len() <= crate::trace::MAX_SPLIT_LIGHTS,
+            partial: !record,
+        };
+        let (outcomes, counts) =
+            build_cells(&mut self.trees, &self.spaces, &ctx, tracer, &builds, record, &mut stats.seconds);
+        totals.0 += counts;
+        stats.cells_built += builds.len();
+        // Interpolate or partition in parallel; dependencies indexed in
+        // order (the ray segment trees are one); then each tree takes
+        // its verdicts, the trees in parallel.
+        let apply_start = Instant::now();
+        let mut verdicts =
+            judge(&self.trees, tracer, eye, w, batch, outcomes, params.max_depth, params.min_pixels, frame_no);
+        for v in verdicts.iter_mut() {
+            match v {
+                Verdict::Accepted { key, leaf, it, deps, px, counts } => {
+                    totals.1 += *counts;
+                    stats.interpolated_proven += if it.proven { px.len() } else { 0 };
+                    stats.cells_proven += it.proven as usize;
+                    stats.interpolated_partial += if it.exact != 0 { px.len() } else { 0 };
+                    stats.cells_partial += (it.exact != 0) as usize;
+                    stats.interpolants_built += 1;
+                    if let (Some(e), Some(d)) = (&mut self.edits, deps.take()) {
+                        let index_start = Instant::now();
+                        it.deps = Some(e.add(Owner { key: *key, node: *leaf }, *d));
+                        stats.seconds.index += index_start.elapsed().as_secs_f64();
+                    }
+                }
+                Verdict::Split { reason, .. } | Verdict::Failed { reason, .. } => {
+                    *stats.failures.entry(format!("{reason:?}")).or_default() += 1;
+                }
+            }
+        }
+        let runs = by_tree(verdicts);
+        let keys: Vec<TreeKey> = runs.iter().map(|r| r.0).collect();
+        let applied: Vec<(Vec<Settled>, Vec<Group>)> =
+            self.trees_of(&runs).into_par_iter().zip(runs).map(|(tree, (_, vs))| apply(tree, vs, view)).collect();
+        let mut groups = Vec::new();
+        for (d, g) in applied {
+            done.take(d);
+            groups.extend(g);
+        }
+        stats.seconds.lookup += apply_start.elapsed().as_secs_f64();
+        (groups, keys)
     }
 }
 
