@@ -579,6 +579,10 @@ fn blocks_against_pixels(name: &str, mut s: Scene, steps: usize, rng: &mut crate
     let (w, h) = (200, 150);
     let eps = 0.05;
     let mut ip = Interpolator::new(&s, Params::new(eps)).unwrap();
+    // Small chunks and batches, so that the builds after each camera move
+    // go through them on every random scene (the defaults hold a frame
+    // this size in one).
+    ip.work = super::frame::WorkSizes { chunk: 2000, batch: 500 };
     ip.render(&s, a.as_ref(), w, h, 2);
     let (mut skipped, mut interpolated) = (0, 0);
     for step in 0..steps {
