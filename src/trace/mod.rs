@@ -523,9 +523,6 @@ impl<'a> Tracer<'a> {
         })
     }
 
-    /// Light transmitted along a shadow segment: 1 if clear, 0 if an opaque
-    /// object blocks it, the product of transmittances of the transparent
-    /// surfaces it enters otherwise. Records occluders when asked.
     /// What the lights in `lights` (a mask) add at an eye ray's first hit,
     /// each through its own shadow ray: the radiance and the light it
     /// reflects diffusely (the terms a partial interpolant leaves out).
@@ -546,6 +543,9 @@ impl<'a> Tracer<'a> {
         (color, diffuse_light)
     }
 
+    /// Light transmitted along a shadow segment: 1 if clear, 0 if an opaque
+    /// object blocks it, the product of transmittances of the transparent
+    /// surfaces it enters otherwise. Records occluders when asked.
     fn transmittance<const REC: bool>(&self, shadow: &Ray, light: u32, occluders: &mut Vec<(u32, u32)>) -> Vec3 {
         if !self.transparent {
             // Any-hit is enough when nothing transmits; a recorded ray that
