@@ -131,12 +131,60 @@ impl Default for WorkSizes {
     }
 }
 
-/// An eye ray waiting for a cell: its pixel, grid point and first hit.
+/// An eye ray waiting for a cell: its pixel and its first hit on the
+/// linetree's object. Its grid point is found again from the pixel where
+/// it is needed (`Grid`), and the object is the tree's: 12 bytes, not 32,
+/// as the waiting eye rays were held twice over (the image pass's runs,
+/// then the groups) and made most of the frame's peak.
 #[derive(Clone, Copy, Debug)]
 struct Job {
     px: u32,
-    q: [f32; 4],
-    hit: Hit,
+    t: f32,
+    part: u32,
+}
+
+impl Job {
+    fn new(px: u32, hit: Hit) -> Self {
+        Job { px, t: hit.t, part: hit.part }
+    }
+
+    fn hit(self, key: TreeKey) -> Hit {
+        Hit { t: self.t, object: key.0, part: self.part }
+    }
+}
+
+/// The grid points of one linetree's waiting eye rays, found from their
+/// pixels as `Locator::locate` found them (the same ray, the same
+/// `EyeLines`, so the same bits).
+struct Grid<'a> {
+    eye: &'a EyeRays,
+    w: u32,
+    lines: EyeLines,
+}
+
+impl<'a> Grid<'a> {
+    fn new(spaces: &[Option<Tiles>], eye: &'a EyeRays, w: u32, key: TreeKey) -> Self {
+        Grid { eye, w, lines: Self::lines(spaces, key, eye.eye()) }
+    }
+
+    /// The eye lines of a linetree, as `Locator` makes them.
+    fn lines(spaces: &[Option<Tiles>], key: TreeKey, eye: Vec3) -> EyeLines {
+        let (space, fp) = super::build::tile_space(spaces, key);
+        space.eye_lines(fp, eye)
+    }
+
+    /// The grid point of an eye ray, as `Locator::locate` finds it.
+    fn point(lines: &EyeLines, ray: &Ray) -> [f32; 4] {
+        lines.coords(ray.d).map(|x| x * GRID as f32)
+    }
+
+    fn of(&self, px: u32) -> [f32; 4] {
+        self.at(&pixel_ray(self.eye, self.w, px))
+    }
+
+    fn at(&self, ray: &Ray) -> [f32; 4] {
+        Self::point(&self.lines, ray)
+    }
 }
 
 /// Pixels waiting on one empty leaf of one linetree.
@@ -287,7 +335,7 @@ impl<'a> PixelStep<'a> {
             }
         } else {
             let c = failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
-            let v = run.trace(self.tracer, job.px, c, ray, Some(job.hit));
+            let v = run.trace(self.tracer, job.px, c, ray, Some(job.hit(key)));
             run.settled.push((job.px, v, c, NOT_SERVED));
         }
     }
@@ -301,6 +349,9 @@ impl<'a> PixelStep<'a> {
             run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
             return;
         };
+        // A waiting job keeps no grid point: `Grid` must find this one.
+        #[cfg(test)]
+        assert_eq!(Grid::point(&Grid::lines(&ip.spaces, key, ray.o), ray).map(f32::to_bits), q.map(f32::to_bits));
         let tree = match self.last {
             Some((k, t)) if k == key => t,
             _ => {
@@ -311,7 +362,7 @@ impl<'a> PixelStep<'a> {
         self.last = Some((key, tree));
         let Some(t) = tree else {
             // No tree yet: its root.
-            self.unbuilt(run, key, 0, Job { px, q, hit }, None, ray);
+            self.unbuilt(run, key, 0, Job::new(px, hit), None, ray);
             return;
         };
         let leaf = t.lines.find_from(&mut self.path, q);
@@ -324,7 +375,7 @@ impl<'a> PixelStep<'a> {
                 }
                 _ => None,
             };
-            self.unbuilt(run, key, leaf, Job { px, q, hit }, failed, ray);
+            self.unbuilt(run, key, leaf, Job::new(px, hit), failed, ray);
             return;
         }
         match state {
@@ -390,8 +441,8 @@ struct Parts {
     sparse: Vec<(u8, Job)>,
 }
 
-fn partition(cell: &Cell, jobs: Vec<Job>, min: usize) -> Parts {
-    let which: Vec<u8> = jobs.iter().map(|j| cell.child_of(j.q) as u8).collect();
+fn partition(cell: &Cell, jobs: Vec<Job>, min: usize, grid: &Grid) -> Parts {
+    let which: Vec<u8> = jobs.iter().map(|j| cell.child_of(grid.of(j.px)) as u8).collect();
     let mut count = [0usize; 16];
     for &c in &which {
         count[c as usize] += 1;
@@ -857,7 +908,7 @@ impl Interpolator {
             // Nothing is built: these pixels are traced.
             for g in groups {
                 let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
-                done.take(g.jobs.iter().map(|&j| to_trace(j, class)).collect());
+                done.take(g.jobs.iter().map(|&j| to_trace(j, g.key, class)).collect());
             }
             return counts;
         }
@@ -874,7 +925,7 @@ impl Interpolator {
             if capped {
                 for g in groups {
                     stats.capped += g.jobs.len();
-                    done.take(g.jobs.iter().map(|&j| to_trace(j, PixelClass::Cheaper)).collect());
+                    done.take(g.jobs.iter().map(|&j| to_trace(j, g.key, PixelClass::Cheaper)).collect());
                 }
                 continue;
             }
@@ -885,11 +936,13 @@ impl Interpolator {
                 // of threads).
                 let settle_start = Instant::now();
                 let runs = by_tree(groups);
+                let grids: Vec<Grid> = runs.iter().map(|(k, _)| Grid::new(&self.spaces, eye, w, *k)).collect();
                 let settled: Vec<(Vec<Settled>, Vec<Group>)> = self
                     .trees_of(&runs)
                     .into_par_iter()
                     .zip(runs)
-                    .map(|(tree, (_, gs))| settle(tree, gs, &params, view))
+                    .zip(grids)
+                    .map(|((tree, (_, gs)), grid)| settle(tree, gs, &params, view, &grid))
                     .collect();
                 let mut waiting: Vec<Group> = Vec::new();
                 for (d, wt) in settled {
@@ -949,7 +1002,7 @@ impl Interpolator {
                     }
                     for g in std::mem::take(&mut groups) {
                         stats.capped += g.jobs.len();
-                        done.take(g.jobs.iter().map(|&j| to_trace(j, PixelClass::Cheaper)).collect());
+                        done.take(g.jobs.iter().map(|&j| to_trace(j, g.key, PixelClass::Cheaper)).collect());
                     }
                     capped = true;
                 }
@@ -1016,8 +1069,18 @@ impl Interpolator {
         // order (the ray segment trees are one); then each tree takes
         // its verdicts, the trees in parallel.
         let apply_start = Instant::now();
-        let mut verdicts =
-            judge(&self.trees, tracer, eye, w, batch, outcomes, params.max_depth, params.min_pixels, frame_no);
+        let mut verdicts = judge(
+            &self.trees,
+            &self.spaces,
+            tracer,
+            eye,
+            w,
+            batch,
+            outcomes,
+            params.max_depth,
+            params.min_pixels,
+            frame_no,
+        );
         for v in verdicts.iter_mut() {
             match v {
                 Verdict::Accepted { key, leaf, it, deps, px, counts } => {
@@ -1070,8 +1133,16 @@ fn tree_chunks(groups: Vec<Group>, jobs: usize) -> Vec<Vec<Group>> {
 }
 
 /// A pixel settled to be traced.
-fn to_trace(job: Job, class: PixelClass) -> Settled {
-    Settled { px: job.px, hit: job.hit, class, value: Vec3::ZERO, basis: Vec3::ZERO, served: NOT_SERVED, parts: None }
+fn to_trace(job: Job, key: TreeKey, class: PixelClass) -> Settled {
+    Settled {
+        px: job.px,
+        hit: job.hit(key),
+        class,
+        value: Vec3::ZERO,
+        basis: Vec3::ZERO,
+        served: NOT_SERVED,
+        parts: None,
+    }
 }
 
 /// What belongs to one linetree.
@@ -1123,7 +1194,13 @@ impl Interpolator {
 /// A tree's groups before a round of builds: cells above the minimum depth
 /// split, leaves with too few pixels to build marked sparse and their
 /// pixels left to tracing; the rest wait for a build.
-fn settle(tree: &mut Tree, groups: Vec<Group>, params: &super::Params, view: u32) -> (Vec<Settled>, Vec<Group>) {
+fn settle(
+    tree: &mut Tree,
+    groups: Vec<Group>,
+    params: &super::Params,
+    view: u32,
+    grid: &Grid,
+) -> (Vec<Settled>, Vec<Group>) {
     let (mut done, mut waiting) = (Vec::new(), Vec::new());
     let mut stack = groups;
     while let Some(g) = stack.pop() {
@@ -1132,7 +1209,7 @@ fn settle(tree: &mut Tree, groups: Vec<Group>, params: &super::Params, view: u32
             let first = tree.lines.split(g.leaf);
             // Below the minimum depth every child splits again, however few
             // its pixels.
-            for (c, jobs) in partition(&cell, g.jobs, 0).lists.into_iter().enumerate() {
+            for (c, jobs) in partition(&cell, g.jobs, 0, grid).lists.into_iter().enumerate() {
                 if !jobs.is_empty() {
                     stack.push(Group { key: g.key, leaf: first + c as u32, jobs, failed: None });
                 }
@@ -1140,7 +1217,7 @@ fn settle(tree: &mut Tree, groups: Vec<Group>, params: &super::Params, view: u32
         } else if g.jobs.len() < params.min_pixels {
             tree.lines.mark(g.leaf, State::Sparse(view, g.failed));
             let class = g.failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
-            done.extend(g.jobs.iter().map(|&j| to_trace(j, class)));
+            done.extend(g.jobs.iter().map(|&j| to_trace(j, g.key, class)));
         } else {
             waiting.push(g);
         }
@@ -1174,12 +1251,12 @@ fn apply(tree: &mut Tree, verdicts: Vec<Verdict>, view: u32) -> (Vec<Settled>, V
                     if !std::mem::replace(&mut marked[c as usize], true) {
                         tree.lines.mark(first + c as u32, State::Sparse(view, Some(reason)));
                     }
-                    done.push(to_trace(j, PixelClass::Failed(reason)));
+                    done.push(to_trace(j, key, PixelClass::Failed(reason)));
                 }
             }
-            Verdict::Failed { leaf, reason, jobs, .. } => {
+            Verdict::Failed { key, leaf, reason, jobs } => {
                 tree.lines.mark(leaf, State::Failed(reason));
-                done.extend(jobs.into_iter().map(|j| to_trace(j, PixelClass::Failed(reason))));
+                done.extend(jobs.into_iter().map(|j| to_trace(j, key, PixelClass::Failed(reason))));
             }
         }
     }
@@ -1191,6 +1268,7 @@ fn apply(tree: &mut Tree, verdicts: Vec<Verdict>, view: u32) -> (Vec<Settled>, V
 #[allow(clippy::too_many_arguments)]
 fn judge(
     trees: &HashMap<TreeKey, Tree>,
+    spaces: &[Option<Tiles>],
     tracer: &Tracer,
     eye: &EyeRays,
     w: u32,
@@ -1205,6 +1283,7 @@ fn judge(
         .zip(outcomes)
         .map(|(g, outcome)| {
             let cell = trees[&g.key].lines.cell(g.leaf);
+            let grid = Grid::new(spaces, eye, w, g.key);
             match outcome {
                 Ok((a, deps)) => {
                     let mut it = Interpolant::new(a.diffuse, a.rest, frame_no);
@@ -1218,12 +1297,13 @@ fn judge(
                         .iter()
                         .map(|&j| {
                             let ray = pixel_ray(eye, w, j.px);
-                            let local = cell.local(j.q);
-                            let (value, basis, rho) = interpolate(&it, local, tracer, &ray, j.hit, &mut counts);
+                            let local = cell.local(grid.at(&ray));
+                            let hit = j.hit(g.key);
+                            let (value, basis, rho) = interpolate(&it, local, tracer, &ray, hit, &mut counts);
                             let parts = it.relight.as_ref().map(|rl| Box::new(rl.parts(local, rho)));
                             Settled {
                                 px: j.px,
-                                hit: j.hit,
+                                hit,
                                 class: PixelClass::Interpolated,
                                 value,
                                 basis,
@@ -1245,7 +1325,7 @@ fn judge(
                     key: g.key,
                     leaf: g.leaf,
                     reason,
-                    parts: Box::new(partition(&cell, g.jobs, min_pixels)),
+                    parts: Box::new(partition(&cell, g.jobs, min_pixels, &grid)),
                 },
                 Err(reason) => Verdict::Failed { key: g.key, leaf: g.leaf, reason, jobs: g.jobs },
             }
