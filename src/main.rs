@@ -26,17 +26,19 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 /// mimalloc's options (indices of `mi_option_e`, the same in its v2 and v3
 /// headers): arenas committed on demand, freed memory handed back after
-/// 100 ms, not 10 (steps reuse what the last one freed). Its defaults held
-/// 40 MB more at the peak of the museum's first interpolated frame; glibc
-/// held 160 MB less (README, "Memory").
+/// `purge_ms`. A session's or a path's frames reuse what the last one
+/// freed, so they keep it 100 ms, not 10; a single frame has no next one
+/// and hands it back after 10 (25 MB less at the museum's interpolated
+/// peak). Its defaults held 40 MB more at that peak (README, "Memory").
+/// Transparent huge pages are off for its arenas (Cargo.toml).
 #[allow(unsafe_code)]
-fn tune_allocator() {
+fn tune_allocator(purge_ms: std::ffi::c_long) {
     const ARENA_EAGER_COMMIT: libmimalloc_sys::mi_option_t = 4;
     const PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
     // SAFETY: plain setters of the allocator's global options.
     unsafe {
         libmimalloc_sys::mi_option_set(ARENA_EAGER_COMMIT, 0);
-        libmimalloc_sys::mi_option_set(PURGE_DELAY, 100);
+        libmimalloc_sys::mi_option_set(PURGE_DELAY, purge_ms);
     }
 }
 
@@ -301,8 +303,9 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    tune_allocator();
     let cli = Cli::parse();
+    let single = matches!(&cli.command, Command::Render { path, .. } if path.camera_path.is_none());
+    tune_allocator(if single { 10 } else { 100 });
     let result = match cli.command {
         Command::Render { view, still, interpolate, cells, path } => match path.camera_path.clone() {
             Some(_) if still.given() => Err("--camera-path writes frames to --out-dir: -o, --stats, --error-image, --half, --exposure and --region do not go with it".into()),
