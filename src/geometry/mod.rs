@@ -218,6 +218,31 @@ impl Primitive {
         }
     }
 
+    /// Whether each part is a flat face whose plane `hit_on` can take: a
+    /// box. Its linetrees then go by face, so a cell is not cut by the
+    /// crease between two faces nor by the outline of one.
+    pub fn has_faces(&self) -> bool {
+        matches!(self.shape, Shape::Cuboid(_))
+    }
+
+    /// A line's hit on the surface a linetree holds: the ray's first hit
+    /// (`face` None), or where the line meets the plane of face `face`
+    /// coming from the outside, within the face or beyond it, before the
+    /// ray's origin or after it (`has_faces`). For a ray that enters the
+    /// solid through that face both are the same point; beyond the face
+    /// the plane carries the face's shading on, so a cell across a crease
+    /// or an outline interpolates one smooth function. None if the ray
+    /// misses, or runs along or out of the plane.
+    pub fn hit_on(&self, ray: &Ray, face: Option<u32>) -> Option<(f32, u32)> {
+        let Some(f) = face else { return self.intersect(ray) };
+        let Shape::Cuboid(c) = &self.shape else { return None };
+        let t = match &self.xform {
+            Some(x) => c.face_hit(&x.ray_to_local(ray), f),
+            None => c.face_hit(ray, f),
+        };
+        t.map(|t| (t, f))
+    }
+
     /// A closed solid: has an inside, can be a CSG operand.
     pub fn is_solid(&self) -> bool {
         match &self.shape {

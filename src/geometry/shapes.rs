@@ -122,6 +122,22 @@ impl Cuboid {
     pub fn intersect(&self, ray: &Ray) -> Option<(f32, u32)> {
         first_in(ray, &self.interval(ray)?)
     }
+    /// Where the line of a ray running into face `part`'s side meets that
+    /// face's plane, inside the face or not, before the ray's origin or
+    /// after it (`Primitive::hit_on`): the slab formula of `interval`, so a
+    /// ray that enters the box there gets its first hit, bit for bit.
+    pub fn face_hit(&self, ray: &Ray, part: u32) -> Option<f32> {
+        let axis = (part / 2) as usize % 3;
+        let (o, d) = (ray.o[axis], ray.d[axis]);
+        // Entering the min face runs up the axis, the max face down it.
+        let entering = if part.is_multiple_of(2) { d > 0.0 } else { d < 0.0 };
+        if !entering {
+            return None;
+        }
+        let plane = if part.is_multiple_of(2) { self.min[axis] } else { self.max[axis] };
+        let t = (plane - o) * (1.0 / d);
+        t.is_finite().then_some(t)
+    }
     /// `part` is the face: 2·axis + (0 for min, 1 for max).
     pub fn surface(&self, p: Vec3, part: u32) -> Surface {
         let axis = (part / 2) as usize % 3;

@@ -366,3 +366,56 @@ fn uv_ranges_hold_the_uvs_of_every_surface_point_in_the_region() {
     // Angles are not affine in the point: no range.
     assert!(sphere([0.0; 3], 1.0).uv_range(0, &Aabb::new(Vec3::ZERO, Vec3::ONE)).is_none());
 }
+
+#[test]
+fn a_box_face_plane_gives_the_first_hit_of_rays_entering_there_and_carries_on_beyond() {
+    let mut rng = crate::testing::Rng::new(17);
+    let x = Xform::new(Affine3A::from_scale_rotation_translation(
+        Vec3::new(1.5, 0.5, 2.0),
+        Quat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 0.2),
+        Vec3::new(1.0, -2.0, 0.5),
+    ))
+    .unwrap();
+    let boxes = [
+        cube([-1.0, -0.5, -2.0], [2.0, 0.25, 1.0]),
+        Primitive::new(Shape::Cuboid(Cuboid { min: -Vec3::ONE, max: Vec3::ONE }), Some(x)),
+    ];
+    let (mut entered, mut beyond) = (0, 0);
+    for b in &boxes {
+        assert!(b.has_faces());
+        for _ in 0..4000 {
+            let o = Vec3::new(rng.range(-8.0, 8.0), rng.range(-8.0, 8.0), rng.range(-8.0, 8.0));
+            let aim = Vec3::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(-3.0, 3.0));
+            let r = Ray::new(o, (aim - o) * rng.range(0.2, 3.0));
+            // A ray entering through face f: its hit on f's plane is its
+            // first hit, bit for bit.
+            if let Some((t, f)) = b.intersect(&r)
+                && r.d.dot(b.surface(&r, t, f).n) < 0.0
+            {
+                assert_eq!(b.hit_on(&r, Some(f)), Some((t, f)));
+                entered += 1;
+            }
+            for f in 0..6 {
+                let Some((t, part)) = b.hit_on(&r, Some(f)) else { continue };
+                assert_eq!(part, f);
+                // On the face's plane (its normal there is the face's own),
+                // and met from outside.
+                let s = b.surface(&r, t, f);
+                assert!(r.d.dot(s.n) < 0.0);
+                let on = b.surface(&r, t, f).p;
+                let back = b.hit_on(&Ray::new(on - r.d, r.d), Some(f)).expect("the same line").0;
+                assert!((back - 1.0).abs() < 1e-3 * (1.0 + t.abs()), "{back}");
+                beyond += b.intersect(&r).is_none_or(|h| h.1 != f) as usize;
+            }
+        }
+    }
+    assert!(entered > 500 && beyond > 500, "{entered} entered, {beyond} beyond");
+    // Not a box: no face planes.
+    let s = sphere([0.0, 0.0, 0.0], 1.0);
+    assert!(!s.has_faces());
+    assert_eq!(s.hit_on(&ray([0.0, 0.0, -5.0], [0.0, 0.0, 1.0]), Some(4)), None);
+    assert_eq!(
+        s.hit_on(&ray([0.0, 0.0, -5.0], [0.0, 0.0, 1.0]), None),
+        s.intersect(&ray([0.0, 0.0, -5.0], [0.0, 0.0, 1.0]))
+    );
+}

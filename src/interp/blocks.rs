@@ -20,7 +20,10 @@
 //! of the corners' image points, and eye directions are affine in the image
 //! point, so its ray from the eye E lies in the cone the corner rays span.
 //! 1. The rays from E that hit a convex o form a convex cone: the pixel's
-//!    ray hits o.
+//!    ray hits o. A box's linetrees go by face (`TreeKey`): there the
+//!    corners' rays enter o through one face f, a convex polygon, from
+//!    outside its plane, so the pixel's ray crosses that plane within the
+//!    hull of the corners' hits, inside f, and enters o through f too.
 //! 2. Belonging to F is a set of linear conditions on the direction (its
 //!    principal axis and sign), so the pixel's ray belongs to F. Its line
 //!    coordinates in T's box are found directly (`EyeLines`, one division);
@@ -33,7 +36,9 @@
 //!    misses either cannot hide o. The shaft's objects are found once per
 //!    view and interpolant (at most two kept); each is then tested against
 //!    the block's cone.
-//! 4. The ray's first hit on o is its line's first hit on o: `locate`
+//! 4. The ray's first hit on o is its line's hit on the tree's surface
+//!    (`Primitive::hit_on`; on a face tree, the plane of f, which a ray
+//!    entering through f meets at its first hit, by (1)): `locate`
 //!    made sure of it for the corners (E outside T's box, or the corner's
 //!    line entering o where its ray does), so E lies outside o or o is
 //!    flat; for a convex o every ray from E that hits it then enters it
@@ -262,7 +267,7 @@ impl Interpolator {
         let m = &scene.materials[obj.material];
         let tiles = self.spaces[o as usize].as_ref().expect("located");
         let tiled = tiles.len() > 1;
-        let tile = key.1 / 6;
+        let (tile, face) = (super::key_tile(key), super::key_face(key));
         let textured = m.texture.is_some() || run.records.is_some();
         // Per interpolant met so far: whether the eye sees it clear (3), and
         // whether its pixels' hits need finding. A texture, the records and
@@ -302,7 +307,7 @@ impl Interpolator {
                     // The pixel pass's ray, bit for bit (`EyeRays::ray`).
                     let ray = Ray::new(e, dir.normalize());
                     let Some((t, part)) = obj.prim.intersect(&ray) else { continue };
-                    if tiled && tiles.tile_of(ray.at(t)) != tile {
+                    if (tiled && tiles.tile_of(ray.at(t)) != tile) || face.is_some_and(|f| f != part) {
                         continue;
                     }
                     let hit = Hit { t, object: o, part };

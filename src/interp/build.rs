@@ -45,7 +45,7 @@ struct Tested {
 /// The line space and face pair of a linetree.
 pub(super) fn tile_space(spaces: &[Option<Tiles>], key: TreeKey) -> (&LineSpace, FacePair) {
     let tiles = spaces[key.0 as usize].as_ref().expect("interpolatable");
-    (tiles.space(key.1 / 6), FacePair::ALL[(key.1 % 6) as usize])
+    (tiles.space(super::key_tile(key)), super::key_pair(key))
 }
 
 /// Builds the cells: samples, then the predicate. `record`: keep what each
@@ -100,6 +100,7 @@ pub(super) fn build_cells(
                 let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
                 let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
                 let (space, fp) = tile_space(spaces, b.key);
+                let face = super::key_face(b.key);
                 // A partial cell (lights left to its pixels): the corners'
                 // radiance without those lights, along their own trees; test
                 // rays then decide, along the first corner's tree, uncached
@@ -111,7 +112,7 @@ pub(super) fn build_cells(
                             .map(|i| {
                                 let ray = space.ray(fp, key_coords(cell.corner(i)));
                                 let own = corners[i].tree.as_ref().expect("hit").pi;
-                                tracer.radiance_along(&ray, own, ctx.interner, 0, Vec3::ONE, &mut c, None, exact)
+                                tracer.radiance_along(&ray, face, own, ctx.interner, 0, Vec3::ONE, &mut c, None, exact)
                             })
                             .collect();
                         match along {
@@ -178,6 +179,7 @@ pub(super) fn build_cells(
                                 let mut split = ctx.relight.then(LightSplit::default);
                                 let v = tracer.radiance_along(
                                     &ray,
+                                    face,
                                     pi,
                                     ctx.interner,
                                     0,
@@ -262,16 +264,16 @@ fn trace_missing(
             missing.sort_unstable();
             missing.dedup();
             let (space, fp) = tile_space(spaces, *key);
-            let o = key.0;
+            let (o, face) = (key.0, super::key_face(*key));
             let prim = &tracer.scene.object(o).prim;
             let traced: Vec<(Sample, RayCounts)> = missing
                 .par_iter()
                 .map(|&k| {
                     let ray = space.ray(fp, key_coords(k));
                     let mut c = RayCounts::default();
-                    let s = if prim.intersect(&ray).is_some() {
+                    let s = if prim.hit_on(&ray, face).is_some() {
                         let mut split = ctx.relight.then(LightSplit::default);
-                        let (radiance, tree) = tracer.radiance_on(&ray, o, interner, &mut c, split.as_mut());
+                        let (radiance, tree) = tracer.radiance_on(&ray, o, face, interner, &mut c, split.as_mut());
                         Sample { radiance, tree: Some(tree), split: split.map(Box::new) }
                     } else {
                         Sample { radiance: Vec3::ZERO, tree: None, split: None }

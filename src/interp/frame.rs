@@ -546,24 +546,28 @@ fn finish(
 ) -> Option<(TreeKey, [f32; 4])> {
     let p = ray.at(hit.t);
     let space = tiles.space(tile);
+    let prim = &scene.object(hit.object).prim;
+    // A box's pixels go by the face they see (`TreeKey`).
+    let face = prim.has_faces().then_some(hit.part);
     let g = q.map(|x| x * GRID as f32);
     if !g.iter().all(|x| (0.0..=GRID as f32).contains(x)) {
         return None;
     }
-    // An interpolant holds the radiance at its lines' first hits on o,
-    // whatever stands before o. An eye inside the tile's box (a camera on
-    // a ground plane) sees that hit only if it is outside o: check that the
-    // line, entering at the front face, first meets o where the eye does.
+    // An interpolant holds the radiance at its lines' first hits on o (or
+    // on its face's plane), whatever stands before o. An eye inside the
+    // tile's box (a camera on a ground plane) sees that hit only if it is
+    // outside o: check that the line, entering at the front face, first
+    // meets o where the eye does.
     if space.contains(ray.o) {
         let line = space.ray(fp, q);
-        let (t, _) = scene.object(hit.object).prim.intersect(&line)?;
+        let (t, _) = prim.hit_on(&line, face)?;
         // To rounding: the two hits come from rays that start apart.
         let tolerance = 1e-5 * ((p - ray.o).length() + crate::math::max_abs(p));
         if (line.at(t) - p).length() > tolerance {
             return None;
         }
     }
-    Some(((hit.object, tile * 6 + fp.index() as u32), g))
+    Some((super::tree_key(hit.object, tile, face, fp), g))
 }
 
 /// A pixel's own diffuse reflectance and texture factor (a texture stays

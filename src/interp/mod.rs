@@ -36,7 +36,7 @@ pub use params::{ParamError, Params};
 
 use crate::accel::BoxIndex;
 use crate::geometry::Shaft;
-use crate::geometry::line_space::Tiles;
+use crate::geometry::line_space::{FacePair, Tiles};
 use crate::math::Aabb;
 use crate::rst::{RstParams, Rsts};
 use crate::scene::{Change, Scene};
@@ -50,8 +50,32 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-/// A linetree key: (object slot, tile · 6 + face pair index).
+/// A linetree key: (object slot, (tile · 7 + face slot) · 6 + face pair
+/// index). Face slot 0: the whole object; 1 + f: face f of a box
+/// (`Primitive::has_faces`), whose samples are hits on its plane
+/// (`Primitive::hit_on`).
 pub type TreeKey = (u32, u32);
+
+/// Face slots a tile has: the whole object, or one of a box's six faces.
+const FACE_SLOTS: u32 = 7;
+
+pub(crate) fn tree_key(object: u32, tile: u32, face: Option<u32>, fp: FacePair) -> TreeKey {
+    let slot = face.map_or(0, |f| f + 1);
+    (object, (tile * FACE_SLOTS + slot) * 6 + fp.index() as u32)
+}
+
+pub(crate) fn key_tile(key: TreeKey) -> u32 {
+    key.1 / (6 * FACE_SLOTS)
+}
+
+/// The face a linetree holds, if it holds one face of a box.
+pub(crate) fn key_face(key: TreeKey) -> Option<u32> {
+    ((key.1 / 6) % FACE_SLOTS).checked_sub(1)
+}
+
+pub(crate) fn key_pair(key: TreeKey) -> FacePair {
+    FacePair::ALL[(key.1 % 6) as usize]
+}
 
 /// Why a cell got no interpolant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]

@@ -367,7 +367,10 @@ fn children<'a>(nodes: &[&'a RayTree; 16], child: usize) -> Option<[&'a RayTree;
 /// normal by the spawn offset). All corners hit one part (equal trees). On
 /// a flat part each coordinate of the hit moves monotonically with each
 /// line coordinate (a central projection of a line onto a plane), so the
-/// corner hits bound the rest; a curved part can bulge between them by at
+/// corner hits bound the rest (a box's face trees hit the face's plane,
+/// within the face or beyond: the corners meet it from one side, and the
+/// direction's component along its normal, affine in the line, keeps that
+/// sign over the cell, so no line of it runs along the plane); a curved part can bulge between them by at
 /// most the sagitta of its smallest radius of curvature over the span.
 /// The hits of the cell's reflected and refracted rays on the next object
 /// are bounded the same way.

@@ -378,7 +378,7 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
                 let r = ray_at(key_coords(cell.corner(k)));
                 match s.object(0).prim.intersect(&r) {
                     Some(_) => {
-                        let (radiance, tree) = tr.radiance_on(&r, 0, &it, &mut c, None);
+                        let (radiance, tree) = tr.radiance_on(&r, 0, None, &it, &mut c, None);
                         Sample { radiance, tree: Some(tree), split: None }
                     }
                     None => Sample { radiance: Vec3::ZERO, tree: None, split: None },
@@ -409,7 +409,7 @@ fn bound_holds_on_sampled_rays(s: &Scene, fp: FacePair) -> (usize, usize) {
         for _ in 0..100 {
             let u: [f32; 4] = std::array::from_fn(|_| rnd());
             let q: [f32; 4] = std::array::from_fn(|i| clo[i] + u[i] * (chi[i] - clo[i]));
-            let (l, t) = tr.radiance_on(&ray_at(q), 0, &it, &mut c, None);
+            let (l, t) = tr.radiance_on(&ray_at(q), 0, None, &it, &mut c, None);
             assert_eq!(t.pi, trees[0].pi, "tests 1-3 hold inside");
             let off_d = (linetree::quadrilinear(&acc.diffuse, u) - t.diffuse_light).abs();
             let rest = l - t.rho_d * t.diffuse_light;
@@ -481,7 +481,7 @@ fn floor_cell_of(boxes: &[(f32, f32, f32, &str)]) -> (Result<(), Reason>, usize)
             let p = Vec3::new(0.5 + 0.5 * (i % 4) as f32, 0.0, -0.5 + (i / 4) as f32 / 3.0);
             let eye = s.camera.eye;
             let (radiance, tree) =
-                tracer.radiance_on(&Ray::new(eye, (p - eye).normalize()), 0, &interner, &mut c, None);
+                tracer.radiance_on(&Ray::new(eye, (p - eye).normalize()), 0, None, &interner, &mut c, None);
             Sample { radiance, tree: Some(tree), split: None }
         })
         .collect();
@@ -761,7 +761,7 @@ fn corners_hold(ip: &Interpolator, scene: &Scene, a: &dyn crate::accel::Accel) {
             for c in 0..16 {
                 let ray = space.ray(fp, key_coords(cell.corner(c)));
                 let mut counts = RayCounts::default();
-                let (l, tree) = tracer.radiance_on(&ray, key.0, &ip.interner, &mut counts, None);
+                let (l, tree) = tracer.radiance_on(&ray, key.0, super::key_face(*key), &ip.interner, &mut counts, None);
                 let (d, r) = (tree.diffuse_light, l - tree.rho_d * tree.diffuse_light);
                 let err = (it.diffuse[c] - d).abs().max((it.rest[c] - r).abs()).max_element();
                 worst = worst.max(err / l.max_element().max(1e-3));
@@ -797,7 +797,7 @@ fn mirrored_swing(wall: &str) -> Vec3 {
         .map(|i| {
             let p = Vec3::new(-0.3 + 0.2 * (i % 4) as f32, 0.0, -0.3 + 0.2 * (i / 4) as f32);
             let eye = s.camera.eye;
-            tracer.radiance_on(&Ray::new(eye, (p - eye).normalize()), 0, &interner, &mut c, None).1
+            tracer.radiance_on(&Ray::new(eye, (p - eye).normalize()), 0, None, &interner, &mut c, None).1
         })
         .collect();
     let nodes: [&RayTree; 16] = std::array::from_fn(|i| &trees[i]);
@@ -848,4 +848,46 @@ fn a_frame_that_traces_nothing_keeps_its_classes_and_interpolated_pixels() {
     assert!(
         first.classes.iter().zip(&first.frame.rgb).all(|(c, v)| *c == PixelClass::Interpolated || *v == Vec3::ZERO)
     );
+}
+
+#[test]
+fn a_box_is_interpolated_across_its_creases_and_its_outline() {
+    // A cube seen from a corner, three faces lit and no shadow on it: its
+    // pixels go to one linetree per face, whose samples beyond the face
+    // lie on its plane, so neither the creases between faces nor the
+    // outline against the background cut the cells.
+    let text = "[camera]\neye = [4, 3.5, -5]\nlook_at = [0, 0, 0]\n[settings]\nambient = 0.05\n\
+                [[lights]]\nposition = [6, 9, -7]\n\
+                [[objects]]\nname = \"cube\"\ntype = \"box\"\nmin = [-1, -1, -1]\nmax = [1, 1, 1]\n";
+    let s = Scene::from_toml(text, Path::new("cube.toml")).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
+    let (w, h) = (200, 150);
+    let mut ip = Interpolator::new(&s, Params::default()).unwrap();
+    let (_, _, st, classes) = ip.render(&s, a.as_ref(), w, h, 2);
+    let mut cam = s.camera.clone();
+    (cam.width, cam.height) = (w, h);
+    let parts: Vec<Option<u32>> =
+        (0..w * h).map(|i| a.intersect(&cam.ray((i % w) as f32 + 0.5, (i / w) as f32 + 0.5)).map(|h| h.part)).collect();
+    let on_cube = parts.iter().filter(|p| p.is_some()).count();
+    let faces: std::collections::BTreeSet<u32> = parts.iter().flatten().copied().collect();
+    assert_eq!(faces.len(), 3, "three faces in view");
+    // Nearly every pixel of the cube is interpolated: what is left are
+    // cells too sparse to build whose parents held lines along a face's
+    // plane (which never meet it), and the odd one failing linearity. With
+    // one linetree for the whole cube, 2 060 of its 4 251 pixels failed on
+    // a crease or the outline, and 51% were interpolated.
+    let cut = classes
+        .iter()
+        .filter(|c| matches!(c, PixelClass::Failed(Reason::Silhouette | Reason::RayTree | Reason::Shaft)))
+        .count();
+    eprintln!("{on_cube} pixels on the cube, {cut} failed on a discontinuity: {st:?}");
+    assert!(cut * 20 <= on_cube, "{cut} of {on_cube} pixels failed on a discontinuity");
+    assert!(st.interpolated as f64 >= 0.9 * on_cube as f64, "{} of {on_cube}", st.interpolated);
+    // One linetree per face pair and face seen, all of the cube.
+    let trees: std::collections::BTreeSet<Option<u32>> = ip.trees.keys().map(|&k| key_face(k)).collect();
+    assert_eq!(trees, faces.iter().map(|&f| Some(f)).collect());
+    // And within the bound.
+    let (over, n, _, _) = check(&s, 0.05, w, h);
+    assert!(n > 0);
+    assert_eq!(over, 0);
 }

@@ -201,19 +201,21 @@ impl<'a> Tracer<'a> {
     }
 
     /// Radiance of a ray against one object alone (what an interpolant of
-    /// that object samples): the first hit is on `object`, everything after
-    /// it sees the whole scene.
+    /// that object samples): the first hit is on `object` (on the plane of
+    /// its face `face`, if given: `Primitive::hit_on`), everything after it
+    /// sees the whole scene.
     /// With `split`, each light's part goes there too (relighting).
     pub fn radiance_on(
         &self,
         ray: &Ray,
         object: u32,
+        face: Option<u32>,
         interner: &Interner,
         counts: &mut RayCounts,
         split: Option<&mut LightSplit>,
     ) -> (Vec3, RayTree) {
         counts.primary += 1;
-        let hit = self.scene.object(object).prim.intersect(ray).map(|(t, part)| Hit { t, object, part });
+        let hit = self.scene.object(object).prim.hit_on(ray, face).map(|(t, part)| Hit { t, object, part });
         let (c, t) = self.shade::<true>(ray, hit, 0, Vec3::ONE, counts, Some(interner), None, split);
         (c, t.expect("recording returns a tree"))
     }
@@ -449,6 +451,7 @@ impl<'a> Tracer<'a> {
     pub fn radiance_along(
         &self,
         ray: &Ray,
+        face: Option<u32>,
         pi: PiId,
         interner: &Interner,
         depth: u32,
@@ -464,7 +467,7 @@ impl<'a> Tracer<'a> {
             return Some(Along { radiance, rho_d: Vec3::ZERO, diffuse_light: Vec3::ZERO });
         }
         let obj = &scene.object(node.object);
-        let (t, part) = obj.prim.intersect(ray)?;
+        let (t, part) = obj.prim.hit_on(ray, face)?;
         if part != node.part {
             return None;
         }
@@ -512,7 +515,7 @@ impl<'a> Tracer<'a> {
         for (ray, child) in [(refr, node.refracted), (refl, node.reflected)] {
             if let Some((r, w, k)) = ray {
                 color += k * self
-                    .radiance_along(&r, child?, interner, depth + 1, w, counts, split.as_deref_mut(), 0)?
+                    .radiance_along(&r, None, child?, interner, depth + 1, w, counts, split.as_deref_mut(), 0)?
                     .radiance;
             }
         }

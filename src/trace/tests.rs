@@ -317,8 +317,8 @@ fn radiance_along_a_known_tree_equals_the_traced_radiance() {
     let mut checked = 0;
     let mut c = RayCounts::default();
     each_eye_hit(&["museum.toml", "glass.toml", "cornell.toml"], 400, |name, _, _, tr, it, ray, h| {
-        let (traced, tree) = tr.radiance_on(ray, h.object, it, &mut c, None);
-        let along = tr.radiance_along(ray, tree.pi, it, 0, Vec3::ONE, &mut c, None, 0).expect("its own tree");
+        let (traced, tree) = tr.radiance_on(ray, h.object, None, it, &mut c, None);
+        let along = tr.radiance_along(ray, None, tree.pi, it, 0, Vec3::ONE, &mut c, None, 0).expect("its own tree");
         let tol = 1e-4 * traced.max_element().max(1.0);
         assert!((along.radiance - traced).abs().max_element() <= tol, "{name}: {} vs {traced}", along.radiance);
         assert_eq!(along.rho_d, tree.rho_d);
@@ -326,7 +326,7 @@ fn radiance_along_a_known_tree_equals_the_traced_radiance() {
         checked += 1;
         // A ray that misses the tree's object leaves the tree.
         let away = Ray::new(tree.point + ray.d.normalize() * 1e3, ray.d);
-        assert!(tr.radiance_along(&away, tree.pi, it, 0, Vec3::ONE, &mut c, None, 0).is_none());
+        assert!(tr.radiance_along(&away, None, tree.pi, it, 0, Vec3::ONE, &mut c, None, 0).is_none());
     });
     assert!(checked > 600, "{checked}");
 }
@@ -341,9 +341,9 @@ fn lights_left_out_of_a_tree_and_added_back_give_the_traced_radiance() {
     let names = ["museum.toml", "glass.toml", "cornell.toml", "three_spheres.toml"];
     each_eye_hit(&names, 300, |name, i, s, tr, it, ray, h| {
         let all = (1u32 << s.lights.len().min(31)) - 1;
-        let (traced, tree) = tr.radiance_on(ray, h.object, it, &mut c, None);
+        let (traced, tree) = tr.radiance_on(ray, h.object, None, it, &mut c, None);
         let skip = i.wrapping_mul(2654435761) & all;
-        let rest = tr.radiance_along(ray, tree.pi, it, 0, Vec3::ONE, &mut c, None, skip).expect("its own tree");
+        let rest = tr.radiance_along(ray, None, tree.pi, it, 0, Vec3::ONE, &mut c, None, skip).expect("its own tree");
         let (added, d) = tr.direct(ray, h, skip, &mut c);
         let tol = 1e-4 * traced.max_element().max(1.0);
         let sum = rest.radiance + added;
