@@ -141,6 +141,13 @@ impl Jet {
         Jet { v: self.v.square(), d: (self.v * self.d).scale(2.0), dd: (self.d.square() + self.v * self.dd).scale(2.0) }
     }
 
+    /// The same jet knowing its value is at least `x` (as tan² ≥ 0): an
+    /// interval's width can reach below what the quantity can be, and an
+    /// exponential after it would blow that up.
+    pub fn at_least(self, x: f64) -> Jet {
+        Jet { v: Iv { lo: self.v.lo.max(x), hi: self.v.hi.max(x) }, ..self }
+    }
+
     /// (e^f)' = f'·e^f, (e^f)'' = (f'' + f'²)·e^f.
     pub fn exp(self) -> Jet {
         let e = Iv::new(self.v.lo.exp(), self.v.hi.exp());
@@ -398,6 +405,57 @@ pub fn flat_error(
     accept(&out).then_some((out, terms))
 }
 
+/// Whether some line of the cell meets a flat part where the mirror
+/// direction runs to a light (the peak of its highlight), for the lights
+/// the tree sees but `skip` (those a partial interpolant leaves to its
+/// pixels); None if the part is not flat. Such a line runs through the
+/// light's mirror image in the part's plane, and a line of a face pair
+/// crosses the plane through that image parallel to the faces at a point
+/// affine in (a, c) along one axis and in (b, d) along the other
+/// (`LineSpace::endpoints`), so the answer is two interval checks, exact.
+/// Test 4's sampled path asks it: a peak between the test rays is one
+/// they can miss (a glossy floor under two lights passed them 112 pixels
+/// over the bound).
+pub fn holds_mirror_line(
+    scene: &Scene,
+    space: &LineSpace,
+    fp: FacePair,
+    cell: &Cell,
+    pi: &PiNode,
+    corners: &[&RayTree; 16],
+    skip: u32,
+) -> Option<bool> {
+    if !matches!(curved(scene, pi.object, pi.part)?, Part::Flat) {
+        return None;
+    }
+    let n0 = corners[0].normal.as_dvec3();
+    let k = corners.iter().map(|t| n0.dot(t.point.as_dvec3())).sum::<f64>() / 16.0;
+    let (lo, hi) = cell.bounds();
+    let (f0, b0) = space.endpoints(fp, [0.0; 4]);
+    let (f1, b1) = space.endpoints(fp, [1.0; 4]);
+    let (f0, b0, f1, b1) = (f0.as_dvec3(), b0.as_dvec3(), f1.as_dvec3(), b1.as_dvec3());
+    let axis = fp.axis as usize;
+    let others = [(axis + 1) % 3, (axis + 2) % 3];
+    Some(pi.lights.iter().filter(|&&l| l >= 32 || skip & (1 << l) == 0).any(|&l| {
+        let p = scene.lights[l as usize].position.as_dvec3();
+        let image = p - n0 * (2.0 * (n0.dot(p) - k));
+        let s = (image[axis] - f0[axis]) / (b0[axis] - f0[axis]);
+        others.iter().all(|&o| {
+            // Along o the crossing is f0 + ((1 − s)·x + s·y)·(unit step),
+            // x the front coordinate (a or b) and y the back one (c or d).
+            let (i, j) = if o == others[0] { (0, 2) } else { (1, 3) };
+            let (step_f, step_b) = (f1[o] - f0[o], b1[o] - b0[o]);
+            let at = |x: f64, y: f64| f0[o] + (1.0 - s) * x * step_f + s * (b0[o] - f0[o] + y * step_b);
+            let ends =
+                [(lo[i], lo[j]), (lo[i], hi[j]), (hi[i], lo[j]), (hi[i], hi[j])].map(|(x, y)| at(x as f64, y as f64));
+            let (min, max) = ends.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &e| (a.min(e), b.max(e)));
+            // A relative margin for rounding: on the edge counts as inside.
+            let m = 1e-9 * (min.abs() + max.abs());
+            (min - m..=max + m).contains(&image[o])
+        })
+    }))
+}
+
 /// The cell's bound from each light's sups: their sum with the ambient's
 /// lower bound, and each light's term.
 fn total(scene: &Scene, sups: &[Sups]) -> (CellBound, Vec<CellBound>) {
@@ -566,7 +624,7 @@ fn box_sups(
                 return None;
             }
             let cos2 = cos_d.square();
-            let tan2 = (Jet::constant(1.0) - cos2) * cos2.recip()?;
+            let tan2 = ((Jet::constant(1.0) - cos2) * cos2.recip()?).at_least(0.0);
             let lobe = tan2.scale(-1.0 / a2).exp() * (cos_r * inv_r * cos_o.recip()?).sqrt()? * denom.recip()?;
             let weight = (light.emission() * m.specular).to_array().map(|c| c as f64 / (4.0 * a2));
             accumulate(&mut s.dd_r[axis], (&mut s.r_lo, &mut s.r_hi), weight, lobe, axis == 0);

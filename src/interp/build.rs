@@ -95,119 +95,14 @@ pub(super) fn build_cells(
                     Err(r) => return Tested { outcome: Err(r), fresh, counts: c },
                     Ok(x) => x,
                 };
-                let o = b.key.0;
                 let tree = &trees[&b.key];
-                let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
-                let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
-                let (space, fp) = tile_space(spaces, b.key);
-                let face = super::key_face(b.key);
-                // A partial cell (lights left to its pixels): the corners'
-                // radiance without those lights, along their own trees; test
-                // rays then decide, along the first corner's tree, uncached
-                // (the cache holds whole radiance).
-                let partial: Option<[Along; 16]> = match exact {
-                    0 => None,
-                    _ => {
-                        let along: Option<Vec<Along>> = (0..16)
-                            .map(|i| {
-                                let ray = space.ray(fp, key_coords(cell.corner(i)));
-                                let own = corners[i].tree.as_ref().expect("hit").pi;
-                                tracer.radiance_along(&ray, face, own, ctx.interner, 0, Vec3::ONE, &mut c, None, exact)
-                            })
-                            .collect();
-                        match along {
-                            Some(a) => Some(std::array::from_fn(|i| a[i])),
-                            None => return Tested { outcome: Err(Reason::RayTree), fresh, counts: c },
-                        }
+                let first_try = test_four(ctx, tracer, spaces, tree, b, cell, hits, exact, deps, &mut fresh, &mut c);
+                let outcome = match first_try {
+                    Err(Reason::Nonlinear) if b.partial && ctx.partial && !record => {
+                        highlight_left_out(ctx, tracer, spaces, tree, b, cell, hits, exact, &mut c)
                     }
+                    o => o,
                 };
-                // Where the interval bound proves the cell, no test ray is cast;
-                // what it cannot prove (its intervals overestimate, by far near
-                // a light or a highlight), test rays decide.
-                let node = ctx.interner.get(pi);
-                if partial.is_none() && bound::applies(ctx.scene, o, &node) {
-                    let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
-                    let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
-                    let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
-                    let rho_max = bound::rho_max(ctx.scene, o);
-                    let within = |b: &bound::CellBound| b.within(rho_max, ctx.epsilon, ctx.tau);
-                    if let Some((bd, terms)) =
-                        bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset, &within)
-                    {
-                        let mut a = predicate::corner_values(&corners, true);
-                        (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);
-                        a.hits = hits;
-                        if ctx.relight && deps.is_some() {
-                            a.relight = Relight::from_corners(&node.lights, &corners).map(|mut rl| {
-                                let mut b = [bound::CellBound::default(); MAX_SPLIT_LIGHTS];
-                                b[..terms.len()].copy_from_slice(&terms);
-                                rl.check = Check::Bound(b);
-                                Box::new(rl)
-                            });
-                        }
-                        return Tested { outcome: Ok((a, deps)), fresh, counts: c };
-                    }
-                }
-                // The 25 tests first; a glossy cell that passes them gets the
-                // slanted ones too, and must pass all.
-                let glossy = ctx.scene.material_of(o).specular.max_element() > 0.0;
-                let mut points: Vec<[u32; 4]> = predicate::TESTS.to_vec();
-                let mut parts: Vec<[Vec3; MAX_SPLIT_LIGHTS]> = Vec::new();
-                let mut tests: Vec<Option<Along>> = Vec::new();
-                let mut outcome = Err(Reason::Nonlinear);
-                for round in 0..2 {
-                    if round == 1 {
-                        if !glossy || outcome.is_err() {
-                            break;
-                        }
-                        points.extend_from_slice(&predicate::SLANT_TESTS);
-                    }
-                    for &at in &points[tests.len()..] {
-                        let k = cell.point(at);
-                        let mut part = [Vec3::ZERO; MAX_SPLIT_LIGHTS];
-                        let cached = if partial.is_some() { None } else { tree.tests.get(&(k, pi)) };
-                        let v = match cached {
-                            Some(v) if !ctx.relight || v.is_none() || tree.test_parts.contains_key(&(k, pi)) => {
-                                if let Some(p) = tree.test_parts.get(&(k, pi)) {
-                                    part = *p;
-                                }
-                                *v
-                            }
-                            _ => {
-                                let ray = space.ray(fp, key_coords(k));
-                                c.primary += 1;
-                                let mut split = ctx.relight.then(LightSplit::default);
-                                let v = tracer.radiance_along(
-                                    &ray,
-                                    face,
-                                    pi,
-                                    ctx.interner,
-                                    0,
-                                    Vec3::ONE,
-                                    &mut c,
-                                    split.as_mut(),
-                                    exact,
-                                );
-                                let p = split.map(|s| s.part);
-                                part = p.unwrap_or_default();
-                                if partial.is_none() {
-                                    fresh.push((k, pi, v, p));
-                                }
-                                v
-                            }
-                        };
-                        parts.push(part);
-                        tests.push(v);
-                    }
-                    outcome =
-                        predicate::linearity(ctx, &corners, partial.as_ref().map(|a| (a, exact)), &points, &tests);
-                }
-                let outcome = outcome.map(|mut a| {
-                    if let (true, Some(d)) = (ctx.relight, deps.as_ref()) {
-                        a.relight = test_relight(ctx, d, &corners, &a, &points, &tests, &parts);
-                    }
-                    (predicate::Accepted { hits, ..a }, deps)
-                });
                 Tested { outcome, fresh, counts: c }
             })
             .collect()
@@ -234,6 +129,168 @@ pub(super) fn build_cells(
     seconds.samples += (t1 - t0).as_secs_f64();
     seconds.predicate += t1.elapsed().as_secs_f64();
     (outcomes, counts)
+}
+
+/// Test 4 on a cell that passed tests 1–3 leaving the lights `exact` to
+/// its pixels: the interval bound where it applies and proves, else test
+/// rays along the corners' tree. Test rays of a whole cell (`exact` 0)
+/// go to `fresh` for the tree's cache.
+#[allow(clippy::too_many_arguments)]
+fn test_four(
+    ctx: &predicate::Context,
+    tracer: &Tracer,
+    spaces: &[Option<Tiles>],
+    tree: &Tree,
+    b: &Build,
+    cell: &Cell,
+    hits: crate::math::Aabb,
+    exact: u32,
+    deps: Option<Deps>,
+    fresh: &mut Vec<TestRay>,
+    c: &mut RayCounts,
+) -> Outcome {
+    let o = b.key.0;
+    let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
+    let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
+    let (space, fp) = tile_space(spaces, b.key);
+    let face = super::key_face(b.key);
+    // A partial cell (lights left to its pixels): the corners'
+    // radiance without those lights, along their own trees; test
+    // rays then decide, along the first corner's tree, uncached
+    // (the cache holds whole radiance).
+    let partial: Option<[Along; 16]> = match exact {
+        0 => None,
+        _ => {
+            let along: Option<Vec<Along>> = (0..16)
+                .map(|i| {
+                    let ray = space.ray(fp, key_coords(cell.corner(i)));
+                    let own = corners[i].tree.as_ref().expect("hit").pi;
+                    tracer.radiance_along(&ray, face, own, ctx.interner, 0, Vec3::ONE, c, None, exact)
+                })
+                .collect();
+            match along {
+                Some(a) => Some(std::array::from_fn(|i| a[i])),
+                None => return Err(Reason::RayTree),
+            }
+        }
+    };
+    // Where the interval bound proves the cell, no test ray is cast;
+    // what it cannot prove (its intervals overestimate, by far near
+    // a light or a highlight), test rays decide.
+    let node = ctx.interner.get(pi);
+    if partial.is_none() && bound::applies(ctx.scene, o, &node) {
+        let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
+        let hits = crate::math::Aabb::from_points(trees.iter().map(|t| t.point));
+        let offset = crate::trace::spawn_offset(hits.min.abs().max(hits.max.abs()), ctx.scale);
+        let rho_max = bound::rho_max(ctx.scene, o);
+        let within = |b: &bound::CellBound| b.within(rho_max, ctx.epsilon, ctx.tau);
+        if let Some((bd, terms)) = bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset, &within) {
+            let mut a = predicate::corner_values(&corners, true);
+            (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);
+            a.hits = hits;
+            if ctx.relight && deps.is_some() {
+                a.relight = Relight::from_corners(&node.lights, &corners).map(|mut rl| {
+                    let mut b = [bound::CellBound::default(); MAX_SPLIT_LIGHTS];
+                    b[..terms.len()].copy_from_slice(&terms);
+                    rl.check = Check::Bound(b);
+                    Box::new(rl)
+                });
+            }
+            return Ok((a, deps));
+        }
+    }
+    // The 25 tests first; a glossy cell that passes them gets the
+    // slanted ones too, and must pass all.
+    let glossy = ctx.scene.material_of(o).specular.max_element() > 0.0;
+    let mut points: Vec<[u32; 4]> = predicate::TESTS.to_vec();
+    let mut parts: Vec<[Vec3; MAX_SPLIT_LIGHTS]> = Vec::new();
+    let mut tests: Vec<Option<Along>> = Vec::new();
+    let mut outcome = Err(Reason::Nonlinear);
+    for round in 0..2 {
+        if round == 1 {
+            if !glossy || outcome.is_err() {
+                break;
+            }
+            points.extend_from_slice(&predicate::SLANT_TESTS);
+        }
+        for &at in &points[tests.len()..] {
+            let k = cell.point(at);
+            let mut part = [Vec3::ZERO; MAX_SPLIT_LIGHTS];
+            let cached = if partial.is_some() { None } else { tree.tests.get(&(k, pi)) };
+            let v = match cached {
+                Some(v) if !ctx.relight || v.is_none() || tree.test_parts.contains_key(&(k, pi)) => {
+                    if let Some(p) = tree.test_parts.get(&(k, pi)) {
+                        part = *p;
+                    }
+                    *v
+                }
+                _ => {
+                    let ray = space.ray(fp, key_coords(k));
+                    c.primary += 1;
+                    let mut split = ctx.relight.then(LightSplit::default);
+                    let v = tracer.radiance_along(&ray, face, pi, ctx.interner, 0, Vec3::ONE, c, split.as_mut(), exact);
+                    let p = split.map(|s| s.part);
+                    part = p.unwrap_or_default();
+                    if partial.is_none() {
+                        fresh.push((k, pi, v, p));
+                    }
+                    v
+                }
+            };
+            parts.push(part);
+            tests.push(v);
+        }
+        outcome = predicate::linearity(ctx, &corners, partial.as_ref().map(|a| (a, exact)), &points, &tests);
+    }
+    // A highlight's peak inside the cell may lie between the test rays.
+    if glossy && outcome.is_ok() {
+        let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
+        if bound::holds_mirror_line(ctx.scene, space, fp, cell, &node, &trees, exact) == Some(true) {
+            return Err(Reason::Nonlinear);
+        }
+    }
+    outcome.map(|mut a| {
+        if let (true, Some(d)) = (ctx.relight, deps.as_ref()) {
+            a.relight = test_relight(ctx, d, &corners, &a, &points, &tests, &parts);
+        }
+        (predicate::Accepted { hits, ..a }, deps)
+    })
+}
+
+/// A cell that fails test 4 for a highlight, with too few eye rays to
+/// split (or at the depth limit): accepted if leaving one more light to
+/// its pixels (`Tracer::direct`, its shadow ray and its whole shading at
+/// the pixel's own hit) makes the rest interpolate within ε, on the terms
+/// of a partial interpolant (`predicate::discontinuities`). The lights
+/// that reach the first hit are tried one by one.
+#[allow(clippy::too_many_arguments)]
+fn highlight_left_out(
+    ctx: &predicate::Context,
+    tracer: &Tracer,
+    spaces: &[Option<Tiles>],
+    tree: &Tree,
+    b: &Build,
+    cell: &Cell,
+    hits: crate::math::Aabb,
+    exact: u32,
+    c: &mut RayCounts,
+) -> Outcome {
+    let corner = tree.samples.get(cell.corner(0)).tree.as_ref().expect("tests 1-3 passed");
+    let node = ctx.interner.get(corner.pi);
+    if ctx.scene.material_of(b.key.0).specular.max_element() <= 0.0 {
+        return Err(Reason::Nonlinear);
+    }
+    for &l in node.lights.iter().filter(|&&l| l < 32 && exact & (1 << l) == 0) {
+        let more = exact | 1 << l;
+        if !predicate::worth_leaving(ctx, &node, more, b.partial) {
+            continue;
+        }
+        let mut fresh = Vec::new();
+        if let Ok(a) = test_four(ctx, tracer, spaces, tree, b, cell, hits, more, None, &mut fresh, c) {
+            return Ok(a);
+        }
+    }
+    Err(Reason::Nonlinear)
 }
 
 /// Traces the corner samples of the cells that their linetree has not

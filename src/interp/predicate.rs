@@ -28,8 +28,13 @@
 //!    Two of its holes, found on the museum walk, are closed: a glossy
 //!    cell gets test rays at its most slanted lines too (`SLANT_TESTS`),
 //!    and textures met beyond the root count with their whole swing over
-//!    the region the cell's rays hit (`texture_swing`). Where `super::bound`
-//!    applies it proves the cell without test rays.
+//!    the region the cell's rays hit (`texture_swing`). A third: a glossy
+//!    flat cell that holds the peak of a highlight (a line through a
+//!    light's mirror image, `bound::holds_mirror_line`), which can lie
+//!    between the test rays, fails; with too few eye rays to split it may
+//!    leave that light to its pixels instead, as under 2
+//!    (`build::highlight_left_out`). Where `super::bound` applies it
+//!    proves the cell without test rays.
 
 use super::deps::{Deps, Tunnel, feasible};
 use super::linetree::quadrilinear;
@@ -249,7 +254,7 @@ fn varying_lights(ctx: &Context, trees: &[&RayTree]) -> Option<u32> {
 /// must cast more (or spawn secondary rays); and a cell with eye rays
 /// enough to split (`partial` false) splits unless it leaves out at most a
 /// quarter of the lights.
-fn worth_leaving(ctx: &Context, first: &PiNode, exact: u32, partial: bool) -> bool {
+pub(super) fn worth_leaving(ctx: &Context, first: &PiNode, exact: u32, partial: bool) -> bool {
     let kept = |l: &u32| *l >= 32 || exact & (1 << l) == 0;
     let saved = first.lights.iter().chain(first.occluders.iter().map(|o| &o.0)).any(kept);
     (saved || first.reflected.is_some() || first.refracted.is_some())

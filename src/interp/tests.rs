@@ -891,3 +891,113 @@ fn a_box_is_interpolated_across_its_creases_and_its_outline() {
     assert!(n > 0);
     assert_eq!(over, 0);
 }
+
+#[test]
+fn a_highlight_too_sharp_to_interpolate_is_left_to_the_pixels_with_its_light() {
+    // A glossy floor lit by two lights and nothing to cast a shadow: every
+    // corner sees both lights, so a partial interpolant here can only come
+    // from a highlight. Cells on it fail test 4 down to the depth limit;
+    // leaving the light of the highlight to the pixels interpolates the
+    // rest, and each pixel adds that light through its own shadow ray.
+    let text = "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\nfov = 40\n[settings]\nambient = 0.05\n\
+                [materials.gloss]\ndiffuse = 0.5\nspecular = 0.3\nroughness = 0.05\n\
+                [[lights]]\nposition = [-2, 4, 1]\nintensity = 0.6\n\
+                [[lights]]\nposition = [3, 5, -1]\nintensity = 0.6\n\
+                [[objects]]\nname = \"floor\"\ntype = \"box\"\nmaterial = \"gloss\"\n\
+                min = [-10, -1, -10]\nmax = [10, 0, 10]\n";
+    let s = Scene::from_toml(text, Path::new("gloss.toml")).unwrap();
+    let (w, h) = (160, 120);
+    let (over, n, frac, ip) = check(&s, 0.05, w, h);
+    assert_eq!(over, 0, "{over} of {n} interpolated pixels over the bound");
+    let all: Vec<&Interpolant> = ip.trees.values().flat_map(|t| t.lines.all_interpolants().map(|(_, i)| i)).collect();
+    let partial = all.iter().filter(|i| i.exact != 0).count();
+    eprintln!("{partial} partial of {} interpolants, {:.1}% interpolated", all.len(), 100.0 * frac);
+    assert!(partial > 0, "no highlight left to the pixels");
+    // Never both lights: the pixel would cast every shadow ray it casts
+    // when traced.
+    assert!(all.iter().all(|i| i.exact.count_ones() < 2));
+    // An editable interpolator makes no partial interpolants: the cells
+    // holding a peak are traced, and the bound holds there too.
+    let a = accel::build(&s, Backend::default()).unwrap();
+    let (base, _) = render(&s, a.as_ref(), &RenderOptions::new(w, h, 2));
+    let mut editable = Interpolator::new(&s, Params::new(0.05)).unwrap().editable(&s);
+    let out = editable.render_with(&s, a.as_ref(), &FrameOptions::new(w, h, 2));
+    assert!(out.interp.interpolated > 0);
+    assert_eq!(over_bound(&out, &base, 0.05, editable.params.tau), 0);
+}
+
+#[test]
+fn every_line_through_a_lights_mirror_image_is_found_in_its_cell() {
+    // The peak of a highlight on a flat part: lines through the light's
+    // mirror image in its plane. Take such lines at random, the cells that
+    // hold them at random depths: each says it holds one (none is missed),
+    // and not for a light it is told to skip; cells elsewhere mostly hold
+    // none.
+    let text = "[camera]\neye = [0, 6, -6]\nlook_at = [0, 0, 0]\n[materials.gloss]\ndiffuse = 0.5\nspecular = 0.3\nroughness = 0.05\n\
+                [[lights]]\nposition = [-2, 4, 1]\n\
+                [[objects]]\nname = \"floor\"\ntype = \"box\"\nmaterial = \"gloss\"\n\
+                min = [-10, -1, -10]\nmax = [10, 0, 10]\n";
+    let s = Scene::from_toml(text, Path::new("gloss.toml")).unwrap();
+    let a = accel::build(&s, Backend::default()).unwrap();
+    let tr = Tracer::new(&s, a.as_ref());
+    let it = Interner::new();
+    let space = LineSpace::new(s.object(0).prim.bounds().padded(0.05, 1e-6));
+    // Lines from above, down through the top face (part 3).
+    let (fp, top) = (FacePair { axis: 1, negative: true }, 3);
+    let (f0, b0) = space.endpoints(fp, [0.0; 4]);
+    let (f1, b1) = space.endpoints(fp, [1.0; 4]);
+    let image = Vec3::new(-2.0, -4.0, 1.0);
+    let mut rng = crate::testing::Rng::new(5);
+    let (mut found, mut elsewhere, mut none) = (0, 0, 0);
+    let mut c = RayCounts::default();
+    for i in 0..4000 {
+        let q: [f32; 4] = if i % 2 == 0 {
+            // Through a point of the face and the mirror image, crossing
+            // the front plane (y = f0.y) and the back plane (y = b0.y).
+            let p = Vec3::new(rng.range(-9.0, 9.0), 0.0, rng.range(-9.0, 9.0));
+            let d = image - p;
+            let at = |y: f32| p + d * ((y - p.y) / d.y);
+            let (f, b) = (at(f0.y), at(b0.y));
+            [
+                (f.z - f0.z) / (f1.z - f0.z),
+                (f.x - f0.x) / (f1.x - f0.x),
+                (b.z - b0.z) / (b1.z - b0.z),
+                (b.x - b0.x) / (b1.x - b0.x),
+            ]
+        } else {
+            std::array::from_fn(|_| rng.range(0.0, 1.0))
+        };
+        if !q.iter().all(|x| (0.0..1.0).contains(x)) {
+            continue;
+        }
+        let depth = 2 + (rng.f32() * 9.0) as u8;
+        let size = GRID >> depth;
+        let lo: [u16; 4] = std::array::from_fn(|k| ((q[k] * GRID as f32) as u32 / size * size) as u16);
+        let cell = Cell { lo, depth };
+        let trees: Option<Vec<RayTree>> = (0..16)
+            .map(|k| {
+                let r = space.ray(fp, key_coords(cell.corner(k)));
+                s.object(0).prim.hit_on(&r, Some(top))?;
+                Some(tr.radiance_on(&r, 0, Some(top), &it, &mut c, None).1)
+            })
+            .collect();
+        let Some(trees) = trees else { continue };
+        let refs: [&RayTree; 16] = std::array::from_fn(|k| &trees[k]);
+        let node = it.get(trees[0].pi);
+        if node.lights.is_empty() {
+            continue;
+        }
+        let holds = bound::holds_mirror_line(&s, &space, fp, &cell, &node, &refs, 0).expect("a flat part");
+        if i % 2 == 0 {
+            assert!(holds, "{cell:?} holds the line {q:?} through the mirror image");
+            assert_eq!(bound::holds_mirror_line(&s, &space, fp, &cell, &node, &refs, 1), Some(false));
+            found += 1;
+        } else {
+            elsewhere += 1;
+            none += !holds as usize;
+        }
+    }
+    eprintln!("{found} cells on the peak's lines; {none} of {elsewhere} elsewhere hold none");
+    assert!(found > 300 && elsewhere > 300);
+    assert!(none * 2 > elsewhere, "{none} of {elsewhere}");
+}
