@@ -1001,3 +1001,46 @@ fn every_line_through_a_lights_mirror_image_is_found_in_its_cell() {
     assert!(found > 300 && elsewhere > 300);
     assert!(none * 2 > elsewhere, "{none} of {elsewhere}");
 }
+
+#[test]
+fn sharp_highlights_on_random_flat_parts_stay_within_the_bound() {
+    // Glossy boxes, polygons and disks under two lights placed at random,
+    // seen from random eyes: a highlight's peak between a cell's test rays
+    // had put up to 1.1% of such frames' pixels over the bound (3 of 8
+    // frames, errors up to 150 times the radiance allowed).
+    let mut rng = crate::testing::Rng::new(23);
+    let shapes = [
+        "type = \"box\"\nmin = [-10, -1, -10]\nmax = [10, 0, 10]",
+        "type = \"polygon\"\nvertices = [[-10, 0, -10], [-10, 0, 10], [10, 0, 10], [10, 0, -10]]",
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 9",
+    ];
+    let mut v = |lo: f32, hi: f32| rng.range(lo, hi);
+    let mut total = 0;
+    for i in 0..9 {
+        let roughness = [0.02, 0.04, 0.08][i % 3];
+        let text = format!(
+            "[camera]\neye = [{}, {}, {}]\nlook_at = [0, 0, 0]\nfov = 45\n[settings]\nambient = 0.05\n\
+             [materials.gloss]\ndiffuse = 0.4\nspecular = {}\nroughness = {roughness}\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.6\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.4\n\
+             [[objects]]\nname = \"floor\"\nmaterial = \"gloss\"\n{}\n",
+            v(-4.0, 4.0),
+            v(2.0, 7.0),
+            v(-9.0, -4.0),
+            [0.1, 0.3, 0.6][(i / 3) % 3],
+            v(-5.0, 5.0),
+            v(2.0, 8.0),
+            v(-5.0, 5.0),
+            v(-5.0, 5.0),
+            v(2.0, 8.0),
+            v(-5.0, 5.0),
+            shapes[(i + i / 3) % 3],
+        );
+        let s = Scene::from_toml(&text, Path::new("floor.toml")).unwrap();
+        let (over, n, frac, _) = check(&s, 0.05, 160, 120);
+        eprintln!("frame {i}: {:.1}% interpolated, {over} over", 100.0 * frac);
+        assert_eq!(over, 0, "frame {i}: {over} of {n} interpolated pixels over the bound\n{text}");
+        total += n;
+    }
+    assert!(total > 9 * 160 * 120 / 2, "{total} interpolated");
+}
