@@ -393,9 +393,7 @@ pub fn flat_error(
     accept: &dyn Fn(&CellBound) -> bool,
 ) -> Option<(CellBound, Vec<CellBound>)> {
     let part = curved(scene, pi.object, pi.part)?;
-    // A flat part's plane n·x = k, from the corner hits (all on it).
-    let n0 = corners[0].normal;
-    let k = corners.iter().map(|t| n0.dot(t.point) as f64).sum::<f64>() / 16.0;
+    let (n0, k) = plane_of(corners);
     let surface = Surface { part, n0, k };
     let (lo, hi) = cell.bounds();
     let q: [Iv; 4] = std::array::from_fn(|i| Iv::new(lo[i] as f64, hi[i] as f64));
@@ -428,8 +426,8 @@ pub fn holds_mirror_line(
     if !matches!(curved(scene, pi.object, pi.part)?, Part::Flat) {
         return None;
     }
-    let n0 = corners[0].normal.as_dvec3();
-    let k = corners.iter().map(|t| n0.dot(t.point.as_dvec3())).sum::<f64>() / 16.0;
+    let (n0, k) = plane_of(corners);
+    let n0 = n0.as_dvec3();
     let (lo, hi) = cell.bounds();
     let (f0, b0) = space.endpoints(fp, [0.0; 4]);
     let (f1, b1) = space.endpoints(fp, [1.0; 4]);
@@ -454,6 +452,13 @@ pub fn holds_mirror_line(
             (min - m..=max + m).contains(&image[o])
         })
     }))
+}
+
+/// A flat part's plane n·x = k, from the corner hits (all on it; n faces
+/// the rays, as the trees record it).
+fn plane_of(corners: &[&RayTree; 16]) -> (Vec3, f64) {
+    let n0 = corners[0].normal;
+    (n0, corners.iter().map(|t| n0.dot(t.point) as f64).sum::<f64>() / 16.0)
 }
 
 /// The cell's bound from each light's sups: their sum with the ambient's

@@ -95,11 +95,10 @@ pub(super) fn build_cells(
                     Err(r) => return Tested { outcome: Err(r), fresh, counts: c },
                     Ok(x) => x,
                 };
-                let tree = &trees[&b.key];
-                let first_try = test_four(ctx, tracer, spaces, tree, b, cell, hits, exact, deps, &mut fresh, &mut c);
-                let outcome = match first_try {
+                let j = Judged { ctx, tracer, spaces, tree: &trees[&b.key], b, cell, hits };
+                let outcome = match test_four(&j, exact, deps, &mut fresh, &mut c) {
                     Err(Reason::Nonlinear) if b.partial && ctx.partial && !record => {
-                        highlight_left_out(ctx, tracer, spaces, tree, b, cell, hits, exact, &mut c)
+                        highlight_left_out(&j, exact, &mut c)
                     }
                     o => o,
                 };
@@ -131,24 +130,24 @@ pub(super) fn build_cells(
     (outcomes, counts)
 }
 
+/// A cell that passed tests 1–3, as test 4 sees it.
+struct Judged<'a> {
+    ctx: &'a predicate::Context<'a>,
+    tracer: &'a Tracer<'a>,
+    spaces: &'a [Option<Tiles>],
+    tree: &'a Tree,
+    b: &'a Build,
+    cell: &'a Cell,
+    /// The box holding every hit of the cell's rays (`start_region`).
+    hits: crate::math::Aabb,
+}
+
 /// Test 4 on a cell that passed tests 1–3 leaving the lights `exact` to
 /// its pixels: the interval bound where it applies and proves, else test
 /// rays along the corners' tree. Test rays of a whole cell (`exact` 0)
 /// go to `fresh` for the tree's cache.
-#[allow(clippy::too_many_arguments)]
-fn test_four(
-    ctx: &predicate::Context,
-    tracer: &Tracer,
-    spaces: &[Option<Tiles>],
-    tree: &Tree,
-    b: &Build,
-    cell: &Cell,
-    hits: crate::math::Aabb,
-    exact: u32,
-    deps: Option<Deps>,
-    fresh: &mut Vec<TestRay>,
-    c: &mut RayCounts,
-) -> Outcome {
+fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay>, c: &mut RayCounts) -> Outcome {
+    let Judged { ctx, tracer, spaces, tree, b, cell, hits } = *j;
     let o = b.key.0;
     let corners: [&Sample; 16] = std::array::from_fn(|c| tree.samples.get(cell.corner(c)));
     let pi = corners[0].tree.as_ref().expect("tests 1-3 passed").pi;
@@ -263,18 +262,8 @@ fn test_four(
 /// the pixel's own hit) makes the rest interpolate within ε, on the terms
 /// of a partial interpolant (`predicate::discontinuities`). The lights
 /// that reach the first hit are tried one by one.
-#[allow(clippy::too_many_arguments)]
-fn highlight_left_out(
-    ctx: &predicate::Context,
-    tracer: &Tracer,
-    spaces: &[Option<Tiles>],
-    tree: &Tree,
-    b: &Build,
-    cell: &Cell,
-    hits: crate::math::Aabb,
-    exact: u32,
-    c: &mut RayCounts,
-) -> Outcome {
+fn highlight_left_out(j: &Judged, exact: u32, c: &mut RayCounts) -> Outcome {
+    let Judged { ctx, tree, b, cell, .. } = *j;
     let corner = tree.samples.get(cell.corner(0)).tree.as_ref().expect("tests 1-3 passed");
     let node = ctx.interner.get(corner.pi);
     if ctx.scene.material_of(b.key.0).specular.max_element() <= 0.0 {
@@ -286,7 +275,7 @@ fn highlight_left_out(
             continue;
         }
         let mut fresh = Vec::new();
-        if let Ok(a) = test_four(ctx, tracer, spaces, tree, b, cell, hits, more, None, &mut fresh, c) {
+        if let Ok(a) = test_four(j, more, None, &mut fresh, c) {
             return Ok(a);
         }
     }
