@@ -185,7 +185,9 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
         let within = |b: &bound::CellBound| b.within(rho_max, ctx.epsilon, ctx.tau);
         if let Some((bd, terms)) = bound::flat_error(ctx.scene, space, fp, cell, &node, &trees, offset, &within) {
             let mut a = predicate::corner_values(&corners, true);
-            (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);
+            if deps.is_some() {
+                (a.rho_lo, a.rho_hi) = bd.rho_range(rho_max, ctx.epsilon, ctx.tau);
+            }
             a.hits = hits;
             if ctx.relight && deps.is_some() {
                 a.relight = Relight::from_corners(&node.lights, &corners).map(|mut rl| {
@@ -239,7 +241,9 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
             parts.push(part);
             tests.push(v);
         }
-        outcome = predicate::linearity(ctx, &corners, partial.as_ref().map(|a| (a, exact)), &points, &tests);
+        // The ρd range goes with the dependencies, from the last round.
+        let rho_range = deps.is_some() && (round == 1 || !glossy);
+        outcome = predicate::linearity(ctx, &corners, partial.as_ref().map(|a| (a, exact)), &points, &tests, rho_range);
     }
     // A highlight's peak inside the cell may lie between the test rays.
     if glossy && outcome.is_ok() {

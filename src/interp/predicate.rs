@@ -270,6 +270,7 @@ pub fn linearity(
     partial: Option<(&[Along; 16], u32)>,
     points: &[[u32; 4]],
     tests: &[Option<Along>],
+    rho_range: bool,
 ) -> Result<Accepted, Reason> {
     let mut accepted = match partial {
         Some((along, exact)) => partial_values(along, exact),
@@ -295,7 +296,11 @@ pub fn linearity(
         parts.push((di, ri, t.diffuse_light, t.radiance - t.rho_d * t.diffuse_light, t.rho_d));
     }
     // The ρd for which every test would pass as well: an edit of the
-    // object's colour within it keeps the interpolant.
+    // object's colour within it keeps the interpolant. Only edits ask
+    // (`rho_range`): it is a search per channel and test.
+    if !rho_range {
+        return Ok(accepted);
+    }
     let (m, tau) = ((ctx.epsilon * TEST_MARGIN) as f64, ctx.tau as f64);
     for ch in 0..3 {
         let seen = parts.iter().map(|p| p.4[ch] as f64);
