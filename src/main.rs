@@ -435,6 +435,7 @@ fn cmd_render(view: &View, still: &Still, interpolate: bool, cells: Cells) -> Re
                 "cells_proven": s.cells_proven,
                 "interpolated_partial": s.interpolated_partial,
                 "cells_partial": s.cells_partial,
+                "cells_shadow_listed": s.cells_shadow_listed,
                 "interpolants": s.interpolants,
                 "memory_bytes": {"interpolants": s.interpolant_bytes, "linetrees": s.linetree_bytes, "samples": s.sample_bytes},
                 "pixels_by_class": s.classes,

@@ -133,7 +133,7 @@ pub fn build(scene: &Scene, backend: Backend) -> Result<Box<dyn Accel>, AccelErr
 /// test (safe inverses for zero direction components, quantised nodes) can
 /// cull a ray grazing an exact bound; the exact intersector decides (test
 /// `grazing_rays_agree_on_every_primitive`).
-fn traversal_bounds(b: crate::math::Aabb) -> crate::math::Aabb {
+pub(crate) fn traversal_bounds(b: crate::math::Aabb) -> crate::math::Aabb {
     b.padded(1e-5, 1e-5 * (1.0 + crate::math::max_abs(b.center())))
 }
 

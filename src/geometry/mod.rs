@@ -275,6 +275,10 @@ impl Primitive {
         Some(r)
     }
 
+    pub fn is_mesh(&self) -> bool {
+        matches!(self.shape, Shape::Mesh(_))
+    }
+
     pub fn is_convex(&self) -> bool {
         match &self.shape {
             Shape::Sphere(_) | Shape::Cuboid(_) | Shape::Disk(_) => true,

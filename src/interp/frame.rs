@@ -16,11 +16,12 @@
 use super::blocks::BLOCK;
 use super::build::{Build, Outcome, build_cells};
 use super::deps::Owner;
-use super::linetree::{self, Cell, GRID, Interpolant, State};
+use super::linetree::{self, Cell, GRID, Interpolant, ShadowList, State};
 use super::{InterpStats, Interpolator, PixelClass, Reason, Tree, TreeKey, predicate};
-use crate::accel::{Accel, Hit};
+use crate::accel::{Accel, BoxIndex, Hit};
+use crate::geometry::Shaft;
 use crate::geometry::line_space::{EyeLines, FacePair, Tiles};
-use crate::math::Ray;
+use crate::math::{Aabb, Ray};
 use crate::render::{Frame, FrameRecords, FrameStats, batch_runs, pixel_runs, run_in_pool};
 use crate::scene::{Camera, EyeRays, Region, Scene};
 use crate::trace::{MAX_SPLIT_LIGHTS, RayCounts, Tracer};
@@ -613,8 +614,39 @@ pub(super) fn with_exact(
     if it.exact == 0 {
         return (d, r);
     }
-    let (c, dd) = tracer.direct(ray, hit, it.exact, counts);
+    let (c, dd) = tracer.direct_among(ray, hit, it.exact, it.shadows.get(), counts);
     (d + dd, r + c - rho * dd)
+}
+
+/// The objects a pixel's shadow ray to a light of `exact` could meet: those
+/// whose boxes (padded as the backends pad them) meet the shaft from the
+/// hit region, grown by the tracer's offset (the rays start above their
+/// hits), to the light. Unknown where something transmits (shadow rays
+/// then cross what they meet), or a mesh is met (its triangles are the
+/// backend's own), or more than `ShadowList::MAX` are.
+fn shadow_list(tracer: &Tracer, index: &BoxIndex, hits: &Aabb, exact: u32) -> ShadowList {
+    let scene = tracer.scene;
+    if exact == 0 || tracer.transmits() || hits.is_empty() {
+        return ShadowList::NONE;
+    }
+    let far = crate::math::max_abs(hits.min).max(crate::math::max_abs(hits.max));
+    let from = hits.padded(0.0, 2.0 * crate::trace::spawn_offset(Vec3::splat(far), tracer.scale));
+    let mut found: Vec<u32> = Vec::new();
+    for (_, light) in scene.lights.iter().enumerate().take(32).filter(|(l, _)| exact & (1 << l) != 0) {
+        let shaft = Shaft::new(from, Aabb::new(light.position, light.position));
+        let mut more = false;
+        index.query(&crate::accel::traversal_bounds(shaft.bounds), |o| {
+            if !found.contains(&o) && shaft.overlaps(&crate::accel::traversal_bounds(index.bounds(o))) {
+                more = found.len() == ShadowList::MAX || scene.object(o).prim.is_mesh();
+                found.push(o);
+            }
+            !more
+        });
+        if more {
+            return ShadowList::NONE;
+        }
+    }
+    ShadowList::of(&found)
 }
 
 fn pixel_ray(eye: &EyeRays, w: u32, px: u32) -> Ray {
@@ -1076,6 +1108,7 @@ impl Interpolator {
         let mut verdicts = judge(
             &self.trees,
             &self.spaces,
+            &self.index,
             tracer,
             eye,
             w,
@@ -1093,6 +1126,7 @@ impl Interpolator {
                     stats.cells_proven += it.proven as usize;
                     stats.interpolated_partial += if it.exact != 0 { px.len() } else { 0 };
                     stats.cells_partial += (it.exact != 0) as usize;
+                    stats.cells_shadow_listed += it.shadows.get().is_some() as usize;
                     stats.interpolants_built += 1;
                     if let (Some(e), Some(d)) = (&mut self.edits, deps.take()) {
                         let index_start = Instant::now();
@@ -1273,6 +1307,7 @@ fn apply(tree: &mut Tree, verdicts: Vec<Verdict>, view: u32) -> (Vec<Settled>, V
 fn judge(
     trees: &HashMap<TreeKey, Tree>,
     spaces: &[Option<Tiles>],
+    index: &BoxIndex,
     tracer: &Tracer,
     eye: &EyeRays,
     w: u32,
@@ -1295,6 +1330,7 @@ fn judge(
                     it.hits = a.hits;
                     it.relight = a.relight;
                     it.exact = a.exact;
+                    it.shadows = shadow_list(tracer, index, &it.hits, it.exact);
                     let mut counts = RayCounts::default();
                     let px = g
                         .jobs

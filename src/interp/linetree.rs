@@ -129,6 +129,39 @@ pub struct Interpolant {
     /// the cell, so each pixel adds them through its own shadow rays
     /// (`Tracer::direct`).
     pub exact: u32,
+    /// Every object the shadow rays of `exact` could meet, where few are.
+    pub shadows: ShadowList,
+}
+
+/// The objects (at most `ShadowList::MAX`) whose boxes meet the shafts
+/// from an interpolant's hit region to the lights it leaves to its pixels,
+/// when all are analytic and nothing in the scene transmits: those pixels'
+/// shadow rays then ask these intersectors alone (`Tracer::direct_among`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadowList {
+    /// How many; `UNKNOWN` when not found (too many, or not asked).
+    n: u8,
+    objects: [u32; ShadowList::MAX],
+}
+
+impl ShadowList {
+    pub const MAX: usize = 4;
+    const UNKNOWN: u8 = u8::MAX;
+    pub const NONE: ShadowList = ShadowList { n: Self::UNKNOWN, objects: [0; Self::MAX] };
+
+    /// From the objects found; unknown past `MAX`.
+    pub fn of(found: &[u32]) -> ShadowList {
+        let mut l = ShadowList::NONE;
+        if found.len() <= Self::MAX {
+            l.objects[..found.len()].copy_from_slice(found);
+            l.n = found.len() as u8;
+        }
+        l
+    }
+
+    pub fn get(&self) -> Option<&[u32]> {
+        (self.n != Self::UNKNOWN).then(|| &self.objects[..self.n as usize])
+    }
 }
 
 impl Clone for Interpolant {
@@ -139,6 +172,7 @@ impl Clone for Interpolant {
             hits: self.hits,
             relight: self.relight.clone(),
             exact: self.exact,
+            shadows: self.shadows,
             ..Interpolant::new(self.diffuse, self.rest, self.last_used())
         }
     }
@@ -163,6 +197,7 @@ impl Interpolant {
             eye_objects: [AtomicU32::new(0), AtomicU32::new(0)],
             relight: None,
             exact: 0,
+            shadows: ShadowList::NONE,
         }
     }
 

@@ -241,6 +241,9 @@ pub struct InterpStats {
     pub interpolated_partial: usize,
     /// Partial interpolants built this frame.
     pub cells_partial: usize,
+    /// Of those, the ones whose pixels' shadow rays ask a few objects'
+    /// intersectors instead of the backend (`linetree::ShadowList`).
+    pub cells_shadow_listed: usize,
     /// Eye rays not cast: pixels of blocks interpolated from their
     /// corners' rays alone (`Interpolants::try_block`).
     pub eye_rays_skipped: usize,

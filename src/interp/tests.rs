@@ -77,6 +77,39 @@ fn cells_crossed_by_shadow_edges_become_partial_interpolants_within_epsilon() {
 }
 
 #[test]
+fn shadow_rays_asked_of_a_partial_interpolants_few_objects_answer_as_the_backend_does() {
+    // The museum's floor is crossed by shadows of columns and posts: most
+    // partial interpolants there find their few possible occluders, and
+    // their pixels' shadow rays ask those alone. The same view again with
+    // every list dropped (each shadow ray through the backend) is the same
+    // image, bit for bit, on both backends.
+    let s = load("museum.toml");
+    let (w, h) = (240, 180);
+    for backend in [Backend::Embree, Backend::Bvh] {
+        let a = accel::build(&s, backend).unwrap();
+        let mut ip = Interpolator::new(&s, Params::new(0.05)).unwrap();
+        let (_, _, first, _) = ip.render(&s, a.as_ref(), w, h, 2);
+        assert!(
+            first.cells_shadow_listed * 2 > first.cells_partial && first.cells_partial > 20,
+            "{} of {} partial interpolants listed",
+            first.cells_shadow_listed,
+            first.cells_partial
+        );
+        let (listed, _, st, classes) = ip.render(&s, a.as_ref(), w, h, 2);
+        for t in ip.trees.values_mut() {
+            for it in t.lines.interpolants_mut() {
+                it.shadows = linetree::ShadowList::NONE;
+            }
+        }
+        let (plain, _, st2, classes2) = ip.render(&s, a.as_ref(), w, h, 2);
+        assert!(st.interpolated_partial > 100, "{st:?}");
+        assert_eq!((st.interpolated_partial, &classes), (st2.interpolated_partial, &classes2));
+        let differ = listed.rgb.iter().zip(&plain.rgb).filter(|(x, y)| x != y).count();
+        assert_eq!(differ, 0, "{backend:?}: {differ} pixels differ");
+    }
+}
+
+#[test]
 fn cutting_the_builds_into_chunks_and_batches_changes_nothing() {
     // A frame's builds go in chunks of trees and batches of cells so that
     // few samples and settled pixels are held at once; a tree's builds and

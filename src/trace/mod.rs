@@ -529,7 +529,28 @@ impl<'a> Tracer<'a> {
     /// What the lights in `lights` (a mask) add at an eye ray's first hit,
     /// each through its own shadow ray: the radiance and the light it
     /// reflects diffusely (the terms a partial interpolant leaves out).
+    /// Whether any material transmits (shadow rays then cross what they
+    /// meet, and are not any-hit).
+    pub fn transmits(&self) -> bool {
+        self.transparent
+    }
+
     pub fn direct(&self, ray: &Ray, hit: Hit, lights: u32, counts: &mut RayCounts) -> (Vec3, Vec3) {
+        self.direct_among(ray, hit, lights, None, counts)
+    }
+
+    /// `direct`, where every object a shadow ray of these lights could meet
+    /// is known to be among `objects` (analytic and opaque, `ShadowList`):
+    /// each ray asks their own intersectors, as the backend would, instead of
+    /// a traversal. The same answers: the backends call the same ones.
+    pub fn direct_among(
+        &self,
+        ray: &Ray,
+        hit: Hit,
+        lights: u32,
+        objects: Option<&[u32]>,
+        counts: &mut RayCounts,
+    ) -> (Vec3, Vec3) {
         let scene = self.scene;
         let m = scene.material_of(hit.object);
         let fr = self.hit_frame(ray, hit);
@@ -538,7 +559,14 @@ impl<'a> Tracer<'a> {
         for (li, light) in scene.lights.iter().enumerate().take(32).filter(|(li, _)| lights & (1 << li) != 0) {
             let Some((l, dist)) = fr.facing(m, light.position) else { continue };
             counts.shadow += 1;
-            let t = self.transmittance::<false>(&Ray::segment(fr.above, l, dist), li as u32, &mut scratch);
+            let shadow = Ray::segment(fr.above, l, dist);
+            let t = match objects {
+                Some(list) if !self.transparent => {
+                    let blocked = list.iter().any(|&o| scene.object(o).prim.intersect(&shadow).is_some());
+                    if blocked { Vec3::ZERO } else { Vec3::ONE }
+                }
+                _ => self.transmittance::<false>(&shadow, li as u32, &mut scratch),
+            };
             if t.max_element() > 0.0 {
                 fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
             }
