@@ -34,7 +34,7 @@
 //!    the first hits on o of all of C's lines), so the segment from E to it
 //!    lies in the shaft from E to H, and in the cone: an object whose box
 //!    misses either cannot hide o. The shaft's objects are found once per
-//!    view and interpolant (at most two kept); each is then tested against
+//!    view and interpolant (at most `EYE_OBJECTS` kept); each is then tested against
 //!    the block's cone.
 //! 4. The ray's first hit on o is its line's hit on the tree's surface
 //!    (`Primitive::hit_on`; on a face tree, the plane of f, which a ray
@@ -334,21 +334,21 @@ impl Interpolator {
     /// Whether nothing but o can stand between the eye and the part of an
     /// interpolant's hit region inside the cone (3): the objects whose boxes
     /// meet the shaft from the eye to the region, found once per sight (at
-    /// most two kept), each tested against the cone.
+    /// most `EYE_OBJECTS` kept), each tested against the cone.
     fn sees_clear(&self, it: &linetree::Interpolant, o: u32, cone: &Cone) -> bool {
         let near = it.eye_objects(self.sight, || {
             let shaft = crate::geometry::Shaft::new(Aabb::new(cone.eye, cone.eye), it.hits);
-            let (mut objects, mut n) = ([0; 2], 0u32);
+            let (mut objects, mut n) = ([0; linetree::EYE_OBJECTS], 0usize);
             self.index.query(&shaft.bounds, |b| {
                 if b != o && shaft.overlaps(&self.index.bounds(b)) {
-                    if n < 2 {
-                        objects[n as usize] = b;
+                    if n < objects.len() {
+                        objects[n] = b;
                     }
                     n += 1;
                 }
-                n <= 2
+                n <= objects.len()
             });
-            (n <= 2).then_some((objects, n))
+            (n <= objects.len()).then_some((objects, n as u32))
         });
         near.is_some_and(|(near, n)| !near[..n as usize].iter().any(|&b| cone.meets(&self.index.bounds(b))))
     }

@@ -119,9 +119,10 @@ pub struct Interpolant {
     pub hits: Aabb,
     /// What stands between the eye and `hits`, for the sight (view and
     /// scene) last asked: its count shifted up two bits, with the number
-    /// of objects found (3: too many) below; the objects in `eye_objects`.
+    /// of objects found (`EYE_OBJECTS` + 1: too many) below; the objects in
+    /// `eye_objects`.
     eye: AtomicU32,
-    eye_objects: [AtomicU32; 2],
+    eye_objects: [AtomicU32; EYE_OBJECTS],
     /// Each light's part at the corners and how to check it at another
     /// emission, when kept (`super::relight`).
     pub relight: Option<Box<super::relight::Relight>>,
@@ -132,6 +133,16 @@ pub struct Interpolant {
     /// Every object the shadow rays of `exact` could meet, where few are.
     pub shadows: ShadowList,
 }
+
+/// Objects between an eye and a hit region kept per interpolant: 2 left
+/// 110 000 of the museum's interpolated pixels to the pixel pass, their
+/// eye shafts meeting more.
+pub const EYE_OBJECTS: usize = 6;
+/// Low bits of the eye stamp that hold the count (up to EYE_OBJECTS + 1).
+const EYE_BITS: u32 = 3;
+
+/// What `Interpolant::eye_objects` finds: the objects and their count.
+pub type EyeObjects = ([u32; EYE_OBJECTS], u32);
 
 /// The objects (at most `ShadowList::MAX`) whose boxes meet the shafts
 /// from an interpolant's hit region to the lights it leaves to its pixels,
@@ -194,23 +205,25 @@ impl Interpolant {
             deps: None,
             hits: Aabb::EMPTY,
             eye: AtomicU32::new(0),
-            eye_objects: [AtomicU32::new(0), AtomicU32::new(0)],
+            eye_objects: [const { AtomicU32::new(0) }; EYE_OBJECTS],
             relight: None,
             exact: 0,
             shadows: ShadowList::NONE,
         }
     }
 
-    /// The objects (at most two; None: more) whose boxes meet the shaft
-    /// from the eye to the hit region in `sight`, as `find` lists them;
-    /// found once per sight (counts from 1 and wraps past 2^30).
-    pub fn eye_objects(&self, sight: u32, find: impl FnOnce() -> Option<([u32; 2], u32)>) -> Option<([u32; 2], u32)> {
-        let want = (sight & (u32::MAX >> 2)).max(1) << 2;
+    /// The objects (at most `EYE_OBJECTS`; None: more) whose boxes meet the
+    /// shaft from the eye to the hit region in `sight`, as `find` lists
+    /// them; found once per sight (counts from 1 and wraps past 2^29).
+    pub fn eye_objects(&self, sight: u32, find: impl FnOnce() -> Option<EyeObjects>) -> Option<EyeObjects> {
+        const TOO_MANY: u32 = EYE_OBJECTS as u32 + 1;
+        let want = (sight & (u32::MAX >> EYE_BITS)).max(1) << EYE_BITS;
         let stamp = self.eye.load(Ordering::Acquire);
-        if stamp & !3 == want {
-            let n = stamp & 3;
+        let low = (1 << EYE_BITS) - 1;
+        if stamp & !low == want {
+            let n = stamp & low;
             let objects = self.eye_objects.each_ref().map(|o| o.load(Ordering::Relaxed));
-            return (n < 3).then_some((objects, n));
+            return (n < TOO_MANY).then_some((objects, n));
         }
         let found = find();
         let n = match found {
@@ -218,9 +231,9 @@ impl Interpolant {
                 for (slot, o) in self.eye_objects.iter().zip(objects) {
                     slot.store(o, Ordering::Relaxed);
                 }
-                n.min(2)
+                n.min(EYE_OBJECTS as u32)
             }
-            None => 3,
+            None => TOO_MANY,
         };
         // The objects before the stamp that vouches for them.
         self.eye.store(want | n, Ordering::Release);
