@@ -82,10 +82,15 @@ fn shadow_rays_asked_of_a_partial_interpolants_few_objects_answer_as_the_backend
     // partial interpolants there find their few possible occluders, and
     // their pixels' shadow rays ask those alone. The same view again with
     // every list dropped (each shadow ray through the backend) is the same
-    // image, bit for bit, on both backends.
+    // image, bit for bit, on each backend.
     let s = load("museum.toml");
     let (w, h) = (240, 180);
-    for backend in [Backend::Embree, Backend::Bvh] {
+    let backends = [
+        Backend::Bvh,
+        #[cfg(feature = "embree")]
+        Backend::Embree,
+    ];
+    for backend in backends {
         let a = accel::build(&s, backend).unwrap();
         let mut ip = Interpolator::new(&s, Params::new(0.05)).unwrap();
         let (_, _, first, _) = ip.render(&s, a.as_ref(), w, h, 2);
