@@ -48,6 +48,17 @@
 //!    T's slabs by a rounding margin (`Tiles::holds_box`), checked per
 //!    pixel otherwise (one analytic intersection, no traversal).
 //!
+//! 5. Corners on one object o and in one face pair F, but in several of
+//!    its tiles or (on a box) faces: (1) to (3) hold for o and F as they
+//!    stand. Each pixel intersects o alone; if it sees o first, as (3)
+//!    proves, that is its ray's first hit, and its tile and face name the
+//!    pixel's linetree as `locate` would. (4) then holds for that tree as
+//!    for a corner's: the hit lies in the tile and enters through the face
+//!    by construction, and for a tree no corner is in the eye must be
+//!    outside its tile's box (as `finish` asks of a pixel). Such blocks,
+//!    cut by a tile's edge or a box's crease, were 97 000 of the museum's
+//!    pixels, every one left to the pixel pass.
+//!
 //! So the pixel sees o first, along a line of C, and C's interpolant gives
 //! its radiance within ε. A pixel that fails any step (coordinates out of
 //! range, a leaf not accepted, an occluder in the cone, a hit outside T) is
@@ -56,8 +67,9 @@
 
 use super::frame::{Locator, Run};
 use super::linetree::{self, GRID, State};
-use super::{Interpolator, PixelClass, TreeKey};
+use super::{Interpolator, PixelClass, Tree, TreeKey};
 use crate::accel::{Accel, Hit};
+use crate::geometry::line_space::EyeLines;
 use crate::math::{Aabb, Ray};
 use crate::scene::{EyeRays, Scene};
 use glam::Vec3;
@@ -251,35 +263,66 @@ impl Interpolator {
         // Top left, top right, bottom left, bottom right.
         let corners = [(x0, y0), (x0 + s, y0), (x0, y0 + s), (x0 + s, y0 + s)];
         let keys = corners.map(|c| lattice.key(self, scene, c));
-        // Corners in several linetrees: the pixel pass takes the block.
-        let Some(key) = keys[0].filter(|k| keys.iter().all(|x| *x == Some(*k))) else { return };
-        let Some(tree) = self.trees.get(&key) else { return };
-        if path.0 != Some(key) {
-            path.0 = Some(key);
-            path.1.clear();
+        // Corners on several objects or face pairs: the pixel pass takes the
+        // block. On one object and face pair but in several of its tiles or
+        // faces (mixed), each pixel's own hit names its linetree (5).
+        let Some(k0) = keys[0] else { return };
+        let one = |k: &Option<TreeKey>| k.is_some_and(|k| k.0 == k0.0 && super::key_pair(k) == super::key_pair(k0));
+        if !keys.iter().all(one) {
+            return;
         }
-        let o = key.0;
+        let mixed = keys.iter().any(|k| *k != Some(k0));
+        let (o, fp) = (k0.0, super::key_pair(k0));
         let e = eye.eye();
-        let (space, fp) = super::build::tile_space(&self.spaces, key);
-        let lines = space.eye_lines(fp, e);
         let cone = Cone::new(e, corners.map(|(x, y)| eye.direction(x as f32 + 0.5, y as f32 + 0.5)));
         let obj = scene.object(o);
         let m = &scene.materials[obj.material];
         let tiles = self.spaces[o as usize].as_ref().expect("located");
         let tiled = tiles.len() > 1;
-        let (tile, face) = (super::key_tile(key), super::key_face(key));
         let textured = m.texture.is_some() || run.records.is_some();
-        // Per interpolant met so far: whether the eye sees it clear (3), and
-        // whether its pixels' hits need finding. A texture, the records and
-        // the lights a partial interpolant leaves to its pixels need the
-        // hit itself (one analytic intersection, no traversal);
-        // the tiles need it only where the interpolant's hit region is not
-        // proven to lie in this tile.
-        let mut seen: Vec<(u32, bool, bool)> = Vec::new();
+        // The linetrees the block's pixels use: each with its eye lines, and
+        // (mixed) whether the eye may use it: a corner's, or one whose box
+        // the eye is outside of (`finish` asks no more of a pixel's).
+        let mut uses: Vec<(TreeKey, Option<&Tree>, EyeLines, bool)> = Vec::new();
+        // Per interpolant met so far (tree, index): whether the eye sees it
+        // clear (3), and whether its pixels' hits need finding. A texture,
+        // the records and the lights a partial interpolant leaves to its
+        // pixels need the hit itself (one analytic intersection, no
+        // traversal); the tiles need it only where the interpolant's hit
+        // region is not proven to lie in its tile.
+        let mut seen: Vec<(TreeKey, u32, bool, bool)> = Vec::new();
         let (x1, y1) = ((x0 + s).min(w), (y0 + s).min(h));
         for y in y0..y1 {
             for x in x0..x1 {
                 let dir = eye.direction(x as f32 + 0.5, y as f32 + 0.5);
+                // The pixel pass's ray, bit for bit (`EyeRays::ray`), and
+                // its hit on o: in a mixed block, found first.
+                let ray = || Ray::new(e, dir.normalize());
+                let own = match mixed {
+                    false => None,
+                    true => {
+                        let ray = ray();
+                        let Some((t, part)) = obj.prim.intersect(&ray) else { continue };
+                        let face = obj.prim.has_faces().then_some(part);
+                        let hit = Hit { t, object: o, part };
+                        Some((hit, super::tree_key(o, tiles.tile_of(ray.at(t)), face, fp)))
+                    }
+                };
+                let key = own.map_or(k0, |x| x.1);
+                let u = match uses.iter().position(|u| u.0 == key) {
+                    Some(u) => u,
+                    None => {
+                        let (space, _) = super::build::tile_space(&self.spaces, key);
+                        let usable = keys.contains(&Some(key)) || !space.contains(e);
+                        uses.push((key, self.trees.get(&key), space.eye_lines(fp, e), usable));
+                        uses.len() - 1
+                    }
+                };
+                let (_, Some(tree), lines, true) = &uses[u] else { continue };
+                if path.0 != Some(key) {
+                    path.0 = Some(key);
+                    path.1.clear();
+                }
                 let q = lines.coords(dir).map(|c| c * GRID as f32);
                 if !q.iter().all(|c| (0.0..=GRID as f32).contains(c)) {
                     continue;
@@ -287,12 +330,13 @@ impl Interpolator {
                 let leaf = tree.lines.find_from(&mut path.1, q);
                 let State::Leaf(k) = tree.lines.state(leaf) else { continue };
                 let it = tree.lines.interpolant(k);
-                let (clear, exact) = match seen.iter().find(|v| v.0 == k) {
-                    Some(v) => (v.1, v.2),
+                let (clear, exact) = match seen.iter().find(|v| (v.0, v.1) == (key, k)) {
+                    Some(v) => (v.2, v.3),
                     None => {
                         let c = self.sees_clear(it, o, &cone);
-                        let exact = textured || it.exact != 0 || (tiled && !tiles.holds_box(tile, &it.hits));
-                        seen.push((k, c, exact));
+                        let holds = !tiled || own.is_some() || tiles.holds_box(super::key_tile(key), &it.hits);
+                        let exact = textured || it.exact != 0 || !holds;
+                        seen.push((key, k, c, exact));
                         (c, exact)
                     }
                 };
@@ -304,13 +348,18 @@ impl Interpolator {
                 let px = y * w + x;
                 let served = it.deps.unwrap_or(super::frame::NOT_SERVED);
                 let v = if exact {
-                    // The pixel pass's ray, bit for bit (`EyeRays::ray`).
-                    let ray = Ray::new(e, dir.normalize());
-                    let Some((t, part)) = obj.prim.intersect(&ray) else { continue };
-                    if (tiled && tiles.tile_of(ray.at(t)) != tile) || face.is_some_and(|f| f != part) {
-                        continue;
-                    }
-                    let hit = Hit { t, object: o, part };
+                    let ray = ray();
+                    let hit = match own {
+                        Some((hit, _)) => hit,
+                        None => {
+                            let Some((t, part)) = obj.prim.intersect(&ray) else { continue };
+                            let (tile, face) = (super::key_tile(key), super::key_face(key));
+                            if (tiled && tiles.tile_of(ray.at(t)) != tile) || face.is_some_and(|f| f != part) {
+                                continue;
+                            }
+                            Hit { t, object: o, part }
+                        }
+                    };
                     let (rho, tex) = super::frame::diffuse_terms(scene, &ray, hit);
                     let (d, r) = super::frame::with_exact(it, tracer, &ray, hit, rho, (d, r), &mut run.counts);
                     let v = rho * d + r;
