@@ -232,22 +232,17 @@ impl Setup {
     }
 }
 
-/// The least time of `RUNS` base renders of a scene, and the frame.
-fn base_frame(setup: &Setup, scene: &Scene) -> Result<(Frame, f64), SessionError> {
-    let mut s = setup.session(scene, None)?;
-    let first = s.render()?;
-    let mut t = first.stats.seconds;
-    for _ in 1..RUNS {
-        t = t.min(s.render()?.stats.seconds);
-    }
-    Ok((first.frame, t))
+/// The base frame of a view: the reference each row's errors are taken
+/// against (its time is taken beside each row's frames, `run`).
+fn base_frame(setup: &Setup, scene: &Scene) -> Result<Frame, SessionError> {
+    Ok(setup.session(scene, None)?.render()?.frame)
 }
 
 pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, SessionError> {
     let scene = &setup.scene;
-    // Warm up once, then time the base frames of every view.
+    // Warm up once, then the base frames of every view.
     base_frame(setup, scene)?;
-    let (base, bs) = base_frame(setup, scene)?;
+    let base = base_frame(setup, scene)?;
     let moves = [stepped(scene), panned(scene)];
     let bases = moves.iter().map(|m| base_frame(setup, m)).collect::<Result<Vec<_>, _>>()?;
     let base_costs = BaseCosts::measure(setup)?;
@@ -262,7 +257,16 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
             let (mut fs, mut rs, mut bare, mut no_blocks) = (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
             let mut ms = [f64::MAX; 2];
             let mut last = None;
+            // The base frames of the three views are timed run by run beside
+            // the row's own: timed once before every row, a machine that
+            // drifted over the sweep moved the late rows' ratios by up to 40%.
+            let mut base_sessions =
+                std::iter::once(scene).chain(&moves).map(|v| setup.session(v, None)).collect::<Result<Vec<_>, _>>()?;
+            let mut bt = [f64::MAX; 3];
             for _ in 0..RUNS {
+                for (b, t) in base_sessions.iter_mut().zip(&mut bt) {
+                    *t = t.min(b.render()?.stats.seconds);
+                }
                 let mut s = setup.session(scene, Some(params))?;
                 let first = s.render()?;
                 let again = s.render()?;
@@ -293,9 +297,10 @@ pub fn run(setup: &Setup, epsilons: &[f32], params: Params) -> Result<Vec<Row>, 
             let (frame, st) = (first.frame, first.interp.expect("interpolated"));
             let again_classes = again.classes.expect("interpolated");
             let again = again.interp.expect("interpolated");
+            let bs = bt[0];
             let reuse_costs = base_costs.of(setup, bs, rs, bare, &again_classes, &again)?;
             let e = error_stats(&base.rgb, &frame.rgb, eps);
-            let mut m = moved.into_iter().zip(&bases).zip(ms).map(|((f, (b, bs)), t)| Moved {
+            let mut m = moved.into_iter().zip(bases.iter().zip(&bt[1..])).zip(ms).map(|((f, (b, bs)), t)| Moved {
                 seconds: t,
                 base_seconds: *bs,
                 speedup: bs / t,
