@@ -360,8 +360,7 @@ impl Interpolator {
                             Hit { t, object: o, part }
                         }
                     };
-                    let (rho, tex) = super::frame::diffuse_terms(scene, &ray, hit);
-                    let (d, r) = super::frame::with_exact(it, tracer, &ray, hit, rho, (d, r), &mut run.counts);
+                    let ((d, r), (rho, tex)) = super::frame::with_exact(it, tracer, &ray, hit, (d, r), &mut run.counts);
                     let v = rho * d + r;
                     if let Some(rec) = run.records.as_mut() {
                         let parts = it.relight.as_ref().map(|rl| rl.parts(cell.local(q), rho));

@@ -594,28 +594,26 @@ fn interpolate(
     hit: Hit,
     counts: &mut RayCounts,
 ) -> (Vec3, Vec3, Vec3) {
-    let (d, r) = it.eval_parts(local);
-    let (rho, tex) = diffuse_terms(tracer.scene, ray, hit);
-    let (d, r) = with_exact(it, tracer, ray, hit, rho, (d, r), counts);
+    let ((d, r), (rho, tex)) = with_exact(it, tracer, ray, hit, it.eval_parts(local), counts);
     (rho * d + r, tex * d, rho)
 }
 
 /// D and R with the lights a partial interpolant left out added back, each
-/// through the pixel's own shadow ray.
+/// through the pixel's own shadow ray; and the pixel's ρd and texture factor
+/// (`diffuse_terms`, found by the shading of those lights where there are).
 pub(super) fn with_exact(
     it: &Interpolant,
     tracer: &Tracer,
     ray: &Ray,
     hit: Hit,
-    rho: Vec3,
     (d, r): (Vec3, Vec3),
     counts: &mut RayCounts,
-) -> (Vec3, Vec3) {
+) -> ((Vec3, Vec3), (Vec3, Vec3)) {
     if it.exact == 0 {
-        return (d, r);
+        return ((d, r), diffuse_terms(tracer.scene, ray, hit));
     }
-    let (c, dd) = tracer.direct_among(ray, hit, it.exact, it.shadows.get(), counts);
-    (d + dd, r + c - rho * dd)
+    let ((c, dd), (rho, tex)) = tracer.direct_among(ray, hit, it.exact, it.shadows.get(), counts);
+    ((d + dd, r + c - rho * dd), (rho, tex))
 }
 
 /// The objects a pixel's shadow ray to a light of `exact` could meet: those

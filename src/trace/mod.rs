@@ -536,13 +536,15 @@ impl<'a> Tracer<'a> {
     }
 
     pub fn direct(&self, ray: &Ray, hit: Hit, lights: u32, counts: &mut RayCounts) -> (Vec3, Vec3) {
-        self.direct_among(ray, hit, lights, None, counts)
+        self.direct_among(ray, hit, lights, None, counts).0
     }
 
     /// `direct`, where every object a shadow ray of these lights could meet
     /// is known to be among `objects` (analytic and opaque, `ShadowList`):
     /// each ray asks their own intersectors, as the backend would, instead of
-    /// a traversal. The same answers: the backends call the same ones.
+    /// a traversal. The same answers: the backends call the same ones. Also
+    /// gives the hit's ρd and texture factor (`Scene::diffuse`'s), found on
+    /// the way.
     pub fn direct_among(
         &self,
         ray: &Ray,
@@ -550,7 +552,7 @@ impl<'a> Tracer<'a> {
         lights: u32,
         objects: Option<&[u32]>,
         counts: &mut RayCounts,
-    ) -> (Vec3, Vec3) {
+    ) -> ((Vec3, Vec3), (Vec3, Vec3)) {
         let scene = self.scene;
         let m = scene.material_of(hit.object);
         let fr = self.hit_frame(ray, hit);
@@ -571,7 +573,7 @@ impl<'a> Tracer<'a> {
                 fr.add_light(m, light, l, dist, t, &mut color, &mut diffuse_light);
             }
         }
-        (color, diffuse_light)
+        ((color, diffuse_light), (fr.rho_d, fr.tex))
     }
 
     /// Light transmitted along a shadow segment: 1 if clear, 0 if an opaque
