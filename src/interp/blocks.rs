@@ -26,7 +26,8 @@
 //!    hull of the corners' hits, inside f, and enters o through f too.
 //! 2. Belonging to F is a set of linear conditions on the direction (its
 //!    principal axis and sign), so the pixel's ray belongs to F. Its line
-//!    coordinates in T's box are found directly (`EyeLines`, one division);
+//!    coordinates in T's box are found directly (`EyeLines`, one division)
+//!    from the pixel pass's own direction, so bit for bit as it finds them;
 //!    if they lie in the box's range, a descent finds the leaf holding
 //!    them, and if that leaf is an accepted cell C, the pixel's line is one
 //!    of C's lines.
@@ -294,10 +295,11 @@ impl Interpolator {
         let (x1, y1) = ((x0 + s).min(w), (y0 + s).min(h));
         for y in y0..y1 {
             for x in x0..x1 {
-                let dir = eye.direction(x as f32 + 0.5, y as f32 + 0.5);
-                // The pixel pass's ray, bit for bit (`EyeRays::ray`), and
-                // its hit on o: in a mixed block, found first.
-                let ray = || Ray::new(e, dir.normalize());
+                // The pixel pass's ray, bit for bit (`EyeRays::ray`): its
+                // line's coordinates then are too, so both find one cell.
+                let dir = eye.direction(x as f32 + 0.5, y as f32 + 0.5).normalize();
+                // Its hit on o: in a mixed block, found first.
+                let ray = || Ray::new(e, dir);
                 let own = match mixed {
                     false => None,
                     true => {

@@ -638,7 +638,10 @@ fn blocks_against_pixels(name: &str, mut s: Scene, steps: usize, rng: &mut crate
         assert_eq!(over, 0, "{name} step {step}: {over} pixels over the bound with blocks");
         assert_eq!(over_bound(&without, &base, eps, ip.params.tau), 0);
         // A block's pixel is one the pixel pass interpolates too, from the
-        // same interpolant (to rounding).
+        // same interpolant, bit for bit (the pixel pass's ray, its line's
+        // coordinates from the same direction: from the direction before
+        // it was normalized, a stress run found one pixel in a neighbouring
+        // cell, 0.0015 apart).
         let mut differ = 0;
         for i in 0..with.classes.len() {
             let (cw, co) = (with.classes[i], without.classes[i]);
@@ -651,7 +654,7 @@ fn blocks_against_pixels(name: &str, mut s: Scene, steps: usize, rng: &mut crate
                 differ += 1;
             } else if cw == PixelClass::Interpolated {
                 let d = (with.frame.rgb[i] - without.frame.rgb[i]).abs().max_element();
-                assert!(d <= 1e-3 * (1.0 + without.frame.rgb[i].max_element()), "{name} pixel {i}: {d}");
+                assert!(d == 0.0, "{name} pixel {i}: {d}");
             }
         }
         assert_eq!(differ, 0, "{name} step {step}: {differ} pixels differ in class");
