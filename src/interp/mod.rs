@@ -743,7 +743,10 @@ impl Interpolator {
             // tree can hold most of them, and threads split them evenly.
             let mut judges = Vec::new();
             let mut its: Vec<(u32, usize, &mut Interpolant)> = Vec::with_capacity(seen.len());
-            for (key, t) in self.trees.iter_mut().filter(|(key, _)| keys.contains(*key)) {
+            // Not the trees of objects that left: they go whole below (and a
+            // slot may be free now; found by a stress run of random sessions).
+            let stays = |key: &TreeKey| keys.contains(key) && !left.contains(&key.0);
+            for (key, t) in self.trees.iter_mut().filter(|(key, _)| stays(key)) {
                 judges.push(relight::Judge {
                     ambient: scene.settings.ambient,
                     rho_max: bound::rho_max(scene, key.0),

@@ -153,6 +153,10 @@ pub struct Change {
     /// The scene's scale changed (`Scene::scale`): spawn offsets moved
     /// everywhere, so everything is redone.
     pub rescaled: bool,
+    /// An object removed or moved let light through (its material
+    /// transmits): the shadow rays it crossed were dimmed, not blocked, so
+    /// what they carried cannot be added back whole.
+    pub transmitting_gone: bool,
 }
 
 impl Change {
@@ -221,6 +225,7 @@ impl Change {
         self.lights.extend(o.lights);
         self.camera |= o.camera;
         self.rescaled |= o.rescaled;
+        self.transmitting_gone |= o.transmitting_gone;
     }
 }
 
@@ -290,6 +295,7 @@ impl Scene {
             Edit::Delete(sel) => {
                 for s in self.select(sel)? {
                     let o = self.remove_object(s).expect("selected objects are live");
+                    change.transmitting_gone |= self.materials[o.material].is_transparent();
                     change.removed.push((s, o.prim));
                 }
             }
@@ -331,6 +337,7 @@ impl Scene {
                     }
                 }
                 for (s, p) in slots.into_iter().zip(moved) {
+                    change.transmitting_gone |= self.material_of(s).is_transparent();
                     let o = self.object_mut(s);
                     change.moved.push((s, std::mem::replace(&mut o.prim, p)));
                 }

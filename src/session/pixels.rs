@@ -1124,11 +1124,15 @@ impl FixedView {
             }
         }
         // Re-shading instead of re-tracing (`reshade`): an edit that only
-        // took opaque objects away, from an opaque scene, changes a pixel
+        // took opaque objects away (`transmitting_gone`: a transparent one
+        // gone leaves an opaque scene whose rays it dimmed; found by a
+        // stress run of the random sessions, 9 seeds in 400 adding such a
+        // light back whole), from an opaque scene, changes a pixel
         // whose first hit stays by freeing shadow rays there alone, and
         // each cast again adds its light's part.
         let tracer = accel.map(|a| Tracer::new(scene, a)).filter(|t| !t.transparent());
         let removal = change.added.is_empty()
+            && !change.transmitting_gone
             && change.moved.is_empty()
             && change.restyled.is_empty()
             && change.lights.is_empty()

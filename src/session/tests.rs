@@ -219,6 +219,19 @@ fn incremental_frames_equal_fresh_renders_after_random_edits() {
     assert!(RESHADED.load(std::sync::atomic::Ordering::Relaxed) > 0, "no pixel re-shaded");
 }
 
+#[test]
+fn random_sessions_a_stress_run_found_wrong_hold() {
+    // Seeds of `random_session` past the 16 the test above runs, found by
+    // RETRACE_STRESS runs (400 seeds). Seven deleted the scene's only
+    // transparent object, and the re-shade (its rule: opaque objects gone
+    // from an opaque scene) added back whole the light it had dimmed:
+    // pixels 30–70% too bright. Two deleted an object and changed a light
+    // in one step, and the relight asked the deleted object's material.
+    for seed in [45, 55, 163, 169, 246, 252, 333, 356, 369] {
+        random_session(seed, true, true, 30);
+    }
+}
+
 /// A floor under two lights, matte, for boxes to be added to.
 const TWO_LIGHTS: &str = "[camera]
 eye = [0, 5, -7]
