@@ -573,7 +573,7 @@ fn finish(
 
 /// A pixel's own diffuse reflectance and texture factor (a texture stays
 /// sharp): ρd = diffuse · tex.
-pub(super) fn diffuse_terms(scene: &Scene, ray: &Ray, h: Hit) -> (Vec3, Vec3) {
+fn diffuse_terms(scene: &Scene, ray: &Ray, h: Hit) -> (Vec3, Vec3) {
     let o = scene.object(h.object);
     let m = &scene.materials[o.material];
     match m.texture {
@@ -600,7 +600,7 @@ fn interpolate(
 
 /// D and R with the lights a partial interpolant left out added back, each
 /// through the pixel's own shadow ray; and the pixel's ρd and texture factor
-/// (`diffuse_terms`, found by the shading of those lights where there are).
+/// (`diffuse_terms`; where lights are added back, their shading finds them).
 pub(super) fn with_exact(
     it: &Interpolant,
     tracer: &Tracer,
