@@ -118,10 +118,14 @@ impl TileSummary {
             (a, b) => a.or(b),
         };
         let lights = self.lights | o.lights;
-        // Pixels redone inside the box and lights it had: the same shafts.
-        if points != self.points || lights != self.lights {
-            self.shafts = points.map_or_else(Vec::new, |pts| light_shafts(pts, lights, scene));
-        }
+        // Made anew even for the same box and lights: a light may have
+        // moved since (a moved light redoes every pixel, and a tile cut by
+        // the image's edge, with fewer than half a tile of pixels, is
+        // absorbed into: its shafts still went to the light's old place,
+        // and a deletion after the move missed the shadow rays that the
+        // deleted object blocked; found by a stress run of the random
+        // sessions).
+        self.shafts = points.map_or_else(Vec::new, |pts| light_shafts(pts, lights, scene));
         (self.points, self.lights) = (points, lights);
         self.blocked |= o.blocked;
         merge(&mut self.blockers, o.blockers);

@@ -8,7 +8,10 @@ fn random_edit(r: &mut Rng, s: &Scene, k: usize) -> Edit {
     let names: Vec<String> = s.objects().map(|(_, o)| o.name.clone()).collect();
     let pick = |r: &mut Rng| vec![Selector(names[r.below(names.len())].clone())];
     let light = s.lights[r.below(s.lights.len())].name.clone();
-    match r.below(9) {
+    // A step's edits are drawn against the scene before it: three
+    // deletions of a scene of three objects leave none, and then only an
+    // insertion names nothing (a stress run drew that).
+    match if names.is_empty() { 1 } else { r.below(9) } {
         0 if names.len() > 2 => Edit::Delete(pick(r)),
         0 | 1 => Edit::Insert(vec![Object { name: format!("new{k}"), prim: random_prim(r), material: material(s, r) }]),
         2 | 3 => Edit::Move {
@@ -230,6 +233,13 @@ fn random_sessions_a_stress_run_found_wrong_hold() {
     for seed in [45, 55, 163, 169, 246, 252, 333, 356, 369] {
         random_session(seed, true, true, 30);
     }
+    // RETRACE_STRESS=300: after a light moved, a tile cut by the image's
+    // edge kept its shafts to the light's old place (its pixels redone
+    // were added to its summary, which kept the shafts of the same box),
+    // and a deletion missed the shadow rays the deleted object blocked
+    // there: pixels left dark (a traced session and an interpolated one).
+    random_session(401, false, true, 25);
+    random_session(606, true, true, 30);
 }
 
 /// A floor under two lights, matte, for boxes to be added to.
