@@ -577,8 +577,18 @@ impl<'a> Tracer<'a> {
     }
 
     /// Light transmitted along a shadow segment: 1 if clear, 0 if an opaque
-    /// object blocks it, the product of transmittances of the transparent
-    /// surfaces it enters otherwise. Records occluders when asked.
+    /// object blocks it, otherwise the product of the transmittances of
+    /// the transparent solids it meets, once each, and of the open surfaces
+    /// (a mesh, a tube), once per crossing. Records occluders when asked.
+    ///
+    /// Once per solid met, not per surface entered: where a solid's exit
+    /// and another's entry lie within the spawn offset of each other, the
+    /// step past the first skips the second's entry (two glass solids that
+    /// interpenetrate: a stress run of random scenes found such a pixel
+    /// 1/T too bright, against interpolants that were right), and a ray
+    /// that meets a solid's surface has crossed it. So the transmittance is
+    /// the occluders' own (`PiNode::occluders`), which the error predicate
+    /// takes it to be.
     fn transmittance<const REC: bool>(&self, shadow: &Ray, light: u32, occluders: &mut Vec<(u32, u32)>) -> Vec3 {
         if !self.transparent {
             // Any-hit is enough when nothing transmits; a recorded ray that
@@ -590,6 +600,7 @@ impl<'a> Tracer<'a> {
         }
         let mut t = Vec3::ONE;
         let mut ray = *shadow;
+        let (mut solids, mut n) = ([0u32; MAX_SHADOW_CROSSINGS], 0);
         for _ in 0..MAX_SHADOW_CROSSINGS {
             let Some(h) = self.accel.intersect(&ray) else { return t };
             if REC {
@@ -600,8 +611,10 @@ impl<'a> Tracer<'a> {
                 return Vec3::ZERO;
             }
             let p = ray.at(h.t);
-            let s = self.scene.object(h.object).prim.surface(&ray, h.t, h.part);
-            if ray.d.dot(s.n) < 0.0 || !self.scene.object(h.object).prim.is_solid() {
+            if !self.scene.object(h.object).prim.is_solid() {
+                t *= m.transmit;
+            } else if !solids[..n].contains(&h.object) {
+                (solids[n], n) = (h.object, n + 1);
                 t *= m.transmit;
             }
             let step = spawn_offset(p, self.scale);

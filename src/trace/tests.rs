@@ -118,6 +118,37 @@ fn shadows_through_transparent_occluders_are_coloured() {
 }
 
 #[test]
+fn a_shadow_through_two_filters_closer_than_the_spawn_offset_meets_both() {
+    // The second filter starts 2e-5 above the first's top, within the
+    // offset a shadow ray steps past a surface by (1e-4 of the
+    // coordinates): stepping past the first's exit skipped the second's
+    // entry, and a product per surface entered left its filter out.
+    let body = |gap: f32| {
+        format!(
+            "{LIGHT}[materials.white]\ndiffuse = 0.5\n[materials.a]\ndiffuse = 0\ntransmit = 0.5\nior = 1.3\n\
+             [materials.b]\ndiffuse = 0\ntransmit = 0.25\nior = 1.3\n\
+             [[objects]]\nname = \"floor\"\ntype = \"box\"\nmin = [-50, -1, -50]\nmax = [50, 0, 50]\nmaterial = \"white\"\n\
+             [[objects]]\nname = \"a\"\ntype = \"box\"\nmin = [-3, 4, -3]\nmax = [3, 5, 3]\nmaterial = \"a\"\n\
+             [[objects]]\nname = \"b\"\ntype = \"box\"\nmin = [-3, {}, -3]\nmax = [3, 6, 3]\nmaterial = \"b\"\n",
+            5.0 + gap
+        )
+    };
+    let lit = scene(&format!(
+        "{LIGHT}[materials.white]\ndiffuse = 0.5\n[[objects]]\nname = \"floor\"\ntype = \"box\"\nmin = [-50, -1, -50]\nmax = [50, 0, 50]\nmaterial = \"white\"\n"
+    ));
+    let ray = Ray::new(Vec3::new(0.5, 1.0, 0.5), Vec3::NEG_Y);
+    let r = |s: &Scene| {
+        let a = accel::build(s, Backend::default()).unwrap();
+        Tracer::new(s, a.as_ref()).radiance(&ray, &mut RayCounts::default())
+    };
+    let l = r(&lit);
+    for gap in [2e-5, 0.5] {
+        let ratio = r(&scene(&body(gap))) / l;
+        assert!((ratio - Vec3::splat(0.125)).abs().max_element() < 1e-4, "gap {gap}: {ratio}");
+    }
+}
+
+#[test]
 fn ray_trees_share_ids_when_they_see_the_same_things() {
     let s = Scene::default_scene();
     let a = accel::build(&s, Backend::default()).unwrap();
