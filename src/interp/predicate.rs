@@ -408,6 +408,15 @@ fn point_box(p: Vec3) -> Aabb {
     Aabb::new(p, p)
 }
 
+/// Whether convex object b's shadow volume from a point light (the points
+/// whose segment to the light meets b) holds the whole box: it is convex,
+/// so its eight corners are enough.
+fn shadow_holds(ctx: &Context, b: u32, region: &Aabb, light: Vec3) -> bool {
+    let occ = ctx.scene.object(b);
+    occ.prim.is_convex()
+        && region.corners().iter().all(|&c| occ.prim.intersect(&crate::math::Ray::segment(c, light - c, 1.0)).is_some())
+}
+
 /// Is the shaft clear of every object but `allowed`?
 fn clear(ctx: &Context, shaft: &Shaft, allowed: &[u32]) -> bool {
     let mut ok = true;
@@ -453,14 +462,21 @@ fn arcs_clear(
         // met on the way may overlap the shaft.
         let mut allowed: Vec<u32> = pi.occluders.iter().filter(|o| o.0 == l).map(|o| o.1).collect();
         allowed.push(object);
-        let light = point_box(ctx.scene.lights[l as usize].position);
-        let shaft = Shaft::new(start, light);
-        if !clear(ctx, &shaft, &allowed) {
+        let at = ctx.scene.lights[l as usize].position;
+        let shaft = Shaft::new(start, point_box(at));
+        // A transparent occluder the corners' shadow rays crossed dims the
+        // light only where its shadow volume reaches: it must hold the
+        // whole hit region, as a blocker's must below (a stress run of
+        // random scenes found a glass cone's shadow edge between the test
+        // rays, a floor pixel 1.7 times the bound too dark).
+        let dimmed = allowed.iter().filter(|&&o| o != object && o != OPAQUE);
+        if !clear(ctx, &shaft, &allowed) || !dimmed.clone().all(|&o| shadow_holds(ctx, o, &start, at)) {
             if give_up(l) {
                 continue;
             }
             return false;
         }
+        let light = point_box(at);
         if let Some(d) = deps.as_deref_mut() {
             d.tunnels.push(Tunnel { from: start, to: light });
             d.lit.push(l);
@@ -485,15 +501,7 @@ fn arcs_clear(
         candidates.sort_unstable();
         candidates.dedup();
         let light = ctx.scene.lights[l as usize].position;
-        let shadows = |b: &u32| {
-            let occ = ctx.scene.object(*b);
-            occ.prim.is_convex()
-                && start.corners().iter().all(|&c| {
-                    let d = light - c;
-                    occ.prim.intersect(&crate::math::Ray::segment(c, d, 1.0)).is_some()
-                })
-        };
-        let Some(&b) = candidates.iter().find(|b| shadows(b)) else {
+        let Some(&b) = candidates.iter().find(|&&b| shadow_holds(ctx, b, &start, light)) else {
             if give_up(l) {
                 continue;
             }
