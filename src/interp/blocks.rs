@@ -128,10 +128,15 @@ impl Lattice<'_> {
         for (r, &(x, y)) in rays.iter_mut().zip(points) {
             *r = self.eye.ray(x as f32 + 0.5, y as f32 + 0.5);
         }
+        self.cast_rays(points, &rays[..points.len()]);
+    }
+
+    /// Casts the rays of these points (at most 16), their own rays given.
+    fn cast_rays(&mut self, points: &[(u32, u32)], rays: &[Ray]) {
         let mut hits = [None; 16];
         let k = points.len();
         if k > 0 {
-            self.accel.intersect_many(&rays[..k], &mut hits[..k], true);
+            self.accel.intersect_many(rays, &mut hits[..k], true);
         }
         for (&(x, y), h) in points.iter().zip(hits) {
             let i = self.index(x, y);
@@ -185,7 +190,7 @@ impl Interpolator {
     /// One band of the image (rows j·BLOCK up to BLOCK of them): blocks
     /// first, then the pixel pass over the pixels they left.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn band(
+    pub(super) fn band<'a>(
         &self,
         scene: &Scene,
         accel: &dyn Accel,
@@ -196,7 +201,8 @@ impl Interpolator {
         record: bool,
         builds: bool,
         traces: bool,
-    ) -> Run {
+        rows: super::frame::Rows<'a>,
+    ) -> Run<'a> {
         let y0 = j * BLOCK;
         let bx = w.div_ceil(BLOCK);
         let cols = (bx * BLOCK + 1) as usize;
@@ -210,9 +216,7 @@ impl Interpolator {
             keys: vec![None; n],
             locator: Locator::new(eye.eye()),
         };
-        let mut run = Run::new(record, scene.lights.len(), traces);
-        // Every pixel of the band settles here or waits: grown once.
-        run.settled.reserve((BLOCK.min(h - y0) * w) as usize);
+        let mut run = Run::new(record, scene.lights.len(), traces, Some(rows));
         let top: Vec<(u32, u32)> =
             [y0, y0 + BLOCK].into_iter().flat_map(|y| (0..=bx).map(move |i| (i * BLOCK, y))).collect();
         lattice.cast(&top);
@@ -227,7 +231,35 @@ impl Interpolator {
             .flat_map(|dy| (0..w).map(move |x| (x, y0 + dy)))
             .filter(|&(x, y)| !done[((y - y0) * w + x) as usize])
             .collect();
-        lattice.cast(&left);
+        // Cast in packets of 16 as they come (as `Lattice::cast` would),
+        // each packet's pixels then settled with the rays at hand.
+        let mut pixels = super::frame::PixelStep::new(self, scene, tracer, eye.eye(), builds);
+        let mut batch = [(0u32, 0u32); 16];
+        let mut rays = [Ray::new(Vec3::ZERO, Vec3::X); 16];
+        let (mut n, mut from) = (0, 0);
+        for (i, &(x, y)) in left.iter().enumerate() {
+            if lattice.at(x, y).is_none() {
+                (batch[n], rays[n]) = ((x, y), eye.ray(x as f32 + 0.5, y as f32 + 0.5));
+                n += 1;
+            }
+            if n < batch.len() && i + 1 < left.len() {
+                continue;
+            }
+            lattice.cast_rays(&batch[..n], &rays[..n]);
+            let mut k = 0;
+            for &(x, y) in &left[from..=i] {
+                let ray = match k < n && batch[k] == (x, y) {
+                    true => {
+                        k += 1;
+                        rays[k - 1]
+                    }
+                    false => eye.ray(x as f32 + 0.5, y as f32 + 0.5),
+                };
+                let hit = lattice.at(x, y).expect("cast");
+                pixels.pixel(&mut run, y * w + x, &ray, hit);
+            }
+            (n, from) = (0, i + 1);
+        }
         let in_image = (0..=BLOCK).flat_map(|dy| (0..w).map(move |x| (x, y0 + dy))).filter(|&(_, y)| y < y0 + rows);
         let cast = in_image.filter(|&(x, y)| lattice.at(x, y).is_some()).count();
         run.skipped = (rows * w) as usize - cast;
@@ -235,12 +267,6 @@ impl Interpolator {
         // blocks' corners here.
         let total = lattice.hits.iter().filter(|h| h.is_some()).count();
         run.counts.primary += (total - left.len()) as u64;
-        let mut pixels = super::frame::PixelStep::new(self, scene, tracer, eye.eye(), builds);
-        for (x, y) in left {
-            let ray = eye.ray(x as f32 + 0.5, y as f32 + 0.5);
-            let hit = lattice.at(x, y).expect("cast");
-            pixels.pixel(&mut run, y * w + x, &ray, hit);
-        }
         run
     }
 
@@ -375,7 +401,7 @@ impl Interpolator {
                 it.touch(self.frame);
                 run.proven += it.proven as usize;
                 run.partial += (it.exact != 0) as usize;
-                run.settled.push((px, v, PixelClass::Interpolated, served));
+                run.settle(px, v, PixelClass::Interpolated, served);
                 done[(px - lattice.y0 * w) as usize] = true;
             }
         }

@@ -255,10 +255,25 @@ impl Sink<'_> {
     }
 }
 
+/// A band's rows of the frame, written as its pixels settle (`Run::settle`):
+/// pixel px at px − first.
+pub(super) struct Rows<'a> {
+    pub first: u32,
+    pub rgb: &'a mut [Vec3],
+    pub class: &'a mut [PixelClass],
+    /// Empty unless the frame reports servers.
+    pub served: &'a mut [u32],
+}
+
 /// What the image pass yields for one run of pixels of a row, or a band.
-pub(super) struct Run {
-    /// (pixel, value, class, server) of the pixels settled in the pass.
-    pub settled: Vec<(u32, Vec3, PixelClass, u32)>,
+pub(super) struct Run<'a> {
+    /// (pixel, value, class, server) of the pixels settled in the pass,
+    /// where they are not written at once into `rows` (a band's list,
+    /// then a serial scatter into the frame, and its pixel pass making
+    /// its eye rays twice, were 5% of the museum's same-view frame without
+    /// its traced pixels: 0.140 → 0.1325 s).
+    settled: Vec<(u32, Vec3, PixelClass, u32)>,
+    rows: Option<Rows<'a>>,
     /// Eye rays waiting for builds, and their (tree, leaf, count) in
     /// stretches as they came: neighbours mostly wait on one leaf, and a
     /// tree and leaf per pixel made the list 44 bytes a pixel, not 32.
@@ -277,11 +292,12 @@ pub(super) struct Run {
     traces: bool,
 }
 
-impl Run {
-    pub fn new(record: bool, lights: usize, traces: bool) -> Self {
+impl<'a> Run<'a> {
+    pub fn new(record: bool, lights: usize, traces: bool, rows: Option<Rows<'a>>) -> Self {
         Run {
             traces,
             settled: Vec::new(),
+            rows,
             waiting: Vec::new(),
             stretches: Vec::new(),
             counts: RayCounts::default(),
@@ -290,6 +306,26 @@ impl Run {
             records: record.then(|| FrameRecords::new(lights)),
             skipped: 0,
             sparse_asked: 0,
+        }
+    }
+
+    /// The run without the rows it wrote.
+    fn unbound(self) -> Run<'static> {
+        Run { rows: None, ..self }
+    }
+
+    /// A pixel settled in the image pass: its value, class and server.
+    pub fn settle(&mut self, px: u32, v: Vec3, c: PixelClass, served: u32) {
+        match self.rows.as_mut() {
+            Some(r) => {
+                let i = (px - r.first) as usize;
+                r.rgb[i] = v;
+                r.class[i] = c;
+                if let Some(s) = r.served.get_mut(i) {
+                    *s = served;
+                }
+            }
+            None => self.settled.push((px, v, c, served)),
         }
     }
 
@@ -337,7 +373,7 @@ impl<'a> PixelStep<'a> {
         } else {
             let c = failed.map_or(PixelClass::Cheaper, PixelClass::Failed);
             let v = run.trace(self.tracer, job.px, c, ray, Some(job.hit(key)));
-            run.settled.push((job.px, v, c, NOT_SERVED));
+            run.settle(job.px, v, c, NOT_SERVED);
         }
     }
 
@@ -347,7 +383,7 @@ impl<'a> PixelStep<'a> {
         let located = hit.and_then(|h| self.locator.locate(self.scene, &ip.spaces, ray, h).map(|(k, q)| (k, q, h)));
         let Some((key, q, hit)) = located else {
             let v = run.trace(self.tracer, px, PixelClass::Never, ray, hit);
-            run.settled.push((px, v, PixelClass::Never, NOT_SERVED));
+            run.settle(px, v, PixelClass::Never, NOT_SERVED);
             return;
         };
         // A waiting job keeps no grid point: `Grid` must find this one.
@@ -389,7 +425,7 @@ impl<'a> PixelStep<'a> {
                 let cell = self.path.last().expect("found").1;
                 let (v, basis, rho) = interpolate(it, cell.local(q), self.tracer, ray, hit, &mut run.counts);
                 let served = it.deps.unwrap_or(NOT_SERVED);
-                run.settled.push((px, v, PixelClass::Interpolated, served));
+                run.settle(px, v, PixelClass::Interpolated, served);
                 if let Some(r) = run.records.as_mut() {
                     let parts = it.relight.as_ref().map(|rl| rl.parts(cell.local(q), rho));
                     r.interpolated(px, hit, v, basis, served, parts.as_ref().map(|p| &p[..]));
@@ -401,7 +437,7 @@ impl<'a> PixelStep<'a> {
                     _ => PixelClass::Cheaper,
                 };
                 let v = run.trace(self.tracer, px, c, ray, Some(hit));
-                run.settled.push((px, v, c, NOT_SERVED));
+                run.settle(px, v, c, NOT_SERVED);
             }
         }
     }
@@ -702,7 +738,10 @@ impl Interpolator {
         let mut served = if opts.served { vec![NOT_SERVED; full] } else { Vec::new() };
 
         // 1. The image pass.
-        let runs = self.image_pass(scene, accel, &tracer, &eye, (w, h), opts, record);
+        let runs =
+            self.image_pass(scene, accel, &tracer, &eye, (w, h), opts, record, (&mut rgb, &mut class, &mut served));
+        // Done with the rows the bands wrote.
+        let runs: Vec<Run<'static>> = runs.into_iter().map(Run::unbound).collect();
         let mut waiting = Vec::with_capacity(runs.len());
         let mut pieces = Vec::with_capacity(runs.len() + 1);
         for run in runs {
@@ -874,8 +913,8 @@ impl Interpolator {
     /// (whole rows, or the pixels asked for), their eye rays cast in 16-ray
     /// packets.
     #[allow(clippy::too_many_arguments)]
-    fn image_pass(
-        &self,
+    fn image_pass<'a>(
+        &'a self,
         scene: &Scene,
         accel: &dyn Accel,
         tracer: &Tracer,
@@ -883,19 +922,33 @@ impl Interpolator {
         (w, h): (u32, u32),
         opts: &FrameOptions,
         record: bool,
-    ) -> Vec<Run> {
+        (rgb, class, served): (&'a mut [Vec3], &'a mut [PixelClass], &'a mut [u32]),
+    ) -> Vec<Run<'a>> {
         let lights = scene.lights.len();
         if opts.blocks && opts.pixels.is_none() && self.interpolant_count() > 0 {
-            return (0..h.div_ceil(BLOCK))
-                .into_par_iter()
-                .map(|j| self.band(scene, accel, tracer, eye, (w, h), j, record, opts.builds, opts.trace))
+            // Bands write their rows of the frame as they go.
+            let band = (BLOCK * w) as usize;
+            let served: Vec<&mut [u32]> = match served.is_empty() {
+                true => (0..h.div_ceil(BLOCK)).map(|_| &mut [][..]).collect(),
+                false => served.chunks_mut(band).collect(),
+            };
+            return rgb
+                .par_chunks_mut(band)
+                .zip(class.par_chunks_mut(band))
+                .zip(served)
+                .enumerate()
+                .map(|(j, ((rgb, class), served))| {
+                    let j = j as u32;
+                    let rows = Rows { first: j * BLOCK * w, rgb, class, served };
+                    self.band(scene, accel, tracer, eye, (w, h), j, record, opts.builds, opts.trace, rows)
+                })
                 .collect();
         }
         let runs = pixel_runs(w, h, opts.pixels.as_deref());
         batch_runs(&runs)
             .par_iter()
             .map(|batch| {
-                let mut run = Run::new(record, lights, opts.trace);
+                let mut run = Run::new(record, lights, opts.trace, None);
                 let n = batch.iter().map(|(_, xs)| xs.len()).sum();
                 if let Some(r) = run.records.as_mut() {
                     r.reserve(n, 2);
