@@ -217,8 +217,27 @@ impl Change {
         self.added.dedup();
     }
 
+    /// Takes in the change of the next edit. The places listed as left
+    /// stay those a rendered frame had: an object added or moved by the
+    /// earlier edits and now removed left only the place it had before
+    /// them (none, if added). A place no frame had cannot have blocked a
+    /// shadow ray a record holds, and an interpolated pixel's record takes
+    /// every one of its shadow rays that meets a place left to have been
+    /// blocked there: a move and a deletion of one object in one step
+    /// re-shaded such pixels with a light they already had (found by a
+    /// stress run of the random sessions, 1.47 against 1.00).
     pub fn merge(&mut self, o: Change) {
-        self.removed.extend(o.removed);
+        for (slot, prim) in o.removed {
+            let came = self.added.contains(&slot);
+            let first = self.moved.iter().find(|m| m.0 == slot).map(|m| m.1.clone());
+            self.moved.retain(|m| m.0 != slot);
+            self.added.retain(|&a| a != slot);
+            match (came, first) {
+                (true, _) => {}
+                (false, Some(before)) => self.removed.push((slot, before)),
+                (false, None) => self.removed.push((slot, prim)),
+            }
+        }
         self.added.extend(o.added);
         self.moved.extend(o.moved);
         self.restyled.extend(o.restyled);

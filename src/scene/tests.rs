@@ -1,5 +1,5 @@
 use super::*;
-use crate::scene::{Edit, EditScript, Selector};
+use crate::scene::{Edit, EditScript, Motion, Object, Selector};
 use std::path::Path;
 
 fn toml_err(text: &str) -> SceneError {
@@ -459,4 +459,33 @@ fn texture_ranges_hold_every_value_in_their_rectangle() {
             assert!(single > 100, "{single} single-valued ranges");
         }
     }
+}
+
+#[test]
+fn a_step_lists_as_left_only_the_places_a_frame_had() {
+    // Moved and then deleted: left only from where it stood before the
+    // step; added, moved and deleted: nothing left, nothing added.
+    let mut scene = Scene::default_scene();
+    let (name, slot) = scene.objects().map(|(s, o)| (o.name.clone(), s)).next().expect("an object");
+    let before = scene.object(slot).prim.clone();
+    let mut change = crate::scene::Change::default();
+    let away = Motion::translation(glam::Vec3::new(0.5, 0.0, 0.0));
+    for e in
+        [Edit::Move { objects: vec![Selector(name.clone())], motion: away.clone() }, Edit::Delete(vec![Selector(name)])]
+    {
+        change.merge(scene.apply(&e).unwrap());
+    }
+    let copy = Object { name: "copy".into(), ..scene.objects().next().expect("another").1.clone() };
+    change.merge(scene.apply(&Edit::Insert(vec![copy])).unwrap());
+    let added = change.added[0];
+    for e in [
+        Edit::Move { objects: vec![Selector("copy".into())], motion: away },
+        Edit::Delete(vec![Selector("copy".into())]),
+    ] {
+        change.merge(scene.apply(&e).unwrap());
+    }
+    change.settle(&scene);
+    assert_eq!(change.removed.len(), 1, "{:?}", change.removed);
+    assert_eq!(change.removed[0], (slot, before));
+    assert!(change.moved.is_empty() && change.added.is_empty(), "{added}: {change:?}");
 }

@@ -240,6 +240,12 @@ fn random_sessions_a_stress_run_found_wrong_hold() {
     // there: pixels left dark (a traced session and an interpolated one).
     random_session(401, false, true, 25);
     random_session(606, true, true, 30);
+    // RETRACE_STRESS=600: a step that moved an object and then deleted it
+    // listed the place it was moved to as left, a place no frame had; an
+    // interpolated pixel kept earlier (its record takes every shadow ray
+    // that meets a place left to have been blocked there) was re-shaded
+    // with a light it already had, 1.47 against 1.00.
+    random_session(4809, true, true, 30);
 }
 
 /// A floor under two lights, matte, for boxes to be added to.
