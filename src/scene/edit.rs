@@ -228,6 +228,11 @@ impl Change {
     /// stress run of the random sessions, 1.47 against 1.00).
     pub fn merge(&mut self, o: Change) {
         for (slot, prim) in o.removed {
+            // Transparent in the last frame, though restyled since: the
+            // shadow rays it crossed were dimmed, not blocked (a restyle to
+            // opaque and a deletion in one step added those lights back
+            // whole: RETRACE_STRESS=600, seed 7869).
+            self.transmitting_gone |= self.restyled.iter().any(|r| r.slot == slot && r.old.is_transparent());
             let came = self.added.contains(&slot);
             let first = self.moved.iter().find(|m| m.0 == slot).map(|m| m.1.clone());
             self.moved.retain(|m| m.0 != slot);

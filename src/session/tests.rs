@@ -246,6 +246,9 @@ fn random_sessions_a_stress_run_found_wrong_hold() {
     // that meets a place left to have been blocked there) was re-shaded
     // with a light it already had, 1.47 against 1.00.
     random_session(4809, true, true, 30);
+    // And a step that made a glass object opaque and then deleted it: its
+    // shadows counted as blocked, and their lights came back whole.
+    random_session(7869, true, true, 30);
 }
 
 /// A floor under two lights, matte, for boxes to be added to.
