@@ -64,7 +64,8 @@ fn queries_never_miss_a_tunnel_they_should_find() {
         rsts.validate(&held).unwrap();
         let mut r = Rng::new(seed + 100);
         let (mut found, mut truth, mut candidates) = (0, 0, 0);
-        for _ in 0..150 {
+        let queries = 150 * crate::testing::stress() as usize;
+        for _ in 0..queries {
             let c = world().min + world().extent() * Vec3::new(r.f32(), r.f32(), r.f32());
             let v = Aabb::new(c - Vec3::splat(0.3 + r.f32()), c + Vec3::splat(0.3 + r.f32()));
             let mut got = vec![false; held.len()];
@@ -80,7 +81,7 @@ fn queries_never_miss_a_tunnel_they_should_find() {
         }
         assert!(truth > 300, "the test must see tunnels meeting boxes ({truth})");
         // Pruning: far fewer candidates than tunnels times queries.
-        assert!(candidates < held.len() * 150 / 2, "{candidates} candidates for {found} true");
+        assert!(candidates < held.len() * queries / 2, "{candidates} candidates for {found} true");
     }
 }
 

@@ -434,7 +434,7 @@ fn a_brighter_light_keeps_interpolants_and_patches_their_pixels() {
 fn sessions_without_edit_tracking_drop_what_edits_touch() {
     // Not editable: no records, no trees; an edit of geometry, material or
     // light drops every interpolant, and frames still match.
-    for seed in 200..204 {
+    for seed in 200..200 + 4 * crate::testing::stress() {
         let (applied, still, _) = random_session(seed, true, false, 15);
         assert!(applied >= 10);
         assert_eq!(still, 0, "no fixed view without edit tracking");
