@@ -1043,12 +1043,9 @@ fn every_line_through_a_lights_mirror_image_is_found_in_its_cell() {
     assert!(none * 2 > elsewhere, "{none} of {elsewhere}");
 }
 
-#[test]
-fn sharp_highlights_on_random_flat_parts_stay_within_the_bound() {
-    // Glossy boxes, polygons and disks under two lights placed at random,
-    // seen from random eyes: a highlight's peak between a cell's test rays
-    // had put up to 1.1% of such frames' pixels over the bound (3 of 8
-    // frames, errors up to 150 times the radiance allowed).
+/// The i-th of a run of random glossy flat floors under two lights (the
+/// draws of every frame before it made too), and its scene text.
+fn glossy_floors(frames: usize, mut each: impl FnMut(usize, &str)) {
     let mut rng = crate::testing::Rng::new(23);
     let shapes = [
         "type = \"box\"\nmin = [-10, -1, -10]\nmax = [10, 0, 10]",
@@ -1056,8 +1053,7 @@ fn sharp_highlights_on_random_flat_parts_stay_within_the_bound() {
         "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 9",
     ];
     let mut v = |lo: f32, hi: f32| rng.range(lo, hi);
-    let mut total = 0;
-    for i in 0..9 {
+    for i in 0..frames {
         let roughness = [0.02, 0.04, 0.08][i % 3];
         let text = format!(
             "[camera]\neye = [{}, {}, {}]\nlook_at = [0, 0, 0]\nfov = 45\n[settings]\nambient = 0.05\n\
@@ -1077,11 +1073,42 @@ fn sharp_highlights_on_random_flat_parts_stay_within_the_bound() {
             v(-5.0, 5.0),
             shapes[(i + i / 3) % 3],
         );
-        let s = Scene::from_toml(&text, Path::new("floor.toml")).unwrap();
+        each(i, &text);
+    }
+}
+
+#[test]
+fn sharp_highlights_on_random_flat_parts_stay_within_the_bound() {
+    // Glossy boxes, polygons and disks under two lights placed at random,
+    // seen from random eyes: a highlight's peak between a cell's test rays
+    // had put up to 1.1% of such frames' pixels over the bound (3 of 8
+    // frames, errors up to 150 times the radiance allowed).
+    let mut total = 0;
+    glossy_floors(9, |i, text| {
+        let s = Scene::from_toml(text, Path::new("floor.toml")).unwrap();
         let (over, n, frac, _) = check(&s, 0.05, 160, 120);
         eprintln!("frame {i}: {:.1}% interpolated, {over} over", 100.0 * frac);
         assert_eq!(over, 0, "frame {i}: {over} of {n} interpolated pixels over the bound\n{text}");
         total += n;
-    }
+    });
     assert!(total > 9 * 160 * 120 / 2, "{total} interpolated");
+}
+
+#[test]
+#[ignore = "an open hole of the sampled predicate: a sharp highlight's flank between the test rays"]
+fn sharp_highlights_of_a_longer_run_stay_within_the_bound() {
+    // The same floors run on (found by running the test above over 360):
+    // these 5 put 2 to 63 pixels over the bound (frame 66: 0.32 against
+    // 0.48), each on a highlight of roughness 0.02 to 0.08 that test 4's
+    // sampled rays passed. Not analysed further yet.
+    let bad = [66, 76, 234, 251, 340];
+    let mut over_all = Vec::new();
+    glossy_floors(341, |i, text| {
+        if bad.contains(&i) {
+            let s = Scene::from_toml(text, Path::new("floor.toml")).unwrap();
+            let (over, ..) = check(&s, 0.05, 160, 120);
+            over_all.push((i, over));
+        }
+    });
+    assert!(over_all.iter().all(|f| f.1 == 0), "pixels over the bound, by frame: {over_all:?}");
 }
