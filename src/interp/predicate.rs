@@ -466,11 +466,10 @@ fn arcs_clear(
         let shaft = Shaft::new(start, point_box(at));
         // A transparent occluder the corners' shadow rays crossed dims the
         // light only where its shadow volume reaches: it must hold the
-        // whole hit region, as a blocker's must below (a stress run of
-        // random scenes found a glass cone's shadow edge between the test
-        // rays, a floor pixel 1.7 times the bound too dark).
-        let dimmed = allowed.iter().filter(|&&o| o != object && o != OPAQUE);
-        if !clear(ctx, &shaft, &allowed) || !dimmed.clone().all(|&o| shadow_holds(ctx, o, &start, at)) {
+        // whole hit region, as a blocker's must below (else an interior
+        // ray could pass beside it; closed by this argument, not seen).
+        let mut dimmed = allowed.iter().filter(|&&o| o != object && o != OPAQUE);
+        if !clear(ctx, &shaft, &allowed) || !dimmed.all(|&o| shadow_holds(ctx, o, &start, at)) {
             if give_up(l) {
                 continue;
             }

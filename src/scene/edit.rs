@@ -183,11 +183,11 @@ impl Change {
         self.added.iter().chain(self.moved.iter().map(|x| &x.0)).map(|&s| scene.object(s).prim.bounds()).collect()
     }
 
-    /// Fits a change merged over several edits to the scene after them: an
-    /// object added or moved and then removed is only removed (its places
-    /// all listed as left), restyles of removed objects go, and an object
-    /// restyled or a light changed twice appears once, with what it was
-    /// before the first edit.
+    /// Fits a change merged over several edits to the scene after them
+    /// (`merge` has already reduced an object added or moved and then
+    /// removed to its removal): restyles of removed objects go, and an
+    /// object restyled or a light changed twice appears once, with what it
+    /// was before the first edit.
     pub fn settle(&mut self, scene: &Scene) {
         let mut restyled: Vec<Restyled> = Vec::new();
         for r in std::mem::take(&mut self.restyled) {
@@ -206,10 +206,6 @@ impl Change {
         }
         self.lights = lights;
         let live = |s: &u32| scene.id(*s).is_some();
-        self.added.retain(live);
-        let (stay, gone): (Vec<_>, Vec<_>) = std::mem::take(&mut self.moved).into_iter().partition(|x| live(&x.0));
-        self.moved = stay;
-        self.removed.extend(gone);
         // A slot removed (even if taken again since) has nothing to restyle.
         let removed: Vec<u32> = self.removed.iter().map(|x| x.0).collect();
         self.restyled.retain(|r| live(&r.slot) && !removed.contains(&r.slot));
