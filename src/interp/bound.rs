@@ -411,9 +411,6 @@ pub fn flat_error(
 /// crosses the plane through that image parallel to the faces at a point
 /// affine in (a, c) along one axis and in (b, d) along the other
 /// (`LineSpace::endpoints`), so the answer is two interval checks, exact.
-/// Test 4's sampled path asks it: a peak between the test rays is one
-/// they can miss (a glossy floor under two lights passed them 112 pixels
-/// over the bound).
 pub fn holds_mirror_line(
     scene: &Scene,
     space: &LineSpace,
@@ -423,6 +420,139 @@ pub fn holds_mirror_line(
     corners: &[&RayTree; 16],
     skip: u32,
 ) -> Option<bool> {
+    Some(mirror_sights(scene, space, fp, cell, pi, corners, skip)?.iter().any(|m| m.miss == 0.0))
+}
+
+/// Whether test 4's sampled rays may miss a highlight in the cell (None
+/// where the bound does not know the part's surface): its peak lies on
+/// one of a flat part's lines (`holds_mirror_line`), or the cell is coarse
+/// against the lobe and the lobe may still matter in it.
+/// - Coarse: its lines' mirror directions spread over more than
+///   `RESOLVED` lobe widths α, so test rays a quarter of the cell apart
+///   are more than 2α apart, where the lobe, e^(−ψ²/4α²) near its peak in
+///   the angle ψ between mirror direction and light, is √2·α wide.
+/// - Matters: the lobe's largest value over the cell, at the ψ by which its
+///   lines come nearest the light (the half vector then turns from the
+///   normal by about ψ/2 at least, and the lobe falls as e^(−tan²(ψ/2)/α²)),
+///   may exceed a quarter of the error allowed (`allowance`, ε·max(L, τ)
+///   at the dimmest corner). The geometric factor √(cos θi/cos θo)/falloff
+///   is taken as twice its largest at the corners.
+///
+/// On a flat part ψ and the spread are found from the lines' crossings of
+/// the plane through the light's mirror image (`mirror_sights`); on a
+/// sphere or a cylinder's side, from the corners alone (`corner_sights`).
+/// What it closed: the peak between the test rays put a glossy floor 112
+/// pixels over the bound; near the cell but outside it, the flank's rise
+/// between them put 20 of 1 500 random floors 1 to 63 pixels over, all in
+/// cells 16 to 52 widths across whose peak lay 1.8 to 5.8 widths away, and
+/// 3 of 2 000 random glossy spheres 1 to 7 pixels over. Such a cell is
+/// split until its test rays resolve the lobe, or the lobe no longer
+/// matters there.
+#[allow(clippy::too_many_arguments)]
+pub fn lobe_unresolved(
+    scene: &Scene,
+    space: &LineSpace,
+    fp: FacePair,
+    cell: &Cell,
+    pi: &PiNode,
+    corners: &[&RayTree; 16],
+    skip: u32,
+    allowance: f64,
+) -> Option<bool> {
+    let m = &scene.materials[scene.object(pi.object).material];
+    let alpha = m.roughness as f64;
+    let part = curved(scene, pi.object, pi.part)?;
+    let sights = match part {
+        Part::Flat => mirror_sights(scene, space, fp, cell, pi, corners, skip)?,
+        _ => corner_sights(scene, pi, corners, skip),
+    };
+    if sights.iter().any(|s| s.miss == 0.0) {
+        return Some(true);
+    }
+    Some(sights.iter().any(|s| {
+        if s.span <= RESOLVED * alpha {
+            return false;
+        }
+        let light = &scene.lights[s.light as usize];
+        let weight = (light.emission() * m.specular).max_element() as f64 / (4.0 * alpha * alpha);
+        let geometry = corners.iter().map(|t| lobe_geometry(light, t)).fold(0.0, f64::max);
+        let tan = (0.5 * s.miss).min(1.5).tan();
+        2.0 * weight * geometry * (-(tan * tan) / (alpha * alpha)).exp() > 0.25 * allowance
+    }))
+}
+
+/// √(cos θi/cos θo)/falloff at a corner's hit: the lobe's geometric factor.
+fn lobe_geometry(light: &crate::scene::Light, t: &RayTree) -> f64 {
+    let to = light.position - t.point;
+    let r = to.length();
+    let view = (t.origin - t.point).normalize_or_zero();
+    let (cos_i, cos_o) = ((to / r).dot(t.normal).abs(), view.dot(t.normal).abs().max(1e-3));
+    let [c0, c1, c2] = light.attenuation;
+    ((cos_i / cos_o).sqrt() / (c0 + c1 * r + c2 * r * r)) as f64
+}
+
+/// Lobe widths across a cell beyond which its test rays do not resolve a
+/// highlight (`lobe_unresolved`). 4 cost the museum 1.8 points of its
+/// interpolated pixels, 8 cost 1.0, and both closed every case found.
+const RESOLVED: f64 = 8.0;
+
+/// How one light's mirror image lies to a cell's lines, as angles seen
+/// from their hits: how far outside their crossings of the plane through
+/// the image (0 inside), and how wide those crossings spread.
+struct MirrorSight {
+    light: u32,
+    miss: f64,
+    span: f64,
+}
+
+/// The mirror sights of a curved part's cell, from its corners alone: the
+/// spread of their mirror directions, and how near the light the nearest
+/// comes, less half that spread (a line between the corners mirrors
+/// about within it). Not exact as on a flat part.
+fn corner_sights(scene: &Scene, pi: &PiNode, corners: &[&RayTree; 16], skip: u32) -> Vec<MirrorSight> {
+    let mirrors: [Vec3; 16] = std::array::from_fn(|c| {
+        let (t, n) = (corners[c], corners[c].normal);
+        let d = (t.point - t.origin).normalize_or_zero();
+        d - 2.0 * d.dot(n) * n
+    });
+    // Angles by their cosines: one arccosine each.
+    let angle = |cos: f32| (cos.clamp(-1.0, 1.0) as f64).acos();
+    let mut widest = 1.0f32;
+    for i in 0..16 {
+        for j in i + 1..16 {
+            widest = widest.min(mirrors[i].dot(mirrors[j]));
+        }
+    }
+    let span = angle(widest);
+    let lights = pi.lights.iter().filter(|&&l| l >= 32 || skip & (1 << l) == 0);
+    lights
+        .map(|&l| {
+            let p = scene.lights[l as usize].position;
+            let nearest =
+                (0..16).map(|c| mirrors[c].dot((p - corners[c].point).normalize_or_zero())).fold(-1.0, f32::max);
+            // Never 0: unlike a flat part's, a curved part's peak is not
+            // found exactly.
+            MirrorSight { light: l, miss: (angle(nearest) - 0.5 * span).max(f64::MIN_POSITIVE), span }
+        })
+        .collect()
+}
+
+/// The mirror sights of the lights the tree sees but `skip`, None if the
+/// part is not flat. Along each of the two axes across the face pair's
+/// the crossing is affine in two line coordinates, so its range over the
+/// cell is that of its four corners. Angles are taken at the corner hit
+/// farthest from the image for `miss` (a line that misses the image by a
+/// distance x there turns from it by at least about x/d) and at the
+/// nearest for `span`.
+fn mirror_sights(
+    scene: &Scene,
+    space: &LineSpace,
+    fp: FacePair,
+    cell: &Cell,
+    pi: &PiNode,
+    corners: &[&RayTree; 16],
+    skip: u32,
+) -> Option<Vec<MirrorSight>> {
     if !matches!(curved(scene, pi.object, pi.part)?, Part::Flat) {
         return None;
     }
@@ -434,24 +564,36 @@ pub fn holds_mirror_line(
     let (f0, b0, f1, b1) = (f0.as_dvec3(), b0.as_dvec3(), f1.as_dvec3(), b1.as_dvec3());
     let axis = fp.axis as usize;
     let others = [(axis + 1) % 3, (axis + 2) % 3];
-    Some(pi.lights.iter().filter(|&&l| l >= 32 || skip & (1 << l) == 0).any(|&l| {
-        let p = scene.lights[l as usize].position.as_dvec3();
-        let image = p - n0 * (2.0 * (n0.dot(p) - k));
-        let s = (image[axis] - f0[axis]) / (b0[axis] - f0[axis]);
-        others.iter().all(|&o| {
-            // Along o the crossing is f0 + ((1 − s)·x + s·y)·(unit step),
-            // x the front coordinate (a or b) and y the back one (c or d).
-            let (i, j) = if o == others[0] { (0, 2) } else { (1, 3) };
-            let (step_f, step_b) = (f1[o] - f0[o], b1[o] - b0[o]);
-            let at = |x: f64, y: f64| f0[o] + (1.0 - s) * x * step_f + s * (b0[o] - f0[o] + y * step_b);
-            let ends =
-                [(lo[i], lo[j]), (lo[i], hi[j]), (hi[i], lo[j]), (hi[i], hi[j])].map(|(x, y)| at(x as f64, y as f64));
-            let (min, max) = ends.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &e| (a.min(e), b.max(e)));
-            // A relative margin for rounding: on the edge counts as inside.
-            let m = 1e-9 * (min.abs() + max.abs());
-            (min - m..=max + m).contains(&image[o])
-        })
-    }))
+    let lights = pi.lights.iter().filter(|&&l| l >= 32 || skip & (1 << l) == 0);
+    Some(
+        lights
+            .map(|&l| {
+                let p = scene.lights[l as usize].position.as_dvec3();
+                let image = p - n0 * (2.0 * (n0.dot(p) - k));
+                let s = (image[axis] - f0[axis]) / (b0[axis] - f0[axis]);
+                let (mut miss, mut span) = (0.0f64, 0.0f64);
+                for (o, (i, j)) in others.into_iter().zip([(0, 2), (1, 3)]) {
+                    // Along o the crossing is f0 + ((1 − s)·x + s·y)·(unit
+                    // step), x the front coordinate (a or b) and y the back
+                    // one (c or d).
+                    let (step_f, step_b) = (f1[o] - f0[o], b1[o] - b0[o]);
+                    let at = |x: f64, y: f64| f0[o] + (1.0 - s) * x * step_f + s * (b0[o] - f0[o] + y * step_b);
+                    let ends = [(lo[i], lo[j]), (lo[i], hi[j]), (hi[i], lo[j]), (hi[i], hi[j])]
+                        .map(|(x, y)| at(x as f64, y as f64));
+                    let (min, max) =
+                        ends.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &e| (a.min(e), b.max(e)));
+                    // A relative margin for rounding: on the edge counts as
+                    // inside.
+                    let m = 1e-9 * (min.abs() + max.abs());
+                    miss = miss.max((min - m - image[o]).max(image[o] - max - m).max(0.0));
+                    span = span.max(max - min);
+                }
+                let d = corners.iter().map(|c| (c.point.as_dvec3() - image).length());
+                let (near, far) = d.fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+                MirrorSight { light: l, miss: (miss / far).atan(), span: (span / near.max(f64::MIN_POSITIVE)).atan() }
+            })
+            .collect(),
+    )
 }
 
 /// A flat part's plane n·x = k, from the corner hits (all on it; n faces

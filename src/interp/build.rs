@@ -245,10 +245,15 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
         let rho_range = deps.is_some() && (round == 1 || !glossy);
         outcome = predicate::linearity(ctx, &corners, partial.as_ref().map(|a| (a, exact)), &points, &tests, rho_range);
     }
-    // A highlight's peak inside the cell may lie between the test rays.
+    // A highlight's peak, or its steep flank, may lie between the test
+    // rays.
     if glossy && outcome.is_ok() {
         let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
-        if bound::holds_mirror_line(ctx.scene, space, fp, cell, &node, &trees, exact) == Some(true) {
+        let dimmest = (0..16)
+            .map(|i| partial.as_ref().map_or(corners[i].radiance, |a| a[i].radiance).min_element())
+            .fold(f32::INFINITY, f32::min);
+        let allowance = (ctx.epsilon * dimmest.max(ctx.tau)) as f64;
+        if bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance) == Some(true) {
             return Err(Reason::Nonlinear);
         }
     }

@@ -1095,20 +1095,91 @@ fn sharp_highlights_on_random_flat_parts_stay_within_the_bound() {
 }
 
 #[test]
-#[ignore = "an open hole of the sampled predicate: a sharp highlight's flank between the test rays"]
 fn sharp_highlights_of_a_longer_run_stay_within_the_bound() {
-    // The same floors run on (found by running the test above over 360):
-    // these 5 put 2 to 63 pixels over the bound (frame 66: 0.32 against
-    // 0.48), each on a highlight of roughness 0.02 to 0.08 that test 4's
-    // sampled rays passed. Not analysed further yet.
-    let bad = [66, 76, 234, 251, 340];
+    // The same floors run on: with the peak's lines alone refused, 20 of
+    // the first 1 500 put 1 to 63 pixels over the bound (frame 251: 0.30
+    // against 0.48), each in a coarse cell (16 to 52 lobe widths across)
+    // whose peak lay 1.8 to 5.8 widths outside it (`bound::lobe_unresolved`).
+    // RETRACE_STRESS=N runs the first 200·N frames whole.
+    let bad = [66, 76, 234, 251, 340, 360, 372, 384, 390, 414, 498, 564, 792, 849, 1029, 1122, 1265, 1332, 1352, 1482];
+    let all = match crate::testing::stress() {
+        1 => 0,
+        n => 200 * n as usize,
+    };
     let mut over_all = Vec::new();
-    glossy_floors(341, |i, text| {
-        if bad.contains(&i) {
+    glossy_floors(all.max(bad[bad.len() - 1] + 1), |i, text| {
+        if i < all || bad.contains(&i) {
             let s = Scene::from_toml(text, Path::new("floor.toml")).unwrap();
             let (over, ..) = check(&s, 0.05, 160, 120);
-            over_all.push((i, over));
+            if over > 0 {
+                over_all.push((i, over));
+            }
         }
     });
-    assert!(over_all.iter().all(|f| f.1 == 0), "pixels over the bound, by frame: {over_all:?}");
+    assert!(over_all.is_empty(), "pixels over the bound, by frame: {over_all:?}");
+}
+
+/// The i-th of a run of random glossy spheres and cylinders under two
+/// lights, as `glossy_floors`.
+fn glossy_curves(frames: usize, mut each: impl FnMut(usize, &str)) {
+    let mut rng = crate::testing::Rng::new(29);
+    for i in 0..frames {
+        let roughness = [0.02, 0.04, 0.08][i % 3];
+        let mut v = |lo: f32, hi: f32| rng.range(lo, hi);
+        let shape = match i % 2 {
+            0 => format!("type = \"sphere\"\ncenter = [0, {}, 0]\nradius = {}", v(0.0, 1.0), v(2.0, 3.5)),
+            _ => format!(
+                "type = \"cylinder\"\nbase = [0, -2, 0]\ntop = [{}, 2, {}]\nradius = {}",
+                v(-1.0, 1.0),
+                v(-1.0, 1.0),
+                v(1.5, 3.0)
+            ),
+        };
+        let text = format!(
+            "[camera]\neye = [{}, {}, {}]\nlook_at = [0, 0, 0]\nfov = 45\n[settings]\nambient = 0.05\n\
+             [materials.gloss]\ndiffuse = 0.4\nspecular = {}\nroughness = {roughness}\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.6\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.4\n\
+             [[objects]]\nname = \"ball\"\nmaterial = \"gloss\"\n{}\n",
+            v(-3.0, 3.0),
+            v(-2.0, 4.0),
+            v(-6.0, -4.5),
+            [0.1, 0.3, 0.6][(i / 3) % 3],
+            v(-5.0, 5.0),
+            v(2.0, 8.0),
+            v(-5.0, 5.0),
+            v(-5.0, 5.0),
+            v(2.0, 8.0),
+            v(-5.0, 5.0),
+            shape,
+        );
+        each(i, &text);
+    }
+}
+
+#[test]
+fn sharp_highlights_on_random_spheres_and_cylinders_stay_within_the_bound() {
+    // Without `bound::lobe_unresolved` on curved parts these 3 of the first
+    // 2 000 put 7, 3 and 1 pixels over the bound, each a sphere of roughness
+    // 0.02. RETRACE_STRESS=N runs the first 200·N frames whole.
+    let bad = [114, 780, 1512];
+    let all = match crate::testing::stress() {
+        1 => 0,
+        n => 200 * n as usize,
+    };
+    let (mut over_all, mut total) = (Vec::new(), 0);
+    glossy_curves(all.max(bad[bad.len() - 1] + 1), |i, text| {
+        if i < all || bad.contains(&i) {
+            let s = Scene::from_toml(text, Path::new("curve.toml")).unwrap();
+            let (over, n, ..) = check(&s, 0.05, 160, 120);
+            total += n;
+            if over > 0 {
+                over_all.push((i, over));
+            }
+        }
+    });
+    assert!(over_all.is_empty(), "pixels over the bound, by frame: {over_all:?}");
+    // The part fills much of the view: a test that interpolated nothing
+    // would pass for nothing.
+    assert!(total > bad.len() * 160 * 120 / 5, "{total} interpolated");
 }
