@@ -200,9 +200,21 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
             return Ok((a, deps));
         }
     }
+    // A highlight's peak, or its steep flank, may lie between the test
+    // rays: then the cell fails without casting them.
+    let glossy = ctx.scene.material_of(o).specular.max_element() > 0.0;
+    if glossy {
+        let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
+        let dimmest = (0..16)
+            .map(|i| partial.as_ref().map_or(corners[i].radiance, |a| a[i].radiance).min_element())
+            .fold(f32::INFINITY, f32::min);
+        let allowance = (ctx.epsilon * dimmest.max(ctx.tau)) as f64;
+        if bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance) == Some(true) {
+            return Err(Reason::Nonlinear);
+        }
+    }
     // The 25 tests first; a glossy cell that passes them gets the
     // slanted ones too, and must pass all.
-    let glossy = ctx.scene.material_of(o).specular.max_element() > 0.0;
     let mut points: Vec<[u32; 4]> = predicate::TESTS.to_vec();
     let mut parts: Vec<[Vec3; MAX_SPLIT_LIGHTS]> = Vec::new();
     let mut tests: Vec<Option<Along>> = Vec::new();
@@ -244,18 +256,6 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
         // The ρd range goes with the dependencies, from the last round.
         let rho_range = deps.is_some() && (round == 1 || !glossy);
         outcome = predicate::linearity(ctx, &corners, partial.as_ref().map(|a| (a, exact)), &points, &tests, rho_range);
-    }
-    // A highlight's peak, or its steep flank, may lie between the test
-    // rays.
-    if glossy && outcome.is_ok() {
-        let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
-        let dimmest = (0..16)
-            .map(|i| partial.as_ref().map_or(corners[i].radiance, |a| a[i].radiance).min_element())
-            .fold(f32::INFINITY, f32::min);
-        let allowance = (ctx.epsilon * dimmest.max(ctx.tau)) as f64;
-        if bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance) == Some(true) {
-            return Err(Reason::Nonlinear);
-        }
     }
     outcome.map(|mut a| {
         if let (true, Some(d)) = (ctx.relight, deps.as_ref()) {
