@@ -423,9 +423,8 @@ pub fn holds_mirror_line(
     Some(mirror_sights(scene, space, fp, cell, pi, corners, skip)?.iter().any(|m| m.miss == 0.0))
 }
 
-/// Whether test 4's sampled rays may miss a highlight in the cell (None
-/// where the bound does not know the part's surface): its peak lies on
-/// one of a flat part's lines (`holds_mirror_line`), or the cell is coarse
+/// Whether test 4's sampled rays may miss a highlight in the cell: its
+/// peak lies on one of a flat part's lines (`holds_mirror_line`), or the cell is coarse
 /// against the lobe and the lobe may still matter in it.
 /// - Coarse: its lines' mirror directions spread over more than
 ///   `RESOLVED` lobe widths α, so test rays a quarter of the cell apart
@@ -439,13 +438,16 @@ pub fn holds_mirror_line(
 ///   is taken as twice its largest at the corners.
 ///
 /// On a flat part ψ and the spread are found from the lines' crossings of
-/// the plane through the light's mirror image (`mirror_sights`); on a
-/// sphere or a cylinder's side, from the corners alone (`corner_sights`).
+/// the plane through the light's mirror image (`mirror_sights`); on any
+/// other (spheres, cylinders, cones, transformed or meshed parts), from the
+/// corners alone (`corner_sights`).
 /// What it closed: the peak between the test rays put a glossy floor 112
 /// pixels over the bound; near the cell but outside it, the flank's rise
 /// between them put 20 of 1 500 random floors 1 to 63 pixels over, all in
 /// cells 16 to 52 widths across whose peak lay 1.8 to 5.8 widths away, and
-/// 3 of 2 000 random glossy spheres 1 to 7 pixels over. Such a cell is
+/// 3 of 2 000 random glossy spheres 1 to 7 pixels over, and 2 of 1 000
+/// cones a pixel each (before the corners' check reached beyond spheres
+/// and cylinders). Such a cell is
 /// split until its test rays resolve the lobe, or the lobe no longer
 /// matters there.
 #[allow(clippy::too_many_arguments)]
@@ -458,18 +460,17 @@ pub fn lobe_unresolved(
     corners: &[&RayTree; 16],
     skip: u32,
     allowance: f64,
-) -> Option<bool> {
+) -> bool {
     let m = &scene.materials[scene.object(pi.object).material];
     let alpha = m.roughness as f64;
-    let part = curved(scene, pi.object, pi.part)?;
-    let sights = match part {
-        Part::Flat => mirror_sights(scene, space, fp, cell, pi, corners, skip)?,
-        _ => corner_sights(scene, pi, corners, skip),
+    let sights = match mirror_sights(scene, space, fp, cell, pi, corners, skip) {
+        Some(flat) => flat,
+        None => corner_sights(scene, pi, corners, skip),
     };
     if sights.iter().any(|s| s.miss == 0.0) {
-        return Some(true);
+        return true;
     }
-    Some(sights.iter().any(|s| {
+    sights.iter().any(|s| {
         if s.span <= RESOLVED * alpha {
             return false;
         }
@@ -478,7 +479,7 @@ pub fn lobe_unresolved(
         let geometry = corners.iter().map(|t| lobe_geometry(light, t)).fold(0.0, f64::max);
         let tan = (0.5 * s.miss).min(1.5).tan();
         2.0 * weight * geometry * (-(tan * tan) / (alpha * alpha)).exp() > 0.25 * allowance
-    }))
+    })
 }
 
 /// √(cos θi/cos θo)/falloff at a corner's hit: the lobe's geometric factor.

@@ -209,7 +209,7 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
             .map(|i| partial.as_ref().map_or(corners[i].radiance, |a| a[i].radiance).min_element())
             .fold(f32::INFINITY, f32::min);
         let allowance = (ctx.epsilon * dimmest.max(ctx.tau)) as f64;
-        if bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance) == Some(true) {
+        if bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance) {
             return Err(Reason::Nonlinear);
         }
     }

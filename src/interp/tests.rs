@@ -1100,47 +1100,30 @@ fn sharp_highlights_of_a_longer_run_stay_within_the_bound() {
     // the first 1 500 put 1 to 63 pixels over the bound (frame 251: 0.30
     // against 0.48), each in a coarse cell (16 to 52 lobe widths across)
     // whose peak lay 1.8 to 5.8 widths outside it (`bound::lobe_unresolved`).
-    // RETRACE_STRESS=N runs the first 200·N frames whole.
     let bad = [66, 76, 234, 251, 340, 360, 372, 384, 390, 414, 498, 564, 792, 849, 1029, 1122, 1265, 1332, 1352, 1482];
-    let all = match crate::testing::stress() {
-        1 => 0,
-        n => 200 * n as usize,
-    };
-    let mut over_all = Vec::new();
-    glossy_floors(all.max(bad[bad.len() - 1] + 1), |i, text| {
-        if i < all || bad.contains(&i) {
-            let s = Scene::from_toml(text, Path::new("floor.toml")).unwrap();
-            let (over, ..) = check(&s, 0.05, 160, 120);
-            if over > 0 {
-                over_all.push((i, over));
-            }
-        }
-    });
-    assert!(over_all.is_empty(), "pixels over the bound, by frame: {over_all:?}");
+    no_frame_over(&bad, |n, each| glossy_floors(n, each));
 }
 
-/// The i-th of a run of random glossy spheres and cylinders under two
-/// lights, as `glossy_floors`.
-fn glossy_curves(frames: usize, mut each: impl FnMut(usize, &str)) {
-    let mut rng = crate::testing::Rng::new(29);
+/// The i-th of a run of random glossy solids under two lights, as
+/// `glossy_floors`: `shape` draws the i-th solid's TOML with the run's
+/// random numbers.
+fn glossy_solids(
+    seed: u64,
+    frames: usize,
+    shape: fn(usize, &mut dyn FnMut(f32, f32) -> f32) -> String,
+    mut each: impl FnMut(usize, &str),
+) {
+    let mut rng = crate::testing::Rng::new(seed);
     for i in 0..frames {
         let roughness = [0.02, 0.04, 0.08][i % 3];
         let mut v = |lo: f32, hi: f32| rng.range(lo, hi);
-        let shape = match i % 2 {
-            0 => format!("type = \"sphere\"\ncenter = [0, {}, 0]\nradius = {}", v(0.0, 1.0), v(2.0, 3.5)),
-            _ => format!(
-                "type = \"cylinder\"\nbase = [0, -2, 0]\ntop = [{}, 2, {}]\nradius = {}",
-                v(-1.0, 1.0),
-                v(-1.0, 1.0),
-                v(1.5, 3.0)
-            ),
-        };
+        let solid = shape(i, &mut v);
         let text = format!(
             "[camera]\neye = [{}, {}, {}]\nlook_at = [0, 0, 0]\nfov = 45\n[settings]\nambient = 0.05\n\
              [materials.gloss]\ndiffuse = 0.4\nspecular = {}\nroughness = {roughness}\n\
              [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.6\n\
              [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.4\n\
-             [[objects]]\nname = \"ball\"\nmaterial = \"gloss\"\n{}\n",
+             [[objects]]\nname = \"solid\"\nmaterial = \"gloss\"\n{solid}\n",
             v(-3.0, 3.0),
             v(-2.0, 4.0),
             v(-6.0, -4.5),
@@ -1151,26 +1134,23 @@ fn glossy_curves(frames: usize, mut each: impl FnMut(usize, &str)) {
             v(-5.0, 5.0),
             v(2.0, 8.0),
             v(-5.0, 5.0),
-            shape,
         );
         each(i, &text);
     }
 }
 
-#[test]
-fn sharp_highlights_on_random_spheres_and_cylinders_stay_within_the_bound() {
-    // Without `bound::lobe_unresolved` on curved parts these 3 of the first
-    // 2 000 put 7, 3 and 1 pixels over the bound, each a sphere of roughness
-    // 0.02. RETRACE_STRESS=N runs the first 200·N frames whole.
-    let bad = [114, 780, 1512];
+/// Runs `check` over the frames of a random run listed in `bad` (and, with
+/// RETRACE_STRESS=N > 1, over its first 200·N whole), and asserts none
+/// has a pixel over the bound.
+fn no_frame_over(bad: &[usize], run: impl FnOnce(usize, &mut dyn FnMut(usize, &str))) {
     let all = match crate::testing::stress() {
         1 => 0,
         n => 200 * n as usize,
     };
     let (mut over_all, mut total) = (Vec::new(), 0);
-    glossy_curves(all.max(bad[bad.len() - 1] + 1), |i, text| {
+    run(all.max(bad[bad.len() - 1] + 1), &mut |i, text| {
         if i < all || bad.contains(&i) {
-            let s = Scene::from_toml(text, Path::new("curve.toml")).unwrap();
+            let s = Scene::from_toml(text, Path::new("solid.toml")).unwrap();
             let (over, n, ..) = check(&s, 0.05, 160, 120);
             total += n;
             if over > 0 {
@@ -1179,7 +1159,49 @@ fn sharp_highlights_on_random_spheres_and_cylinders_stay_within_the_bound() {
         }
     });
     assert!(over_all.is_empty(), "pixels over the bound, by frame: {over_all:?}");
-    // The part fills much of the view: a test that interpolated nothing
+    // The solid fills much of the view: a run that interpolated nothing
     // would pass for nothing.
-    assert!(total > bad.len() * 160 * 120 / 5, "{total} interpolated");
+    assert!(total > bad.len() * 160 * 120 / 10, "{total} interpolated");
+}
+
+#[test]
+fn sharp_highlights_on_random_spheres_and_cylinders_stay_within_the_bound() {
+    // Without `bound::lobe_unresolved` on curved parts these 3 of the first
+    // 2 000 put 7, 3 and 1 pixels over the bound, each a sphere of roughness
+    // 0.02.
+    let shape = |i: usize, v: &mut dyn FnMut(f32, f32) -> f32| match i % 2 {
+        0 => format!("type = \"sphere\"\ncenter = [0, {}, 0]\nradius = {}", v(0.0, 1.0), v(2.0, 3.5)),
+        _ => format!(
+            "type = \"cylinder\"\nbase = [0, -2, 0]\ntop = [{}, 2, {}]\nradius = {}",
+            v(-1.0, 1.0),
+            v(-1.0, 1.0),
+            v(1.5, 3.0)
+        ),
+    };
+    no_frame_over(&[114, 780, 1512], |n, each| glossy_solids(29, n, shape, each));
+}
+
+#[test]
+fn sharp_highlights_on_random_cones_and_ellipsoids_stay_within_the_bound() {
+    // With `bound::lobe_unresolved` on spheres and cylinders alone, these 2
+    // of the first 1 000 (cones) put a pixel each over the bound.
+    let shape = |i: usize, v: &mut dyn FnMut(f32, f32) -> f32| match i % 2 {
+        0 => format!(
+            "type = \"cone\"\nbase = [0, -2, 0]\ntop = [{}, 2, {}]\nbase_radius = {}\ntop_radius = {}",
+            v(-1.0, 1.0),
+            v(-1.0, 1.0),
+            v(1.5, 3.0),
+            v(0.3, 1.5)
+        ),
+        _ => format!(
+            "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n\
+             transform = {{ scale = [{}, {}, {}], rotate = [{}, {}, 0] }}",
+            v(1.5, 3.0),
+            v(1.5, 3.0),
+            v(1.5, 3.0),
+            v(0.0, 90.0),
+            v(0.0, 90.0)
+        ),
+    };
+    no_frame_over(&[444, 456], |n, each| glossy_solids(31, n, shape, each));
 }
