@@ -200,16 +200,19 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
             return Ok((a, deps));
         }
     }
-    // A highlight's peak, or its steep flank, may lie between the test
-    // rays: then the cell fails without casting them.
+    // A highlight's peak or steep flank, or a near light's diffuse peak,
+    // may lie between the test rays: then the cell fails without casting
+    // them.
     let glossy = ctx.scene.material_of(o).specular.max_element() > 0.0;
-    if glossy {
+    {
         let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
         let dimmest = (0..16)
             .map(|i| partial.as_ref().map_or(corners[i].radiance, |a| a[i].radiance).min_element())
             .fold(f32::INFINITY, f32::min);
         let allowance = (ctx.epsilon * dimmest.max(ctx.tau)) as f64;
-        if bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance) {
+        if bound::falloff_unresolved(ctx.scene, &node, &trees, exact, allowance)
+            || (glossy && bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance))
+        {
             return Err(Reason::Nonlinear);
         }
     }

@@ -1205,3 +1205,48 @@ fn sharp_highlights_on_random_cones_and_ellipsoids_stay_within_the_bound() {
     };
     no_frame_over(&[444, 456], |n, each| glossy_solids(31, n, shape, each));
 }
+
+/// The i-th of a run of random frames with a light 0.05 to 0.8 above a
+/// surface (a box's top, a disk, a sphere's top), matte on even frames and
+/// glossy on odd ones.
+fn near_lights(frames: usize, mut each: impl FnMut(usize, &str)) {
+    let mut rng = crate::testing::Rng::new(37);
+    for i in 0..frames {
+        let mut v = |lo: f32, hi: f32| rng.range(lo, hi);
+        let shape = match i % 3 {
+            0 => "type = \"box\"\nmin = [-10, -1, -10]\nmax = [10, 0, 10]".to_string(),
+            1 => format!("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = {}", v(2.0, 3.0)),
+            _ => "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 9".to_string(),
+        };
+        let specular = if i % 2 == 0 { "0" } else { "0.2" };
+        let text = format!(
+            "[camera]\neye = [{}, {}, {}]\nlook_at = [0, 0, 0]\nfov = 45\n[settings]\nambient = 0.05\n\
+             [materials.m]\ndiffuse = 0.6\nspecular = {specular}\nroughness = 0.2\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.3\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.6\n\
+             [[objects]]\nname = \"o\"\nmaterial = \"m\"\n{}\n",
+            v(-4.0, 4.0),
+            v(3.0, 7.0),
+            v(-9.0, -5.0),
+            v(-4.0, 4.0),
+            v(0.05, 0.8) + if i % 3 == 1 { 3.0 } else { 0.0 },
+            v(-4.0, 4.0),
+            v(-5.0, 5.0),
+            v(3.0, 8.0),
+            v(-5.0, 5.0),
+            shape,
+        );
+        each(i, &text);
+    }
+}
+
+#[test]
+fn near_lights_diffuse_peaks_stay_within_the_bound() {
+    // Without `bound::falloff_unresolved` these 41 of the first 1 000 put 1
+    // to 306 pixels over the bound, all but one on matte floors.
+    let bad = [
+        20, 66, 72, 80, 86, 96, 98, 162, 168, 170, 182, 186, 200, 218, 254, 302, 338, 350, 362, 470, 476, 518, 524,
+        536, 563, 572, 590, 596, 608, 626, 644, 686, 758, 794, 812, 866, 896, 902, 932, 980, 986,
+    ];
+    no_frame_over(&bad, |n, each| near_lights(n, each));
+}
