@@ -24,7 +24,7 @@
 use super::linetree::Cell;
 use crate::geometry::line_space::{FacePair, LineSpace};
 use crate::scene::Scene;
-use crate::trace::ray_tree::{PiNode, RayTree};
+use crate::trace::ray_tree::{BACKGROUND, Interner, PiNode, RayTree};
 use glam::Vec3;
 use std::ops::{Add, Mul, Neg, Sub};
 
@@ -461,12 +461,50 @@ pub fn lobe_unresolved(
     skip: u32,
     allowance: f64,
 ) -> bool {
-    let m = &scene.materials[scene.object(pi.object).material];
-    let alpha = m.roughness as f64;
     let sights = match mirror_sights(scene, space, fp, cell, pi, corners, skip) {
         Some(flat) => flat,
         None => corner_sights(scene, pi, corners, skip),
     };
+    lobe_matters(scene, pi, corners, &sights, allowance)
+}
+
+/// `lobe_unresolved` and `falloff_unresolved` along the cell's mirror and
+/// refraction arcs, where the corners' trees have them: their test rays
+/// are as far apart there, and a sharp highlight seen in a mirror floor
+/// put 28 of 1 000 random frames 1 to 5 pixels over the bound (0.31
+/// against 50.3 at worst). Each arc's allowance grows by the inverse of
+/// the reflectance or transmittance that scales what it sees; the sights
+/// come from the corners (`corner_sights`), on flat parts too.
+pub fn arcs_unresolved(
+    scene: &Scene,
+    interner: &Interner,
+    pi: &PiNode,
+    corners: &[&RayTree; 16],
+    allowance: f64,
+) -> bool {
+    let m = &scene.materials[scene.object(pi.object).material];
+    [(true, m.reflect), (false, m.transmit)].into_iter().any(|(mirror, scale)| {
+        let k = scale.max_element() as f64;
+        let subs = corners.iter().map(|&t| if mirror { t.reflected.as_deref() } else { t.refracted.as_deref() });
+        let Some(subs) = subs.collect::<Option<Vec<&RayTree>>>() else { return false };
+        let node = interner.get(subs[0].pi);
+        if k <= 0.0 || node.object == BACKGROUND || subs.iter().any(|t| t.pi != subs[0].pi) {
+            return false;
+        }
+        let subs: [&RayTree; 16] = std::array::from_fn(|i| subs[i]);
+        let allowance = allowance / k;
+        let glossy = scene.material_of(node.object).specular.max_element() > 0.0;
+        falloff_unresolved(scene, &node, &subs, 0, allowance)
+            || (glossy && lobe_matters(scene, &node, &subs, &corner_sights(scene, &node, &subs, 0), allowance))
+            || arcs_unresolved(scene, interner, &node, &subs, allowance)
+    })
+}
+
+/// Whether a peak lies on the cell's lines (flat parts, exact), or the
+/// cell is coarse against a lobe that may matter (`lobe_unresolved`).
+fn lobe_matters(scene: &Scene, pi: &PiNode, corners: &[&RayTree; 16], sights: &[MirrorSight], allowance: f64) -> bool {
+    let m = &scene.materials[scene.object(pi.object).material];
+    let alpha = m.roughness as f64;
     if sights.iter().any(|s| s.miss == 0.0) {
         return true;
     }

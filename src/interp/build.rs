@@ -201,8 +201,8 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
         }
     }
     // A highlight's peak or steep flank, or a near light's diffuse peak,
-    // may lie between the test rays: then the cell fails without casting
-    // them.
+    // here or along a mirror or refraction arc, may lie between the test
+    // rays: then the cell fails without casting them.
     let glossy = ctx.scene.material_of(o).specular.max_element() > 0.0;
     {
         let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
@@ -212,6 +212,7 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
         let allowance = (ctx.epsilon * dimmest.max(ctx.tau)) as f64;
         if bound::falloff_unresolved(ctx.scene, &node, &trees, exact, allowance)
             || (glossy && bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance))
+            || (bound::arcs_unresolved(ctx.scene, ctx.interner, &node, &trees, allowance))
         {
             return Err(Reason::Nonlinear);
         }

@@ -1250,3 +1250,49 @@ fn near_lights_diffuse_peaks_stay_within_the_bound() {
     ];
     no_frame_over(&bad, |n, each| near_lights(n, each));
 }
+
+/// The i-th of a run of random frames of a glossy ball over a mirror
+/// floor under two lights.
+fn mirror_floors(frames: usize, mut each: impl FnMut(usize, &str)) {
+    let mut rng = crate::testing::Rng::new(41);
+    for i in 0..frames {
+        let mut v = |lo: f32, hi: f32| rng.range(lo, hi);
+        let roughness = [0.02, 0.05, 0.1][i % 3];
+        let text = format!(
+            "[camera]\neye = [{}, {}, {}]\nlook_at = [0, 0.5, 0]\nfov = 45\n[settings]\nambient = 0.05\n\
+             [materials.floor]\ndiffuse = 0.3\nreflect = {}\n\
+             [materials.gloss]\ndiffuse = 0.4\nspecular = 0.5\nroughness = {roughness}\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.6\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.4\n\
+             [[objects]]\nname = \"floor\"\nmaterial = \"floor\"\ntype = \"box\"\nmin = [-10, -1, -10]\nmax = [10, 0, 10]\n\
+             [[objects]]\nname = \"ball\"\nmaterial = \"gloss\"\ntype = \"sphere\"\ncenter = [{}, {}, {}]\nradius = {}\n",
+            v(-3.0, 3.0),
+            v(1.0, 4.0),
+            v(-8.0, -5.0),
+            [0.3, 0.5, 0.7][(i / 3) % 3],
+            v(-5.0, 5.0),
+            v(2.0, 8.0),
+            v(-5.0, 5.0),
+            v(-5.0, 5.0),
+            v(2.0, 8.0),
+            v(-5.0, 5.0),
+            v(-1.0, 1.0),
+            v(1.0, 2.0),
+            v(-1.0, 1.0),
+            v(0.5, 1.0),
+        );
+        each(i, &text);
+    }
+}
+
+#[test]
+fn highlights_seen_in_a_mirror_stay_within_the_bound() {
+    // Without `bound::arcs_unresolved` these 28 of the first 1 000 put 1 to
+    // 5 pixels of the floor over the bound (0.31 against 50.3 at worst):
+    // the ball's sharp highlight, reflected, between the test rays.
+    let bad = [
+        33, 105, 143, 172, 195, 196, 207, 258, 303, 309, 414, 441, 558, 567, 631, 636, 654, 666, 705, 726, 828, 833,
+        873, 885, 909, 930, 961, 981,
+    ];
+    no_frame_over(&bad, |n, each| mirror_floors(n, each));
+}
