@@ -1296,3 +1296,62 @@ fn highlights_seen_in_a_mirror_stay_within_the_bound() {
     ];
     no_frame_over(&bad, |n, each| mirror_floors(n, each));
 }
+
+#[test]
+#[ignore = "an open hole: one pixel of a floor under a glass ball that a light nearly touches"]
+fn a_light_just_above_a_glass_ball_keeps_the_floor_within_the_bound() {
+    // Frame 1 832 of 2 000 random floors with a glass ball, a glossy post
+    // and two lights (the only one over the bound): one floor pixel, 0.184
+    // against 0.287, in a sampled partial cell (the far light left to its
+    // pixels) that sees the near light, 0.05 above the ball, through it.
+    // Not analysed further yet.
+    let text = r#"
+[camera]
+eye = [0.2867012, 1.0873145, -5.7933083]
+look_at = [0, 0.5, 0]
+fov = 45
+[settings]
+ambient = 0.05
+[materials.floor]
+diffuse = 0.5
+specular = 0.3
+roughness = 0.1
+[materials.glass]
+diffuse = 0.02
+transmit = 0.85
+ior = 1.5
+reflect = 0.05
+[materials.post]
+diffuse = [0.6, 0.3, 0.2]
+specular = 0.2
+roughness = 0.05
+[[lights]]
+position = [1.0178127, 1.7205973, -0.44866085]
+intensity = 0.6
+[[lights]]
+position = [-4.266784, 6.37828, -4.837613]
+intensity = 0.4
+[[objects]]
+name = "floor"
+material = "floor"
+type = "box"
+min = [-10, -1, -10]
+max = [10, 0, 10]
+[[objects]]
+name = "ball"
+material = "glass"
+type = "sphere"
+center = [0.86611223, 0.9034346, -0.44943118]
+radius = 0.7792769
+[[objects]]
+name = "post"
+material = "post"
+type = "cylinder"
+base = [1.565738, 0, 0.94097924]
+top = [0.76804495, 2.538022, -1.5223637]
+radius = 0.23017809
+"#;
+    let s = Scene::from_toml(text, Path::new("glass.toml")).unwrap();
+    let (over, ..) = check(&s, 0.05, 160, 120);
+    assert_eq!(over, 0);
+}
