@@ -33,8 +33,13 @@
 //!    light's mirror image, `bound::holds_mirror_line`), which can lie
 //!    between the test rays, fails; with too few eye rays to split it may
 //!    leave that light to its pixels instead, as under 2
-//!    (`build::highlight_left_out`). Where `super::bound` applies it
-//!    proves the cell without test rays.
+//!    (`build::highlight_left_out`). Then random scenes found cells too
+//!    coarse for their test rays to see a peak near them: a highlight's
+//!    flank (`bound::lobe_unresolved`), a near light's diffuse peak
+//!    (`bound::falloff_unresolved`), either one seen along a mirror or
+//!    refraction arc (`bound::arcs_unresolved`); such a cell fails before
+//!    its test rays are cast. Where `super::bound` applies it proves the
+//!    cell without test rays.
 
 use super::deps::{Deps, Tunnel, feasible};
 use super::linetree::quadrilinear;
