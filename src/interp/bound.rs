@@ -480,6 +480,7 @@ pub fn arcs_unresolved(
     interner: &Interner,
     pi: &PiNode,
     corners: &[&RayTree; 16],
+    epsilon: f32,
     allowance: f64,
 ) -> bool {
     let m = &scene.materials[scene.object(pi.object).material];
@@ -494,9 +495,9 @@ pub fn arcs_unresolved(
         let subs: [&RayTree; 16] = std::array::from_fn(|i| subs[i]);
         let allowance = allowance / k;
         let glossy = scene.material_of(node.object).specular.max_element() > 0.0;
-        falloff_unresolved(scene, &node, &subs, 0, allowance)
+        falloff_unresolved(scene, &node, &subs, 0, epsilon, allowance)
             || (glossy && lobe_matters(scene, &node, &subs, &corner_sights(scene, &node, &subs, 0), allowance))
-            || arcs_unresolved(scene, interner, &node, &subs, allowance)
+            || arcs_unresolved(scene, interner, &node, &subs, epsilon, allowance)
     })
 }
 
@@ -522,29 +523,34 @@ fn lobe_matters(scene: &Scene, pi: &PiNode, corners: &[&RayTree; 16], sights: &[
 
 /// Whether test 4's sampled rays may miss a light's diffuse peak in the
 /// cell: where a light stands near the surface, its diffuse term ρd ·
-/// colour · cos θi · falloff(r) varies over distances about its distance
-/// ρ to the hits, so a cell whose hit region spans more than
-/// `RESOLVED_NEAR` such distances has test rays too far apart to see its
-/// peak, and it is refused while that light's largest term over it (cos θi
-/// ≤ 1, r ≥ ρ) may exceed a quarter of the error allowed. A light 0.05 to
-/// 0.8 above random matte floors put 41 of 1 000 frames 1 to 306 pixels
-/// over the bound, every one in a sampled cell up to a quarter of the grid
-/// wide.
-pub fn falloff_unresolved(scene: &Scene, pi: &PiNode, corners: &[&RayTree; 16], skip: u32, allowance: f64) -> bool {
+/// colour · cos θi · falloff(r) bends over distances about its distance ρ
+/// to the hits (|D''| about D/ρ²), so between test rays a quarter of a
+/// span s apart the interpolation may err by about (s/4)²/8 · D/ρ² more
+/// than the tests saw; s ≤ 8√ε·ρ keeps that under ε·D/2. A cell wider is
+/// refused while that light's largest term over it (cos θi ≤ 1, r ≥ ρ)
+/// may exceed a quarter of the error allowed. A light 0.05 to 0.8 above
+/// random matte floors put 41 of 1 000 frames 1 to 306 pixels over the
+/// bound at ε = 0.05, every one in a sampled cell up to a quarter of the
+/// grid wide; a fixed s ≤ 2ρ closed those but left one of 1 000 over at
+/// ε = 0.01.
+pub fn falloff_unresolved(
+    scene: &Scene,
+    pi: &PiNode,
+    corners: &[&RayTree; 16],
+    skip: u32,
+    epsilon: f32,
+    allowance: f64,
+) -> bool {
+    let resolved = 8.0 * epsilon.sqrt();
     let hits = crate::math::Aabb::from_points(corners.iter().map(|t| t.point));
     let span = hits.extent().length();
     let rho = rho_max(scene, pi.object).max_element();
     pi.lights.iter().filter(|&&l| l >= 32 || skip & (1 << l) == 0).any(|&l| {
         let light = &scene.lights[l as usize];
         let near = (light.position - light.position.clamp(hits.min, hits.max)).length();
-        span > RESOLVED_NEAR * near
-            && (light.emission().max_element() * rho * light.falloff(near)) as f64 > 0.25 * allowance
+        span > resolved * near && (light.emission().max_element() * rho * light.falloff(near)) as f64 > 0.25 * allowance
     })
 }
-
-/// Light distances across a cell beyond which its test rays do not
-/// resolve a near light's diffuse peak (`falloff_unresolved`).
-const RESOLVED_NEAR: f32 = 2.0;
 
 /// √(cos θi/cos θo)/falloff at a corner's hit: the lobe's geometric factor.
 fn lobe_geometry(light: &crate::scene::Light, t: &RayTree) -> f64 {

@@ -210,9 +210,9 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
             .map(|i| partial.as_ref().map_or(corners[i].radiance, |a| a[i].radiance).min_element())
             .fold(f32::INFINITY, f32::min);
         let allowance = (ctx.epsilon * dimmest.max(ctx.tau)) as f64;
-        if bound::falloff_unresolved(ctx.scene, &node, &trees, exact, allowance)
+        if bound::falloff_unresolved(ctx.scene, &node, &trees, exact, ctx.epsilon, allowance)
             || (glossy && bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance))
-            || (bound::arcs_unresolved(ctx.scene, ctx.interner, &node, &trees, allowance))
+            || (bound::arcs_unresolved(ctx.scene, ctx.interner, &node, &trees, ctx.epsilon, allowance))
         {
             return Err(Reason::Nonlinear);
         }

@@ -1249,6 +1249,14 @@ fn near_lights_diffuse_peaks_stay_within_the_bound() {
         536, 563, 572, 590, 596, 608, 626, 644, 686, 758, 794, 812, 866, 896, 902, 932, 980, 986,
     ];
     no_frame_over(&bad, |n, each| near_lights(n, each));
+    // At ε = 0.01, with cells up to twice the light's distance wide rather
+    // than 8√ε = 0.8 times: frame 14's floor, 4 pixels 17% over.
+    near_lights(15, |i, text| {
+        if i == 14 {
+            let s = Scene::from_toml(text, Path::new("near.toml")).unwrap();
+            assert_eq!(check(&s, 0.01, 160, 120).0, 0, "frame 14 at ε = 0.01");
+        }
+    });
 }
 
 /// The i-th of a run of random frames of a glossy ball over a mirror
