@@ -424,8 +424,8 @@ pub fn holds_mirror_line(
 }
 
 /// Whether test 4's sampled rays may miss a highlight in the cell: its
-/// peak lies on one of a flat part's lines (`holds_mirror_line`), or the cell is coarse
-/// against the lobe and the lobe may still matter in it.
+/// peak lies on one of a flat part's lines (`holds_mirror_line`), or the
+/// cell is coarse against the lobe and the lobe may still matter in it.
 /// - Coarse: its lines' mirror directions spread over more than
 ///   `RESOLVED` lobe widths α, so test rays a quarter of the cell apart
 ///   are more than 2α apart, where the lobe, e^(−ψ²/4α²) near its peak in
@@ -447,9 +447,8 @@ pub fn holds_mirror_line(
 /// cells 16 to 52 widths across whose peak lay 1.8 to 5.8 widths away, and
 /// 3 of 2 000 random glossy spheres 1 to 7 pixels over, and 2 of 1 000
 /// cones a pixel each (before the corners' check reached beyond spheres
-/// and cylinders). Such a cell is
-/// split until its test rays resolve the lobe, or the lobe no longer
-/// matters there.
+/// and cylinders). Such a cell is split until its test rays resolve the
+/// lobe, or the lobe no longer matters there.
 #[allow(clippy::too_many_arguments)]
 pub fn lobe_unresolved(
     scene: &Scene,
@@ -545,11 +544,17 @@ pub fn falloff_unresolved(
     let hits = crate::math::Aabb::from_points(corners.iter().map(|t| t.point));
     let span = hits.extent().length();
     let rho = rho_max(scene, pi.object).max_element();
-    pi.lights.iter().filter(|&&l| l >= 32 || skip & (1 << l) == 0).any(|&l| {
+    pi.lights.iter().filter(|&&l| kept(skip, l)).any(|&l| {
         let light = &scene.lights[l as usize];
         let near = (light.position - light.position.clamp(hits.min, hits.max)).length();
         span > resolved * near && (light.emission().max_element() * rho * light.falloff(near)) as f64 > 0.25 * allowance
     })
+}
+
+/// Whether light l is the cell's to check, not one of those `skip` (a mask
+/// of the first 32) leaves to its pixels.
+fn kept(skip: u32, l: u32) -> bool {
+    l >= 32 || skip & (1 << l) == 0
 }
 
 /// √(cos θi/cos θo)/falloff at a corner's hit: the lobe's geometric factor.
@@ -595,7 +600,7 @@ fn corner_sights(scene: &Scene, pi: &PiNode, corners: &[&RayTree; 16], skip: u32
         }
     }
     let span = angle(widest);
-    let lights = pi.lights.iter().filter(|&&l| l >= 32 || skip & (1 << l) == 0);
+    let lights = pi.lights.iter().filter(|&&l| kept(skip, l));
     lights
         .map(|&l| {
             let p = scene.lights[l as usize].position;
@@ -635,7 +640,7 @@ fn mirror_sights(
     let (f0, b0, f1, b1) = (f0.as_dvec3(), b0.as_dvec3(), f1.as_dvec3(), b1.as_dvec3());
     let axis = fp.axis as usize;
     let others = [(axis + 1) % 3, (axis + 2) % 3];
-    let lights = pi.lights.iter().filter(|&&l| l >= 32 || skip & (1 << l) == 0);
+    let lights = pi.lights.iter().filter(|&&l| kept(skip, l));
     Some(
         lights
             .map(|&l| {

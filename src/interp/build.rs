@@ -212,7 +212,7 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
         let allowance = (ctx.epsilon * dimmest.max(ctx.tau)) as f64;
         if bound::falloff_unresolved(ctx.scene, &node, &trees, exact, ctx.epsilon, allowance)
             || (glossy && bound::lobe_unresolved(ctx.scene, space, fp, cell, &node, &trees, exact, allowance))
-            || (bound::arcs_unresolved(ctx.scene, ctx.interner, &node, &trees, ctx.epsilon, allowance))
+            || bound::arcs_unresolved(ctx.scene, ctx.interner, &node, &trees, ctx.epsilon, allowance)
         {
             return Err(Reason::Nonlinear);
         }
