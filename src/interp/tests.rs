@@ -1306,13 +1306,15 @@ fn highlights_seen_in_a_mirror_stay_within_the_bound() {
 }
 
 #[test]
-#[ignore = "an open hole: one pixel of a floor under a glass ball that a light nearly touches"]
 fn a_light_just_above_a_glass_ball_keeps_the_floor_within_the_bound() {
     // Frame 1 832 of 2 000 random floors with a glass ball, a glossy post
     // and two lights (the only one over the bound): one floor pixel, 0.184
-    // against 0.287, in a sampled partial cell (the far light left to its
-    // pixels) that sees the near light, 0.05 above the ball, through it.
-    // Not analysed further yet.
+    // against 0.287. The near light, 0.05 above the ball, is inside the
+    // post, which the ball meets: the pixel's shadow ray left the ball
+    // 4e-5 before entering the post, and the base tracer's step past the
+    // exit skipped the entry, letting the light through. The interpolant,
+    // whose corners met the post, was right; the tracer now looks back
+    // over each step (`Tracer::transmittance`).
     let text = r#"
 [camera]
 eye = [0.2867012, 1.0873145, -5.7933083]

@@ -601,28 +601,49 @@ impl<'a> Tracer<'a> {
         let mut t = Vec3::ONE;
         let mut ray = *shadow;
         let (mut solids, mut n) = ([0u32; MAX_SHADOW_CROSSINGS], 0);
+        // A surface met: false if it blocks the light.
+        let mut cross = |object: u32, t: &mut Vec3| {
+            if REC {
+                occluders.push((light, object));
+            }
+            let m: &Material = &self.scene.materials[self.scene.object(object).material];
+            if !m.is_transparent() {
+                return false;
+            }
+            if !self.scene.object(object).prim.is_solid() {
+                *t *= m.transmit;
+            } else if !solids[..n].contains(&object) && n < solids.len() {
+                (solids[n], n) = (object, n + 1);
+                *t *= m.transmit;
+            }
+            true
+        };
         for _ in 0..MAX_SHADOW_CROSSINGS {
             let Some(h) = self.accel.intersect(&ray) else { return t };
-            if REC {
-                occluders.push((light, h.object));
-            }
-            let m: &Material = &self.scene.materials[self.scene.object(h.object).material];
-            if !m.is_transparent() {
+            if !cross(h.object, &mut t) {
                 return Vec3::ZERO;
             }
             let p = ray.at(h.t);
-            if !self.scene.object(h.object).prim.is_solid() {
-                t *= m.transmit;
-            } else if !solids[..n].contains(&h.object) {
-                (solids[n], n) = (h.object, n + 1);
-                t *= m.transmit;
-            }
             let step = spawn_offset(p, self.scale);
             let remaining = ray.tmax - h.t - step;
+            let next = p + ray.d * step;
+            // The step skips what lies within it: where another solid's
+            // surface does (a glass ball's exit into an opaque post that
+            // holds the light, 4e-5 on: a stress run found the light let
+            // through), looking back from past it finds that surface.
+            let gap = step.min(ray.tmax - h.t);
+            if gap > 0.0 {
+                let back = Ray::segment(p + ray.d * gap, -ray.d, gap);
+                if let Some(b) = self.accel.intersect(&back).filter(|b| b.object != h.object)
+                    && !cross(b.object, &mut t)
+                {
+                    return Vec3::ZERO;
+                }
+            }
             if remaining <= 0.0 {
                 return t;
             }
-            ray = Ray::segment(p + ray.d * step, ray.d, remaining);
+            ray = Ray::segment(next, ray.d, remaining);
         }
         t
     }

@@ -149,6 +149,35 @@ fn a_shadow_through_two_filters_closer_than_the_spawn_offset_meets_both() {
 }
 
 #[test]
+fn a_shadow_leaving_a_filter_into_an_opaque_solid_within_the_spawn_offset_is_blocked() {
+    // An opaque block holding the light starts 2e-5 above a filter's top:
+    // stepping past the filter's exit skipped the block's entry, and from
+    // inside it nothing more was met on the way to the light, which came
+    // through dimmed only by the filter (a random glass ball touching a
+    // post that held its light: one floor pixel 0.287 where the
+    // interpolants, whose corners met the post, gave 0.184).
+    let body = |gap: f32| {
+        format!(
+            "{LIGHT}[materials.white]\ndiffuse = 0.5\n[materials.a]\ndiffuse = 0\ntransmit = 0.5\nior = 1.3\n\
+             [materials.wall]\ndiffuse = 0.5\n\
+             [[objects]]\nname = \"floor\"\ntype = \"box\"\nmin = [-50, -1, -50]\nmax = [50, 0, 50]\nmaterial = \"white\"\n\
+             [[objects]]\nname = \"a\"\ntype = \"box\"\nmin = [-3, 4, -3]\nmax = [3, 5, 3]\nmaterial = \"a\"\n\
+             [[objects]]\nname = \"block\"\ntype = \"box\"\nmin = [-1, {}, -1]\nmax = [1, 30, 1]\nmaterial = \"wall\"\n",
+            5.0 + gap
+        )
+    };
+    let ray = Ray::new(Vec3::new(0.5, 1.0, 0.5), Vec3::NEG_Y);
+    for backend in [Backend::Embree, Backend::Bvh] {
+        for gap in [2e-5, 0.5] {
+            let s = scene(&body(gap));
+            let a = accel::build(&s, backend).unwrap();
+            let v = Tracer::new(&s, a.as_ref()).radiance(&ray, &mut RayCounts::default());
+            assert_eq!(v, Vec3::ZERO, "{backend:?}, gap {gap}");
+        }
+    }
+}
+
+#[test]
 fn ray_trees_share_ids_when_they_see_the_same_things() {
     let s = Scene::default_scene();
     let a = accel::build(&s, Backend::default()).unwrap();
