@@ -1365,3 +1365,59 @@ radius = 0.23017809
     let (over, ..) = check(&s, 0.05, 160, 120);
     assert_eq!(over, 0);
 }
+
+/// The i-th of a run of random frames of a glass ball and a glossy post,
+/// placed to meet at times, over a glossy floor under two lights, the
+/// first of them 0.05 to 0.8 above the ball's top.
+fn glass_balls(frames: usize, mut each: impl FnMut(usize, &str)) {
+    let mut rng = crate::testing::Rng::new(43);
+    for i in 0..frames {
+        let mut v = |lo: f32, hi: f32| rng.range(lo, hi);
+        let (c, r) = (Vec3::new(v(-1.0, 1.0), v(0.3, 1.2), v(-1.0, 1.0)), v(0.4, 0.9));
+        let light = c + Vec3::new(v(-0.3, 0.3), r + v(0.05, 0.8), v(-0.3, 0.3));
+        let text = format!(
+            "[camera]\neye = [{}, {}, {}]\nlook_at = [0, 0.5, 0]\nfov = 45\n[settings]\nambient = 0.05\n\
+             [materials.floor]\ndiffuse = 0.5\nspecular = 0.3\nroughness = 0.1\n\
+             [materials.glass]\ndiffuse = 0.02\ntransmit = 0.85\nior = 1.5\nreflect = 0.05\n\
+             [materials.post]\ndiffuse = [0.6, 0.3, 0.2]\nspecular = 0.2\nroughness = 0.05\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.6\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.4\n\
+             [[objects]]\nname = \"floor\"\nmaterial = \"floor\"\ntype = \"box\"\nmin = [-10, -1, -10]\nmax = [10, 0, 10]\n\
+             [[objects]]\nname = \"ball\"\nmaterial = \"glass\"\ntype = \"sphere\"\ncenter = [{}, {}, {}]\nradius = {r}\n\
+             [[objects]]\nname = \"post\"\nmaterial = \"post\"\ntype = \"cylinder\"\nbase = [{}, 0, {}]\ntop = [{}, {}, {}]\nradius = {}\n",
+            v(-3.0, 3.0),
+            v(0.5, 3.0),
+            v(-7.0, -4.5),
+            light.x,
+            light.y,
+            light.z,
+            v(-5.0, 5.0),
+            v(3.0, 8.0),
+            v(-5.0, 5.0),
+            c.x,
+            c.y,
+            c.z,
+            c.x + v(-1.5, 1.5),
+            c.z + v(-1.5, 1.5),
+            c.x + v(-1.0, 1.0),
+            v(1.0, 3.0),
+            c.z + v(-1.0, 1.0),
+            v(0.1, 0.3),
+        );
+        each(i, &text);
+    }
+}
+
+#[test]
+fn glass_balls_meeting_posts_under_near_lights_stay_within_the_bound() {
+    // Before shadow rays looked back over their steps, these 39 of the
+    // first 10 000 put 1 to 6 pixels over the bound (the base tracer's,
+    // not the interpolants': a shadow ray leaving the ball within a step
+    // of the post's surface skipped it).
+    let bad = [
+        332, 505, 859, 935, 1247, 1474, 1652, 1767, 2150, 2358, 2391, 3405, 3551, 3917, 4082, 4392, 4733, 4892, 4991,
+        4998, 5129, 5596, 5625, 5948, 5957, 6268, 6503, 6585, 6628, 6687, 6768, 7613, 8566, 8623, 8690, 8822, 9345,
+        9449, 9795,
+    ];
+    no_frame_over(&bad, |n, each| glass_balls(n, each));
+}
