@@ -1376,7 +1376,7 @@ fn judge(
             let grid = Grid::new(spaces, eye, w, g.key);
             match outcome {
                 Ok((a, deps)) => {
-                    let mut it = Interpolant::new(a.diffuse, a.rest, frame_no);
+                    let mut it = Interpolant::new(&a.diffuse, &a.rest, frame_no);
                     it.proven = a.proven;
                     it.hits = a.hits;
                     it.relight = a.relight;

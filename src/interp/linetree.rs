@@ -6,7 +6,7 @@
 
 use super::Reason;
 use crate::math::Aabb;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 /// Grid resolution per axis: cells of depth d have side GRID >> d.
@@ -105,8 +105,9 @@ pub fn key_coords(k: Key) -> [f32; 4] {
 /// radiance = ρd(pixel)·D + R with D and R interpolated.
 #[derive(Debug)]
 pub struct Interpolant {
-    pub diffuse: [Vec3; 16],
-    pub rest: [Vec3; 16],
+    /// D and R at the 16 corners, by channel (D's three, then R's), four
+    /// corners to a lane group: evaluation is then 4-wide (`eval_parts`).
+    corners: [Vec4; 24],
     /// Frame counter of the last use (LRU eviction): atomic, so that the
     /// parallel image pass stamps it through a shared reference.
     last_used: AtomicU64,
@@ -184,22 +185,28 @@ impl Clone for Interpolant {
             relight: self.relight.clone(),
             exact: self.exact,
             shadows: self.shadows,
-            ..Interpolant::new(self.diffuse, self.rest, self.last_used())
+            corners: self.corners,
+            ..Interpolant::new(&[Vec3::ZERO; 16], &[Vec3::ZERO; 16], self.last_used())
         }
     }
 }
 
 impl PartialEq for Interpolant {
     fn eq(&self, o: &Self) -> bool {
-        self.diffuse == o.diffuse && self.rest == o.rest && self.exact == o.exact
+        self.corners == o.corners && self.exact == o.exact
     }
 }
 
 impl Interpolant {
-    pub fn new(diffuse: [Vec3; 16], rest: [Vec3; 16], frame: u64) -> Self {
+    pub fn new(diffuse: &[Vec3; 16], rest: &[Vec3; 16], frame: u64) -> Self {
+        let mut corners = [Vec4::ZERO; 24];
+        for (c, (d, r)) in diffuse.iter().zip(rest).enumerate() {
+            for (ch, x) in d.to_array().into_iter().chain(r.to_array()).enumerate() {
+                corners[4 * ch + c / 4][c % 4] = x;
+            }
+        }
         Interpolant {
-            diffuse,
-            rest,
+            corners,
             last_used: AtomicU64::new(frame),
             proven: false,
             deps: None,
@@ -258,15 +265,38 @@ impl Interpolant {
         rho_d * d + r
     }
 
-    /// D and R at local coordinates t.
+    /// D and R at local coordinates t: the 16 weights as four lanes of
+    /// four (`weights`' order, corner 4j + i in lane i of group j), each
+    /// channel a sum of four 4-wide products.
+    #[inline]
     pub fn eval_parts(&self, t: [f32; 4]) -> (Vec3, Vec3) {
-        let w = weights(t);
-        let (mut d, mut r) = (Vec3::ZERO, Vec3::ZERO);
-        for ((dc, rc), wc) in self.diffuse.iter().zip(&self.rest).zip(w) {
-            d += *dc * wc;
-            r += *rc * wc;
+        let [t0, t1, t2, t3] = t;
+        let (s0, s1, s2, s3) = (1.0 - t0, 1.0 - t1, 1.0 - t2, 1.0 - t3);
+        let low = Vec4::new(s0, t0, s0, t0) * Vec4::new(s1, s1, t1, t1);
+        let high = [s2 * s3, t2 * s3, s2 * t3, t2 * t3];
+        let w = high.map(|h| low * h);
+        let channel = |ch: usize| {
+            let v = &self.corners[4 * ch..4 * ch + 4];
+            w[0] * v[0] + w[1] * v[1] + w[2] * v[2] + w[3] * v[3]
+        };
+        // Four channels' lanes summed at once, by a transpose.
+        let m = glam::Mat4::from_cols(channel(0), channel(1), channel(2), channel(3)).transpose();
+        let first = m.x_axis + m.y_axis + m.z_axis + m.w_axis;
+        let (r1, r2) = (channel(4).element_sum(), channel(5).element_sum());
+        (first.truncate(), Vec3::new(first.w, r1, r2))
+    }
+
+    /// Corner c's D and R.
+    pub fn corner(&self, c: usize) -> (Vec3, Vec3) {
+        let x: [f32; 6] = std::array::from_fn(|ch| self.corners[4 * ch + c / 4][c % 4]);
+        (Vec3::new(x[0], x[1], x[2]), Vec3::new(x[3], x[4], x[5]))
+    }
+
+    /// Adds to corner c's D and R.
+    pub fn add_to_corner(&mut self, c: usize, d: Vec3, r: Vec3) {
+        for (ch, x) in d.to_array().into_iter().chain(r.to_array()).enumerate() {
+            self.corners[4 * ch + c / 4][c % 4] += x;
         }
-        (d, r)
     }
 }
 
@@ -619,6 +649,29 @@ mod tests {
     use super::*;
 
     #[test]
+    fn an_interpolant_evaluates_as_the_quadrilinear_sum_of_its_corners() {
+        // The 4-wide evaluation against the plain sum over `weights`, on
+        // random corners and points (corners and their sums kept exactly).
+        let mut rng = crate::testing::Rng::new(5);
+        for _ in 0..200 {
+            let mut v = || Vec3::new(rng.range(-2.0, 2.0), rng.range(0.0, 3.0), rng.range(-1.0, 1.0));
+            let (d, r): (Vec<Vec3>, Vec<Vec3>) = (0..16).map(|_| (v(), v())).unzip();
+            let (d, r): ([Vec3; 16], [Vec3; 16]) = (d.try_into().unwrap(), r.try_into().unwrap());
+            let mut it = Interpolant::new(&d, &r, 0);
+            assert!((0..16).all(|c| it.corner(c) == (d[c], r[c])));
+            let extra = v();
+            it.add_to_corner(7, extra, -extra);
+            let (mut d, mut r) = (d, r);
+            (d[7], r[7]) = (d[7] + extra, r[7] - extra);
+            assert!((0..16).all(|c| it.corner(c) == (d[c], r[c])));
+            let t = [rng.range(0.0, 1.0), rng.range(0.0, 1.0), rng.range(0.0, 1.0), rng.range(0.0, 1.0)];
+            let (ed, er) = it.eval_parts(t);
+            let (qd, qr) = (quadrilinear(&d, t), quadrilinear(&r, t));
+            assert!((ed - qd).abs().max_element() < 1e-5 && (er - qr).abs().max_element() < 1e-5, "{t:?}");
+        }
+    }
+
+    #[test]
     fn quadrilinear_interpolation_is_exact_on_multilinear_functions() {
         // f = Σ of products of distinct coordinates, with per-channel weights.
         let f = |x: [f32; 4]| {
@@ -690,7 +743,7 @@ mod tests {
 
     /// An interpolant of a constant radiance, for the structure's tests.
     fn it() -> Interpolant {
-        Interpolant::new([Vec3::ONE; 16], [Vec3::ZERO; 16], 0)
+        Interpolant::new(&[Vec3::ONE; 16], &[Vec3::ZERO; 16], 0)
     }
 
     #[test]

@@ -207,15 +207,17 @@ pub fn rescale(it: &mut Interpolant, l: u32, k: Vec3, judge: &Judge) -> Rescaled
 /// Carries a kept interpolant's corners over to light `l`'s emission times
 /// k (after `rescale` said `Kept`).
 pub fn carry(it: &mut Interpolant, l: u32, k: Vec3) {
-    let Some(rl) = it.relight.as_deref_mut() else { return };
-    let Some(j) = rl.lights().position(|x| x == l) else { return };
-    let [d, r] = &mut rl.parts[2 * j..2 * j + 2] else { unreachable!("two arrays a light") };
-    for c in 0..16 {
-        it.diffuse[c] += (k - Vec3::ONE) * d[c];
-        it.rest[c] += (k - Vec3::ONE) * r[c];
-        d[c] *= k;
-        r[c] *= k;
+    let Some(mut rl) = it.relight.take() else { return };
+    let j = rl.lights().position(|x| x == l);
+    if let Some(j) = j {
+        let [d, r] = &mut rl.parts[2 * j..2 * j + 2] else { unreachable!("two arrays a light") };
+        for c in 0..16 {
+            it.add_to_corner(c, (k - Vec3::ONE) * d[c], (k - Vec3::ONE) * r[c]);
+            d[c] *= k;
+            r[c] *= k;
+        }
     }
+    it.relight = Some(rl);
 }
 
 /// The check of `rescale`, updating the record's check on success.

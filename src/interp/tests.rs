@@ -804,7 +804,8 @@ fn corners_hold(ip: &Interpolator, scene: &Scene, a: &dyn crate::accel::Accel) {
                 let mut counts = RayCounts::default();
                 let (l, tree) = tracer.radiance_on(&ray, key.0, super::key_face(*key), &ip.interner, &mut counts, None);
                 let (d, r) = (tree.diffuse_light, l - tree.rho_d * tree.diffuse_light);
-                let err = (it.diffuse[c] - d).abs().max((it.rest[c] - r).abs()).max_element();
+                let (id, ir) = it.corner(c);
+                let err = (id - d).abs().max((ir - r).abs()).max_element();
                 worst = worst.max(err / l.max_element().max(1e-3));
             }
             checked += 1;
