@@ -523,15 +523,17 @@ fn lobe_matters(scene: &Scene, pi: &PiNode, corners: &[&RayTree; 16], sights: &[
 /// Whether test 4's sampled rays may miss a light's diffuse peak in the
 /// cell: where a light stands near the surface, its diffuse term ρd ·
 /// colour · cos θi · falloff(r) bends over distances about its distance ρ
-/// to the hits (|D''| about D/ρ²), so between test rays a quarter of a
-/// span s apart the interpolation may err by about (s/4)²/8 · D/ρ² more
-/// than the tests saw; s ≤ 8√ε·ρ keeps that under ε·D/2. A cell wider is
-/// refused while that light's largest term over it (cos θi ≤ 1, r ≥ ρ)
+/// to the hits (|D''| up to 3D/ρ² on each of the surface's two axes, for
+/// a light that falls off as 1/r²), so between test rays a quarter of a
+/// span s apart the interpolation may err by about (s/4)²/8 · 6D/ρ² more
+/// than the tests saw; s ≤ 8√(ε/6)·ρ keeps that under ε·D/2. A cell wider
+/// is refused while that light's largest term over it (cos θi ≤ 1, r ≥ ρ)
 /// may exceed a quarter of the error allowed. A light 0.05 to 0.8 above
 /// random matte floors put 41 of 1 000 frames 1 to 306 pixels over the
 /// bound at ε = 0.05, every one in a sampled cell up to a quarter of the
 /// grid wide; a fixed s ≤ 2ρ closed those but left one of 1 000 over at
-/// ε = 0.01.
+/// ε = 0.01, and s ≤ 8√ε·ρ (|D''| taken as D/ρ²) left 15 of 2 000 random
+/// scenes over at ε = 0.01 (`random_views`).
 pub fn falloff_unresolved(
     scene: &Scene,
     pi: &PiNode,
@@ -540,7 +542,7 @@ pub fn falloff_unresolved(
     epsilon: f32,
     allowance: f64,
 ) -> bool {
-    let resolved = 8.0 * epsilon.sqrt();
+    let resolved = 8.0 * (epsilon / 6.0).sqrt();
     let hits = crate::math::Aabb::from_points(corners.iter().map(|t| t.point));
     let span = hits.extent().length();
     let rho = rho_max(scene, pi.object).max_element();

@@ -1422,3 +1422,130 @@ fn glass_balls_meeting_posts_under_near_lights_stay_within_the_bound() {
     ];
     no_frame_over(&bad, |n, each| glass_balls(n, each));
 }
+
+/// The i-th of a run of random CSG solids (a union or an intersection of
+/// a sphere with a turned box or a capped cylinder), glossy or matte, on a
+/// floor under two lights, one of them near.
+fn csg_solids(frames: usize, mut each: impl FnMut(usize, &str)) {
+    let mut rng = crate::testing::Rng::new(47);
+    for i in 0..frames {
+        let mut v = |lo: f32, hi: f32| rng.range(lo, hi);
+        let op = ["union", "intersection"][i % 2];
+        let c = Vec3::new(v(-0.5, 0.5), v(0.8, 1.5), v(-0.5, 0.5));
+        let r = v(0.6, 1.0);
+        let other = match (i / 2) % 2 {
+            0 => format!(
+                "{{ type = \"box\", min = [{}, {}, {}], max = [{}, {}, {}], transform = {{ rotate = [0, {}, 0] }} }}",
+                c.x - v(0.3, 0.9),
+                c.y - v(0.3, 0.9),
+                c.z - v(0.3, 0.9),
+                c.x + v(0.3, 0.9),
+                c.y + v(0.3, 0.9),
+                c.z + v(0.3, 0.9),
+                v(0.0, 60.0)
+            ),
+            _ => format!(
+                "{{ type = \"cylinder\", base = [{}, {}, {}], top = [{}, {}, {}], radius = {} }}",
+                c.x + v(-0.5, 0.5),
+                c.y - v(0.5, 1.2),
+                c.z + v(-0.5, 0.5),
+                c.x + v(-0.5, 0.5),
+                c.y + v(0.5, 1.2),
+                c.z + v(-0.5, 0.5),
+                v(0.3, 0.7)
+            ),
+        };
+        let specular = [0.0, 0.2, 0.45][(i / 4) % 3];
+        let text = format!(
+            "[camera]\neye = [{}, {}, {}]\nlook_at = [0, 1, 0]\nfov = 45\n[settings]\nambient = 0.05\n\
+             [materials.floor]\ndiffuse = 0.5\nspecular = 0.2\nroughness = 0.15\n\
+             [materials.solid]\ndiffuse = [0.5, 0.4, 0.3]\nspecular = {specular}\nroughness = {}\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.5\n\
+             [[lights]]\nposition = [{}, {}, {}]\nintensity = 0.5\n\
+             [[objects]]\nname = \"floor\"\nmaterial = \"floor\"\ntype = \"box\"\nmin = [-10, -1, -10]\nmax = [10, 0, 10]\n\
+             [[objects]]\nname = \"csg\"\nmaterial = \"solid\"\ntype = \"{op}\"\n\
+             children = [{{ type = \"sphere\", center = [{}, {}, {}], radius = {r} }}, {other}]\n",
+            v(-3.0, 3.0),
+            v(1.0, 4.0),
+            v(-7.0, -4.5),
+            v(0.03, 0.2),
+            c.x + v(-1.0, 1.0),
+            c.y + r + v(0.2, 1.5),
+            c.z + v(-1.0, 1.0),
+            v(-5.0, 5.0),
+            v(3.0, 8.0),
+            v(-5.0, 5.0),
+            c.x,
+            c.y,
+            c.z,
+        );
+        each(i, &text);
+    }
+}
+
+#[test]
+fn csg_solids_under_near_lights_stay_within_the_bound() {
+    // 0 of the first 10 000 over the bound (RETRACE_STRESS=50, 41% of
+    // their pixels interpolated); the first 20 run by default.
+    let first: Vec<usize> = (0..20).collect();
+    no_frame_over(&first, |n, each| csg_solids(n, each));
+}
+
+/// The i-th of a run of random scenes (`testing::random_scene`: a
+/// textured floor and objects of every kind and material, mirrors and
+/// glass among them) seen from random eyes.
+fn random_views(frames: usize, mut each: impl FnMut(usize, &Scene)) {
+    let mut rng = crate::testing::Rng::new(53);
+    for k in 0..frames {
+        let mut s = crate::testing::random_scene(&mut rng);
+        let look = Vec3::new(rng.range(-1.5, 1.5), rng.range(0.3, 1.2), rng.range(-1.5, 1.5));
+        s.camera.eye = look + Vec3::new(rng.range(-7.0, 7.0), rng.range(1.0, 5.0), rng.range(-8.0, -3.0));
+        s.camera.look_at = look;
+        each(k, &s);
+    }
+}
+
+/// The frames of `random_views` over the bound at ε, of those listed and,
+/// with RETRACE_STRESS=N > 1, of the first 200·N.
+fn random_views_over(eps: f32, listed: &[usize]) -> Vec<(usize, usize)> {
+    let all = match crate::testing::stress() {
+        1 => 0,
+        n => 200 * n as usize,
+    };
+    let mut over_all = Vec::new();
+    random_views(all.max(listed.iter().max().map_or(0, |m| m + 1)), |k, s| {
+        if k < all || listed.contains(&k) {
+            let (over, ..) = check(s, eps, 160, 120);
+            if over > 0 {
+                over_all.push((k, over));
+            }
+        }
+    });
+    over_all
+}
+
+#[test]
+fn random_views_at_a_small_epsilon_stay_within_the_bound() {
+    // At ε = 0.01, with cells up to 8√ε (not 8√(ε/6)) times a light's
+    // distance wide, these 14 of the first 2 000 put 2 to 45 pixels over
+    // the bound, on floors lit from 6 to 8 away in cells a quarter of the
+    // grid wide. 0 of 10 000 at ε = 0.05, 0 of 2 000 at ε = 0.2.
+    let bad = [131, 180, 218, 243, 273, 476, 528, 599, 915, 1069, 1074, 1170, 1296, 1831];
+    // Frame 1 857, still over, is the ignored test's below.
+    let over: Vec<_> = random_views_over(0.01, &bad).into_iter().filter(|o| o.0 != 1857).collect();
+    assert_eq!(over, vec![]);
+}
+
+#[test]
+#[ignore = "an open hole: a coarse partial cell of a floor at ε = 0.01"]
+fn a_coarse_partial_floor_cell_at_a_small_epsilon_stays_within_the_bound() {
+    // Frame 1 857 of `random_views`, the one of 2 000 still over at ε =
+    // 0.01: 5 floor pixels up to 22% over, in a partial cell (the nearer
+    // light left to its pixels) a quarter of the grid wide, 2.5 across
+    // and 8 from the other light: 0.30 of its distance, under the 0.33
+    // `bound::falloff_unresolved` allows. Not the light's own curvature
+    // (about D/(2ρ²) at that slant); the eye's lines meet the floor at a
+    // grazing angle, where the hit moves nonlinearly with the line, and
+    // no check estimates that yet.
+    assert_eq!(random_views_over(0.01, &[1857]), vec![]);
+}
