@@ -1544,8 +1544,8 @@ fn a_coarse_partial_floor_cell_at_a_small_epsilon_stays_within_the_bound() {
     // light left to its pixels) a quarter of the grid wide, 2.5 across
     // and 8 from the other light: 0.30 of its distance, under the 0.33
     // `bound::falloff_unresolved` allows. Not the light's own curvature
-    // (about D/(2ρ²) at that slant); the eye's lines meet the floor at a
-    // grazing angle, where the hit moves nonlinearly with the line, and
-    // no check estimates that yet.
+    // (about D/(2ρ²) at that slant). Suspected, not shown: the eye's lines
+    // meet the floor at a grazing angle, where the hit moves nonlinearly
+    // with the line, and no check estimates that.
     assert_eq!(random_views_over(0.01, &[1857]), vec![]);
 }
