@@ -542,14 +542,38 @@ pub fn falloff_unresolved(
     epsilon: f32,
     allowance: f64,
 ) -> bool {
-    let resolved = 8.0 * (epsilon / 6.0).sqrt();
+    let rho = rho_max(scene, pi.object).max_element();
+    falloff_spans(scene, pi, corners, skip, 8.0 * (epsilon / 6.0).sqrt(), |light, near| {
+        (light.emission().max_element() * rho * light.falloff(near)) as f64 > 0.25 * allowance
+    })
+}
+
+/// Whether a cell is wide for a light's diffuse term though not refused
+/// by `falloff_unresolved`: over half the width it allows. Its most
+/// slanted lines then need test rays of their own, matte or not (a
+/// coarse matte floor cell lit from 8 away, 0.30 of that across, erred
+/// by 1.22 ε at ε = 0.01 on lines near the corners of its (a, c) plane,
+/// which the 25 tests do not reach).
+pub fn falloff_wide(scene: &Scene, pi: &PiNode, corners: &[&RayTree; 16], skip: u32, epsilon: f32) -> bool {
+    falloff_spans(scene, pi, corners, skip, 4.0 * (epsilon / 6.0).sqrt(), |_, _| true)
+}
+
+/// Whether the corners' hits span more than `resolved` times the distance
+/// of a kept light that `matters` at that distance.
+fn falloff_spans(
+    scene: &Scene,
+    pi: &PiNode,
+    corners: &[&RayTree; 16],
+    skip: u32,
+    resolved: f32,
+    matters: impl Fn(&crate::scene::Light, f32) -> bool,
+) -> bool {
     let hits = crate::math::Aabb::from_points(corners.iter().map(|t| t.point));
     let span = hits.extent().length();
-    let rho = rho_max(scene, pi.object).max_element();
     pi.lights.iter().filter(|&&l| kept(skip, l)).any(|&l| {
         let light = &scene.lights[l as usize];
         let near = (light.position - light.position.clamp(hits.min, hits.max)).length();
-        span > resolved * near && (light.emission().max_element() * rho * light.falloff(near)) as f64 > 0.25 * allowance
+        span > resolved * near && matters(light, near)
     })
 }
 

@@ -218,14 +218,18 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
         }
     }
     // The 25 tests first; a glossy cell that passes them gets the
-    // slanted ones too, and must pass all.
+    // slanted ones too, and must pass all, as does one wide for a light.
+    let slanted = glossy || {
+        let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
+        bound::falloff_wide(ctx.scene, &node, &trees, exact, ctx.epsilon)
+    };
     let mut points: Vec<[u32; 4]> = predicate::TESTS.to_vec();
     let mut parts: Vec<[Vec3; MAX_SPLIT_LIGHTS]> = Vec::new();
     let mut tests: Vec<Option<Along>> = Vec::new();
     let mut outcome = Err(Reason::Nonlinear);
     for round in 0..2 {
         if round == 1 {
-            if !glossy || outcome.is_err() {
+            if !slanted || outcome.is_err() {
                 break;
             }
             points.extend_from_slice(&predicate::SLANT_TESTS);

@@ -1527,25 +1527,27 @@ fn random_views_over(eps: f32, listed: &[usize]) -> Vec<(usize, usize)> {
 #[test]
 fn random_views_at_a_small_epsilon_stay_within_the_bound() {
     // At ε = 0.01, with cells up to 8√ε (not 8√(ε/6)) times a light's
-    // distance wide, these 14 of the first 2 000 put 2 to 45 pixels over
-    // the bound, on floors lit from 6 to 8 away in cells a quarter of the
-    // grid wide. 0 of 10 000 at ε = 0.05, 0 of 2 000 at ε = 0.2.
-    let bad = [131, 180, 218, 243, 273, 476, 528, 599, 915, 1069, 1074, 1170, 1296, 1831];
-    // Frame 1 857, still over, is the ignored test's below.
-    let over: Vec<_> = random_views_over(0.01, &bad).into_iter().filter(|o| o.0 != 1857).collect();
+    // distance wide, the first 14 of these 15 of the first 2 000 put 2 to
+    // 45 pixels over the bound, on floors lit from 6 to 8 away in cells a
+    // quarter of the grid wide. Frame 1 857, the one left, erred on lines
+    // near the corners of its cell's (a, c) plane, where the 25 tests do
+    // not reach: slanted tests for cells wide for a light closed it.
+    // 0 of 10 000 at ε = 0.05, 0 of 2 000 at ε = 0.2.
+    let bad = [131, 180, 218, 243, 273, 476, 528, 599, 915, 1069, 1074, 1170, 1296, 1831, 1857];
+    // Frame 4 431, over at RETRACE_STRESS=50, is the ignored test's below.
+    let over: Vec<_> = random_views_over(0.01, &bad).into_iter().filter(|o| o.0 != 4431).collect();
     assert_eq!(over, vec![]);
 }
 
 #[test]
-#[ignore = "an open hole: a coarse partial cell of a floor at ε = 0.01"]
-fn a_coarse_partial_floor_cell_at_a_small_epsilon_stays_within_the_bound() {
-    // Frame 1 857 of `random_views`, the one of 2 000 still over at ε =
-    // 0.01: 5 floor pixels up to 22% over, in a partial cell (the nearer
-    // light left to its pixels) a quarter of the grid wide, 2.5 across
-    // and 8 from the other light: 0.30 of its distance, under the 0.33
-    // `bound::falloff_unresolved` allows. Not the light's own curvature
-    // (about D/(2ρ²) at that slant). Suspected, not shown: the eye's lines
-    // meet the floor at a grazing angle, where the hit moves nonlinearly
-    // with the line, and no check estimates that.
-    assert_eq!(random_views_over(0.01, &[1857]), vec![]);
+#[ignore = "an open hole: a coarse floor cell at ε = 0.01, 1 of 10 000 random views"]
+fn a_coarse_floor_cell_at_a_small_epsilon_stays_within_the_bound() {
+    // Frame 4 431 of `random_views`: 4 floor pixels up to 5.5% over at
+    // ε = 0.01, in a sampled cell an eighth of the grid wide, 1.7 across
+    // and 5.4 from the light (0.32 of it, under the 0.33 that
+    // `bound::falloff_unresolved` refuses), on lines near low a and b and
+    // high d, between the slanted tests. Refusing at half that width
+    // closed it but cost the museum's first frame 15% (0.83 -> 0.95 s, one
+    // run).
+    assert_eq!(random_views_over(0.01, &[4431]), vec![]);
 }
