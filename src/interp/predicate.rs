@@ -26,7 +26,8 @@
 //!    test rays (a sampled non-linearity test: the floor the TOG paper's
 //!    interval bound improves on; it can miss error peaks between tests).
 //!    Two of its holes, found on the museum walk, are closed: a glossy
-//!    cell gets test rays at its most slanted lines too (`SLANT_TESTS`),
+//!    cell, or one wide for a light (`bound::falloff_wide`), gets test
+//!    rays at its most slanted lines too (`SLANT_TESTS`),
 //!    and textures met beyond the root count with their whole swing over
 //!    the region the cell's rays hit (`texture_swing`). A third: a glossy
 //!    flat cell that holds the peak of a highlight (a line through a
@@ -80,7 +81,8 @@ pub const TESTS: [[u32; 4]; 25] = {
     t
 };
 
-/// More test rays for a glossy cell the interval bound could not prove.
+/// More test rays for a glossy cell the interval bound could not prove,
+/// and for a cell wide for a light (`bound::falloff_wide`).
 /// The most slanted lines of a cell, at the corners of its (a, c) or
 /// (b, d) plane, cross a highlight at the far ends of its directions; the
 /// 25 tests above all lie well inside that plane, so a highlight there
