@@ -167,7 +167,8 @@ fn a_shadow_leaving_a_filter_into_an_opaque_solid_within_the_spawn_offset_is_blo
         )
     };
     let ray = Ray::new(Vec3::new(0.5, 1.0, 0.5), Vec3::NEG_Y);
-    for backend in [Backend::Embree, Backend::Bvh] {
+    let backends = [Backend::Bvh].into_iter().chain(cfg!(feature = "embree").then_some(Backend::Embree));
+    for backend in backends {
         for gap in [2e-5, 0.5] {
             let s = scene(&body(gap));
             let a = accel::build(&s, backend).unwrap();
