@@ -204,7 +204,9 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
     // here or along a mirror or refraction arc, may lie between the test
     // rays: then the cell fails without casting them.
     let glossy = ctx.scene.material_of(o).specular.max_element() > 0.0;
-    {
+    // The 25 tests come first; a glossy cell that passes them gets the
+    // slanted ones too, and must pass all, as does one wide for a light.
+    let slanted = {
         let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
         let dimmest = (0..16)
             .map(|i| partial.as_ref().map_or(corners[i].radiance, |a| a[i].radiance).min_element())
@@ -216,12 +218,7 @@ fn test_four(j: &Judged, exact: u32, deps: Option<Deps>, fresh: &mut Vec<TestRay
         {
             return Err(Reason::Nonlinear);
         }
-    }
-    // The 25 tests first; a glossy cell that passes them gets the
-    // slanted ones too, and must pass all, as does one wide for a light.
-    let slanted = glossy || {
-        let trees: [&RayTree; 16] = std::array::from_fn(|i| corners[i].tree.as_ref().expect("hit"));
-        bound::falloff_wide(ctx.scene, &node, &trees, exact, ctx.epsilon)
+        glossy || bound::falloff_wide(ctx.scene, &node, &trees, exact, ctx.epsilon)
     };
     let mut points: Vec<[u32; 4]> = predicate::TESTS.to_vec();
     let mut parts: Vec<[Vec3; MAX_SPLIT_LIGHTS]> = Vec::new();
